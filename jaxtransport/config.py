@@ -1,0 +1,197 @@
+"""Configuration: static shapes and counts, traced physical parameters.
+
+Two tiers, as in Jax2D:
+
+* :class:`SimConfig` is static and hashable: everything that fixes an array
+  shape or a loop length (number of robots, substeps, solver iterations,
+  friction grid, walls on/off). Changing it recompiles.
+* :class:`SimParams` is a pytree of float32 scalars (and two 2-vectors): the
+  physical quantities of MODEL.md (masses, sizes, frictions, push force, noise,
+  dt). They are traced, so trials can be vmapped over different objects.
+
+Every value is marked as in MODEL.md: S = stated in the paper, D = derived
+from it, C = an engineering choice (configurable default).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import jax.numpy as jnp
+
+from jaxtransport.struct import pytree_dataclass
+
+GRAVITY = 9.81  # m/s^2
+#: F_r / (mu_o * g) in kg (D): the paper's facts bound it to (0.166, 0.180).
+PUSH_FORCE_RATIO = 0.175
+#: Object mass per robot for the evaluation grid (D): 600 g / 4 and 980 g / 6.
+MASS_PER_ROBOT = (0.150, 0.980 / 6.0)
+
+
+class ConfigError(ValueError):
+    """An invalid configuration or an impossible scene (exit code 2 in the CLI)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class SimConfig:
+    """Static simulator configuration (hashable; fixes shapes and loop counts)."""
+
+    n_robots: int = 4
+    #: physics substeps per 0.13 s control step (C). 10 keeps robot motion per
+    #: substep (1.7 mm) far below the contact margin.
+    substeps: int = 10
+    #: sequential-impulse iterations per substep (C).
+    iterations: int = 6
+    #: ground-friction points along the object's length and width (C). A 16 x 2
+    #: grid reproduces the pivot threshold 0.414 mu m g within 3 %.
+    friction_nx: int = 16
+    friction_ny: int = 2
+    #: projected Gauss-Seidel passes over the friction points per iteration (C).
+    friction_passes: int = 1
+    #: walled square arena (evaluation) or boundless plane (evolution).
+    walls: bool = False
+    #: unroll the solver passes inside a substep (faster code, longer compile)
+    unroll: bool = True
+
+    def validate(self) -> "SimConfig":
+        checks = [
+            (self.n_robots >= 1, f"n_robots must be >= 1, got {self.n_robots}"),
+            (self.n_robots <= 64, f"n_robots must be <= 64, got {self.n_robots}"),
+            (self.substeps >= 1, f"substeps must be >= 1, got {self.substeps}"),
+            (self.iterations >= 1, f"iterations must be >= 1, got {self.iterations}"),
+            (self.friction_nx >= 1 and self.friction_ny >= 1, "friction grid must be at least 1 x 1"),
+            (self.friction_passes >= 1, "friction_passes must be >= 1"),
+        ]
+        for ok, msg in checks:
+            if not ok:
+                raise ConfigError(msg)
+        return self
+
+    def replace(self, **changes) -> "SimConfig":
+        return dataclasses.replace(self, **changes).validate()
+
+
+@pytree_dataclass
+class SimParams:
+    """Traced physical parameters (SI units). All fields are float32 arrays."""
+
+    dt: jnp.ndarray  # s, control step (S: 0.13)
+    gravity: jnp.ndarray  # m/s^2
+    robot_radius: jnp.ndarray  # m (e-puck: 0.037)
+    robot_mass: jnp.ndarray  # kg (e-puck: 0.15)
+    wheel_base: jnp.ndarray  # m (e-puck: 0.053)
+    v_max: jnp.ndarray  # m/s, max wheel speed (e-puck: 0.128)
+    push_force: jnp.ndarray  # N, traction limit F_r (D: 0.175 * mu_o * g)
+    lateral_force: jnp.ndarray  # N, sideways wheel-grip limit (C: = F_r)
+    mu_object: jnp.ndarray  # object-floor Coulomb coefficient (C: 0.5)
+    mu_contact: jnp.ndarray  # body-body contact friction (C: 0.7)
+    obj_length: jnp.ndarray  # m (S: 0.30 evolution; 0.30 / 0.40 evaluation)
+    obj_width: jnp.ndarray  # m (S: 0.06)
+    obj_mass: jnp.ndarray  # kg (S: 0.600 evolution)
+    arena_half: jnp.ndarray  # m, half side of the walled arena (S: 1.1)
+    ir_range: jnp.ndarray  # m, IR reading falls to 0 here (C: 0.05)
+    ir_noise: jnp.ndarray  # uniform +- (C: 0.05)
+    camera_fov: jnp.ndarray  # rad, horizontal field of view (C: 56 deg)
+    camera_noise: jnp.ndarray  # uniform +- (C: 0.05)
+    flow_noise: jnp.ndarray  # uniform +- (S: 0.025)
+    motor_noise: jnp.ndarray  # relative, wheel * (1 + U[-a, a]) (C: 0.1)
+    success_distance: jnp.ndarray  # m, trial ends when the object moved this far
+    ext_force: jnp.ndarray  # (2,) N, steady probe force on the object (world frame)
+    ext_point: jnp.ndarray  # (2,) m, its point of application (object frame)
+    baumgarte: jnp.ndarray  # fraction of penetration removed per substep (C: 0.2)
+    slop: jnp.ndarray  # m, penetration allowed without correction (C: 0.5 mm)
+
+
+def default_params(**overrides) -> SimParams:
+    """Parameters of the evolution scene (MODEL.md sections 1-2), with overrides.
+
+    ``push_force`` defaults to ``PUSH_FORCE_RATIO * mu_object * g`` using the
+    (possibly overridden) ``mu_object``; ``lateral_force`` defaults to
+    ``push_force``.
+    """
+    unknown = set(overrides) - {f.name for f in dataclasses.fields(SimParams)}
+    if unknown:
+        raise ConfigError(f"unknown parameter(s): {', '.join(sorted(unknown))}")
+    mu_o = float(overrides.get("mu_object", 0.5))
+    push = float(overrides.get("push_force", PUSH_FORCE_RATIO * mu_o * GRAVITY))
+    values = dict(
+        dt=0.13,
+        gravity=GRAVITY,
+        robot_radius=0.037,
+        robot_mass=0.15,
+        wheel_base=0.053,
+        v_max=0.128,
+        push_force=push,
+        lateral_force=push,
+        mu_object=mu_o,
+        mu_contact=0.7,
+        obj_length=0.30,
+        obj_width=0.06,
+        obj_mass=0.600,
+        arena_half=1.1,
+        ir_range=0.05,
+        ir_noise=0.05,
+        camera_fov=math.radians(56.0),
+        camera_noise=0.05,
+        flow_noise=0.025,
+        motor_noise=0.1,
+        success_distance=2.0,
+        ext_force=(0.0, 0.0),
+        ext_point=(0.0, 0.0),
+        baumgarte=0.2,
+        slop=0.0005,
+    )
+    values.update(overrides)
+    values["push_force"] = push
+    values["lateral_force"] = overrides.get("lateral_force", push)
+    params = SimParams(**{k: jnp.asarray(v, jnp.float32) for k, v in values.items()})
+    validate_params(params)
+    return params
+
+
+def noiseless(params: SimParams) -> SimParams:
+    """The same parameters with every sensor and motor noise set to zero."""
+    z = jnp.zeros((), jnp.float32)
+    return params.replace(ir_noise=z, camera_noise=z, flow_noise=z, motor_noise=z)
+
+
+def validate_params(params: SimParams) -> None:
+    """Refuse non-physical values (eagerly, on concrete parameters)."""
+    positive = [
+        "dt",
+        "robot_radius",
+        "robot_mass",
+        "wheel_base",
+        "v_max",
+        "push_force",
+        "obj_length",
+        "obj_width",
+        "obj_mass",
+        "arena_half",
+        "ir_range",
+        "camera_fov",
+        "success_distance",
+    ]
+    nonneg = [
+        "gravity",
+        "lateral_force",
+        "mu_object",
+        "mu_contact",
+        "ir_noise",
+        "camera_noise",
+        "flow_noise",
+        "motor_noise",
+        "baumgarte",
+        "slop",
+    ]
+    for name in positive:
+        v = jnp.asarray(getattr(params, name))
+        if not bool(jnp.all(jnp.isfinite(v))) or not bool(jnp.all(v > 0)):
+            raise ConfigError(f"{name} must be positive and finite, got {v.tolist()}")
+    for name in nonneg:
+        v = jnp.asarray(getattr(params, name))
+        if not bool(jnp.all(jnp.isfinite(v))) or not bool(jnp.all(v >= 0)):
+            raise ConfigError(f"{name} must be non-negative and finite, got {v.tolist()}")
+    if bool(jnp.any(params.wheel_base > 2 * params.robot_radius)):
+        raise ConfigError("wheel_base must not exceed the robot diameter")

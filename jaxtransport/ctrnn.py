@@ -1,0 +1,91 @@
+"""The CTRNN controller of MODEL.md section 3 (paper equations 1-3).
+
+15 sensor neurons, 6 fully recurrent internal neurons, 4 motor neurons.
+
+* sensor:   y_i = g * I_i,  f_i = sigma(y_i + beta_I)        (one shared beta_I)
+* internal: tau_i dy_i/dt = -y_i + sum_j w_ji sigma(y_j + beta_j)
+            over the 15 sensor and 6 internal j, forward Euler with step dt
+* motor:    y_i = sum_j w_ji sigma(y_j + beta_j) over internal j,
+            f_i = sigma(y_i + beta_O)                        (shared beta_O)
+* wheels:   M_L = f_16 - f_17, M_R = f_18 - f_19 in [-1, 1]
+
+The paper prints sigma(y_i + beta_j) in the internal equation: a typo for y_j.
+All functions are pure, over one genotype; vmap for populations.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+N_SENSORS = 15
+N_HIDDEN = 6
+N_MOTORS = 4
+#: 90 + 36 + 24 weights, 6 tau, 6 internal beta, beta_I, beta_O, g.
+N_GENES = N_SENSORS * N_HIDDEN + N_HIDDEN * N_HIDDEN + N_HIDDEN * N_MOTORS + 2 * N_HIDDEN + 3
+
+# gene -> parameter mapping (C)
+WEIGHT_RANGE = 4.0  # weights and biases linear to [-4, 4]
+GAIN_RANGE = (1.0, 10.0)  # sensor gain g linear
+TAU_RANGE = (0.13, 100.0)  # seconds, log-uniform
+
+
+class CTRNNParams(NamedTuple):
+    w_in: jnp.ndarray  # (15, 6) sensor -> internal
+    w_rec: jnp.ndarray  # (6, 6) internal -> internal, w_rec[j, i] = w_ji
+    w_out: jnp.ndarray  # (6, 4) internal -> motor
+    tau: jnp.ndarray  # (6,) s
+    bias: jnp.ndarray  # (6,) internal beta
+    bias_in: jnp.ndarray  # () beta_I
+    bias_out: jnp.ndarray  # () beta_O
+    gain: jnp.ndarray  # () g
+
+
+def decode(genotype: jnp.ndarray) -> CTRNNParams:
+    """Map a genotype (165,) of genes in [0, 1] to network parameters."""
+    g = jnp.asarray(genotype, jnp.float32)
+    i = 0
+
+    def take(k):
+        nonlocal i
+        out = g[i : i + k]
+        i += k
+        return out
+
+    def lin(x, lo, hi):
+        return lo + (hi - lo) * x
+
+    w_in = lin(take(N_SENSORS * N_HIDDEN), -WEIGHT_RANGE, WEIGHT_RANGE).reshape(N_SENSORS, N_HIDDEN)
+    w_rec = lin(take(N_HIDDEN * N_HIDDEN), -WEIGHT_RANGE, WEIGHT_RANGE).reshape(N_HIDDEN, N_HIDDEN)
+    w_out = lin(take(N_HIDDEN * N_MOTORS), -WEIGHT_RANGE, WEIGHT_RANGE).reshape(N_HIDDEN, N_MOTORS)
+    lo, hi = jnp.log(TAU_RANGE[0]), jnp.log(TAU_RANGE[1])
+    tau = jnp.exp(lin(take(N_HIDDEN), lo, hi))
+    bias = lin(take(N_HIDDEN), -WEIGHT_RANGE, WEIGHT_RANGE)
+    bias_in = lin(take(1)[0], -WEIGHT_RANGE, WEIGHT_RANGE)
+    bias_out = lin(take(1)[0], -WEIGHT_RANGE, WEIGHT_RANGE)
+    gain = lin(take(1)[0], *GAIN_RANGE)
+    assert i == N_GENES
+    return CTRNNParams(w_in, w_rec, w_out, tau, bias, bias_in, bias_out, gain)
+
+
+def reset(n_robots: int) -> jnp.ndarray:
+    """Internal neuron potentials y (n_robots, 6), zero at the start of a trial."""
+    return jnp.zeros((n_robots, N_HIDDEN), jnp.float32)
+
+
+def step(p: CTRNNParams, y: jnp.ndarray, inputs: jnp.ndarray, dt: float | jnp.ndarray = 0.13):
+    """One Euler step of the network for any leading batch (robots).
+
+    ``y``: (..., 6) internal potentials; ``inputs``: (..., 15) sensor readings in
+    [0, 1]. Returns ``(y_next, wheels)`` with wheels (..., 2) = (M_L, M_R) in
+    [-1, 1]. The motor layer reads the updated internal state.
+    """
+    f_in = jax.nn.sigmoid(p.gain * inputs + p.bias_in)
+    f_hid = jax.nn.sigmoid(y + p.bias)
+    dy = -y + f_in @ p.w_in + f_hid @ p.w_rec
+    y = y + (dt / p.tau) * dy
+    f_out = jax.nn.sigmoid(jax.nn.sigmoid(y + p.bias) @ p.w_out + p.bias_out)
+    wheels = jnp.stack([f_out[..., 0] - f_out[..., 1], f_out[..., 2] - f_out[..., 3]], -1)
+    return y, wheels

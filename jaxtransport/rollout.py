@@ -1,0 +1,179 @@
+"""Trials: one trial is a ``lax.scan`` over control steps; batches are vmapped.
+
+Each control step: read the 15 inputs from the current state (optic flow is
+the displacement over the previous step), run the policy, add motor noise,
+advance the physics ``substeps`` times, update the optic flow. A trial whose
+object has moved ``success_distance`` from its start is frozen from then on
+(its state, step count and trace stop changing).
+"""
+
+from __future__ import annotations
+
+from functools import partial
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+
+from jaxtransport.config import SimConfig, SimParams
+from jaxtransport.policies import Policy
+from jaxtransport.sensors import observe
+from jaxtransport.struct import pytree_dataclass
+from jaxtransport.world.geometry import box_disc_contact, to_local
+from jaxtransport.world.physics import Bodies, control_step, penetration
+
+CONTACT_DISTANCE = 0.005  # m (C): a robot "touches" a body within 5 mm of it
+
+
+@pytree_dataclass
+class TrialState:
+    bodies: Bodies
+    flow: jnp.ndarray  # (N, 2) m, last step's displacement in the robot frame
+    obj_start: jnp.ndarray  # (2,) m
+    steps: jnp.ndarray  # () int32, control steps used
+    done: jnp.ndarray  # () bool, object reached success_distance
+
+
+@pytree_dataclass
+class Trace:
+    """Per-step record of one trial (leading axis: steps)."""
+
+    obj_pos: jnp.ndarray  # (T, 2)
+    obj_theta: jnp.ndarray  # (T,)
+    robot_pos: jnp.ndarray  # (T, N, 2)
+    robot_theta: jnp.ndarray  # (T, N)
+    inputs: jnp.ndarray  # (T, N, 15) what the controller read at step t
+    wheels: jnp.ndarray  # (T, N, 2) commands in [-1, 1] before motor noise
+    touch_object: jnp.ndarray  # (T, N) bool, surface within 5 mm of the object
+    touch_robot: jnp.ndarray  # (T, N, N) bool, surfaces within 5 mm
+    penetration: jnp.ndarray  # (T,) m, deepest overlap after the step
+    done: jnp.ndarray  # (T,) bool
+
+
+def init_trial(bodies: Bodies) -> TrialState:
+    n = bodies.robot_pos.shape[0]
+    return TrialState(
+        bodies=bodies,
+        flow=jnp.zeros((n, 2), jnp.float32),
+        obj_start=bodies.obj_pos,
+        steps=jnp.zeros((), jnp.int32),
+        done=jnp.zeros((), bool),
+    )
+
+
+def contacts(b: Bodies, params: SimParams, cfg: SimConfig):
+    """(touch_object (N,), touch_robot (N, N)) within CONTACT_DISTANCE."""
+    half = jnp.stack([params.obj_length, params.obj_width]) / 2
+    _, pen, _ = box_disc_contact(to_local(b.robot_pos, b.obj_pos, b.obj_theta), half, params.robot_radius)
+    touch_obj = pen > -CONTACT_DISTANCE
+    d = b.robot_pos[None] - b.robot_pos[:, None]
+    dist = jnp.sqrt(jnp.sum(d * d, -1) + 1e-12)
+    touch_rr = (dist - 2 * params.robot_radius < CONTACT_DISTANCE) & ~jnp.eye(cfg.n_robots, dtype=bool)
+    return touch_obj, touch_rr
+
+
+def run_trial(
+    key: jax.Array,
+    bodies: Bodies,
+    theta: Any,
+    params: SimParams,
+    cfg: SimConfig,
+    policy: Policy,
+    steps: int,
+    record: bool = False,
+    mask: jnp.ndarray | None = None,
+):
+    """Run one trial of ``steps`` control steps.
+
+    Returns ``(final TrialState, Trace or None)``. ``key`` drives all noise of
+    the trial; ``mask`` (15,) zeroes ablated inputs.
+    """
+    state = init_trial(bodies)
+    pstate = policy.init(theta, cfg.n_robots)
+
+    def body(carry, t):
+        s, ps = carry
+        k_obs, k_act, k_mot = jax.random.split(jax.random.fold_in(key, t), 3)
+        b = s.bodies
+        x = observe(k_obs, b, s.flow, params, cfg, mask)
+        ps_new, cmd = policy.act(theta, ps, x, k_act)
+        cmd = jnp.clip(cmd, -1.0, 1.0)
+        noise = 1.0 + params.motor_noise * jax.random.uniform(k_mot, cmd.shape, minval=-1.0, maxval=1.0)
+        nb = control_step(b, cmd * noise * params.v_max, params, cfg)
+        flow = to_local(nb.robot_pos, b.robot_pos, b.robot_theta)
+        disp = jnp.linalg.norm(nb.obj_pos - s.obj_start)
+        new = s.replace(bodies=nb, flow=flow, steps=s.steps + 1, done=disp >= params.success_distance)
+        # a finished trial is frozen: keep its old state
+        new = jax.tree_util.tree_map(lambda a, o: jnp.where(s.done, o, a), new, s)
+        ps_new = jax.tree_util.tree_map(lambda a, o: jnp.where(s.done, o, a), ps_new, ps)
+        if record:
+            tb = new.bodies
+            to, tr = contacts(tb, params, cfg)
+            rec = Trace(
+                obj_pos=tb.obj_pos,
+                obj_theta=tb.obj_theta,
+                robot_pos=tb.robot_pos,
+                robot_theta=tb.robot_theta,
+                inputs=x,
+                wheels=cmd,
+                touch_object=to,
+                touch_robot=tr,
+                penetration=penetration(tb, params, cfg),
+                done=new.done,
+            )
+        else:
+            rec = None
+        return (new, ps_new), rec
+
+    (final, _), trace = jax.lax.scan(body, (state, pstate), jnp.arange(steps))
+    return final, trace
+
+
+@partial(jax.jit, static_argnames=("cfg", "policy", "steps", "record"))
+def run_batch(
+    keys: jax.Array,
+    bodies: Bodies,
+    theta: Any,
+    params: SimParams,
+    cfg: SimConfig,
+    policy: Policy,
+    steps: int,
+    record: bool = False,
+    mask: jnp.ndarray | None = None,
+):
+    """Trials batched along the leading axis of ``keys`` and ``bodies``.
+
+    ``theta`` and ``params`` are shared by all trials; vmap this function again
+    (or use :func:`run_grid`) to batch over them too.
+    """
+    def fn(k, b, th, p, m):
+        return run_trial(k, b, th, p, cfg, policy, steps, record, m)
+
+    return jax.vmap(fn, in_axes=(0, 0, None, None, None))(keys, bodies, theta, params, mask)
+
+
+def batch_axes(tree: Any, axis: int | None) -> Any:
+    """A vmap in_axes pytree with the same axis for every leaf."""
+    return jax.tree_util.tree_map(lambda _: axis, tree)
+
+
+@partial(jax.jit, static_argnames=("cfg", "policy", "steps"))
+def run_population(
+    keys: jax.Array,
+    bodies: Bodies,
+    thetas: Any,
+    params: SimParams,
+    cfg: SimConfig,
+    policy: Policy,
+    steps: int,
+    mask: jnp.ndarray | None = None,
+) -> TrialState:
+    """Every genotype of ``thetas`` (leading axis G) on the same E trials
+    (``keys`` (E,), ``bodies`` with leading axis E): final states (G, E)."""
+    def fn(k, b, th, p, m):
+        return run_trial(k, b, th, p, cfg, policy, steps, False, m)
+
+    per_trial = jax.vmap(fn, in_axes=(0, 0, None, None, None))
+    per_geno = jax.vmap(per_trial, in_axes=(None, None, 0, None, None))
+    final, _ = per_geno(keys, bodies, thetas, params, mask)
+    return final
