@@ -18,7 +18,9 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import jax
 import jax.numpy as jnp
+import numpy as np
 
 from jaxtransport.struct import pytree_dataclass
 
@@ -38,15 +40,17 @@ class SimConfig:
     """Static simulator configuration (hashable; fixes shapes and loop counts)."""
 
     n_robots: int = 4
-    #: physics substeps per 0.13 s control step (C). 10 keeps robot motion per
-    #: substep (1.7 mm) far below the contact margin.
-    substeps: int = 10
+    #: physics substeps per 0.13 s control step (C). 5 (26 ms) keeps robot
+    #: motion per substep (3.3 mm) well below the robot radius; with warm
+    #: starting every calibration check of MODEL.md section 6 passes.
+    substeps: int = 5
     #: sequential-impulse iterations per substep (C).
-    iterations: int = 6
-    #: ground-friction points along the object's length and width (C). A 16 x 2
-    #: grid reproduces the pivot threshold 0.414 mu m g within 3 %.
+    iterations: int = 4
+    #: ground-friction points along the object's length and width (C). The
+    #: object is a thin bar (6 x 30 cm): 16 x 1 points give the pivot threshold
+    #: 0.415 mu m g (theory for a thin bar 0.414); 16 x 2 gives 0.420.
     friction_nx: int = 16
-    friction_ny: int = 2
+    friction_ny: int = 1
     #: projected Gauss-Seidel passes over the friction points per iteration (C).
     friction_passes: int = 1
     #: walled square arena (evaluation) or boundless plane (evolution).
@@ -185,13 +189,15 @@ def validate_params(params: SimParams) -> None:
         "baumgarte",
         "slop",
     ]
+    if any(isinstance(getattr(params, f.name), jax.core.Tracer) for f in dataclasses.fields(params)):
+        return  # traced values: validated where they were made concrete
     for name in positive:
-        v = jnp.asarray(getattr(params, name))
-        if not bool(jnp.all(jnp.isfinite(v))) or not bool(jnp.all(v > 0)):
+        v = np.asarray(getattr(params, name))
+        if not np.all(np.isfinite(v)) or not np.all(v > 0):
             raise ConfigError(f"{name} must be positive and finite, got {v.tolist()}")
     for name in nonneg:
-        v = jnp.asarray(getattr(params, name))
-        if not bool(jnp.all(jnp.isfinite(v))) or not bool(jnp.all(v >= 0)):
+        v = np.asarray(getattr(params, name))
+        if not np.all(np.isfinite(v)) or not np.all(v >= 0):
             raise ConfigError(f"{name} must be non-negative and finite, got {v.tolist()}")
-    if bool(jnp.any(params.wheel_base > 2 * params.robot_radius)):
+    if np.any(np.asarray(params.wheel_base) > 2 * np.asarray(params.robot_radius)):
         raise ConfigError("wheel_base must not exceed the robot diameter")

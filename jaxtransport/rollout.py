@@ -24,6 +24,41 @@ from jaxtransport.world.physics import Bodies, control_step, penetration
 
 CONTACT_DISTANCE = 0.005  # m (C): a robot "touches" a body within 5 mm of it
 
+#: Batches smaller than this are padded (by repeating trials) before they run
+#: on the CPU backend. Measured with jax 0.10 on a 2-core CPU: XLA:CPU emits its
+#: elementwise fusions through YNNPACK only when arrays hold >= ~2048 elements;
+#: below that its own loop emitter is ~10x slower to run *and* to compile, so a
+#: padded batch of 2048 trials finishes sooner than an unpadded one of 300.
+#: Padding never changes a trial's result (trials are independent). Set to 0
+#: to disable.
+MIN_CPU_BATCH = 2048
+
+
+def _padded_size(n: int, share: int = 1) -> int:
+    """Padded batch size for ``n`` trials when this call is one of ``share``
+    vmapped copies (e.g. evolutionary runs) that together form the batch."""
+    target = -(-MIN_CPU_BATCH // share)
+    if jax.default_backend() != "cpu" or n >= target:
+        return n
+    return target
+
+
+def _pad(tree: Any, n: int, axis: int = 0) -> Any:
+    """Repeat the leading entries of every leaf along ``axis`` up to length ``n``."""
+
+    def one(x):
+        m = x.shape[axis]
+        if m == n:
+            return x
+        idx = jnp.arange(n) % m
+        return jnp.take(x, idx, axis=axis)
+
+    return jax.tree_util.tree_map(one, tree)
+
+
+def _unpad(tree: Any, n: int, axis: int = 0) -> Any:
+    return jax.tree_util.tree_map(lambda x: jax.lax.slice_in_dim(x, 0, n, axis=axis), tree)
+
 
 @pytree_dataclass
 class TrialState:
@@ -130,7 +165,7 @@ def run_trial(
 
 
 @partial(jax.jit, static_argnames=("cfg", "policy", "steps", "record"))
-def run_batch(
+def _run_batch(
     keys: jax.Array,
     bodies: Bodies,
     theta: Any,
@@ -158,7 +193,7 @@ def batch_axes(tree: Any, axis: int | None) -> Any:
 
 
 @partial(jax.jit, static_argnames=("cfg", "policy", "steps"))
-def run_population(
+def _run_population(
     keys: jax.Array,
     bodies: Bodies,
     thetas: Any,
@@ -177,3 +212,33 @@ def run_population(
     per_geno = jax.vmap(per_trial, in_axes=(None, None, 0, None, None))
     final, _ = per_geno(keys, bodies, thetas, params, mask)
     return final
+
+
+def run_batch(keys, bodies, theta, params, cfg: SimConfig, policy: Policy, steps: int, record: bool = False, mask=None):
+    """Trials batched along the leading axis of ``keys`` and ``bodies`` (jitted).
+
+    Returns ``(final TrialState, Trace or None)`` with that leading axis.
+    ``theta`` and ``params`` are shared by all trials."""
+    n = keys.shape[0]
+    m = _padded_size(n)
+    keys_p, bodies_p = (_pad(keys, m), _pad(bodies, m)) if m != n else (keys, bodies)
+    final, trace = _run_batch(keys_p, bodies_p, theta, params, cfg, policy, steps, record, mask)
+    if m != n:
+        final = _unpad(final, n)
+        trace = None if trace is None else _unpad(trace, n)
+    return final, trace
+
+
+def run_population(
+    keys, bodies, thetas, params, cfg: SimConfig, policy: Policy, steps: int, mask=None, share: int = 1
+) -> TrialState:
+    """Every genotype of ``thetas`` (leading axis G) on the same E trials
+    (``keys`` (E,), ``bodies`` with leading axis E): final states (G, E). Usable
+    inside jit (padding is decided from static shapes); ``share`` is the number
+    of vmapped copies of this call (independent runs) that share the batch."""
+    g, e = jax.tree_util.tree_leaves(thetas)[0].shape[0], keys.shape[0]
+    m = _padded_size(g * e, share)
+    g_pad = -(-m // e) if m != g * e else g
+    th = _pad(thetas, g_pad) if g_pad != g else thetas
+    final = _run_population(keys, bodies, th, params, cfg, policy, steps, mask)
+    return _unpad(final, g) if g_pad != g else final

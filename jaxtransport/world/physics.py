@@ -48,6 +48,7 @@ class Bodies:
     obj_vel: jnp.ndarray  # (2,) m/s
     obj_omega: jnp.ndarray  # () rad/s
     ground_impulse: jnp.ndarray  # (P, 2) N s, last substep's ground-friction impulses (object frame)
+    impulses: dict  # last substep's accumulated constraint impulses (warm start), see impulse_shapes
 
 
 def make_bodies(robot_pos, robot_theta, obj_pos, obj_theta, cfg: SimConfig) -> Bodies:
@@ -64,7 +65,19 @@ def make_bodies(robot_pos, robot_theta, obj_pos, obj_theta, cfg: SimConfig) -> B
         obj_vel=jnp.zeros((2,), f32),
         obj_omega=jnp.zeros((), f32),
         ground_impulse=jnp.zeros((cfg.friction_nx * cfg.friction_ny, 2), f32),
+        impulses={k: jnp.zeros(shape, f32) for k, shape in impulse_shapes(cfg).items()},
     )
+
+
+def impulse_shapes(cfg: SimConfig) -> dict:
+    """Shapes of the accumulated impulses (N s) kept for warm starting:
+    wheels, lateral grip, robot-object, robot-robot (i < j), robot-wall and
+    object corner-wall, normal (_n) and tangential (_t) parts."""
+    n = cfg.n_robots
+    shapes = dict(wl=(n,), wr=(n,), lat=(n,), ro_n=(n,), ro_t=(n,), rr_n=(n, n), rr_t=(n, n))
+    if cfg.walls:
+        shapes.update(rw_n=(n, 4), rw_t=(n, 4), ow_n=(4, 4), ow_t=(4, 4))
+    return shapes
 
 
 def friction_grid(params: SimParams, cfg: SimConfig) -> jnp.ndarray:
@@ -146,43 +159,61 @@ def substep(b: Bodies, wheel_speed: jnp.ndarray, params: SimParams, cfg: SimConf
     arm_g = to_world(grid, b.obj_theta)  # (P, 2)
     cap_g = params.mu_object * M * params.gravity * h / grid.shape[0]
     # inverse of the 2x2 point mass matrix K = I/M + perp(a) perp(a)^T / I
-    pa = perp(arm_g)
+    pa = perp(arm_g)  # point velocity = V + W * pa
     k11 = inv_M + pa[:, 0] ** 2 * inv_I
     k22 = inv_M + pa[:, 1] ** 2 * inv_I
     k12 = pa[:, 0] * pa[:, 1] * inv_I
     det = k11 * k22 - k12 * k12
+    # stored as columns: kinv[k, c] is column c of K^-1 (so K^-1 v = col0 * v_x + col1 * v_y)
     kinv = jnp.stack([jnp.stack([k22, -k12], -1), jnp.stack([-k12, k11], -1)], -2) / det[:, None, None]
 
     def apply_obj(V, W, impulse, arm):
         """Apply impulses (K, 2) at arms (K, 2) to the object."""
         return V + jnp.sum(impulse, 0) * inv_M, W + jnp.sum(cross(arm, impulse)) * inv_I
 
-    # warm start the ground friction with the last substep's impulses
-    lam_g = to_world(b.ground_impulse, b.obj_theta)
-    V, W = apply_obj(V, W, lam_g, arm_g)
-
     wheel_cap = params.push_force * h / 2
     lat_cap = params.lateral_force * h
     k_wheel = 1.0 / (inv_m + hb * hb * inv_i)
     k_lat = m_r
 
-    zeros_n = jnp.zeros((n,), jnp.float32)
-    acc = dict(
-        wl=zeros_n,
-        wr=zeros_n,
-        lat=zeros_n,
-        ro_n=zeros_n,
-        ro_t=zeros_n,
-        rr_n=jnp.zeros((n, n), jnp.float32),
-        rr_t=jnp.zeros((n, n), jnp.float32),
-    )
+    # Each constraint block applies an impulse increment; the same functions
+    # serve the warm start (last substep's accumulated impulses, applied with
+    # this substep's geometry) and the solver passes.
+    def apply_wheel(v, w, d, side):
+        return v + (d * inv_m)[:, None] * fwd, w + side * hb * d * inv_i
+
+    def apply_lat(v, d):
+        return v + (d * inv_m)[:, None] * left
+
+    def apply_ro(v, w, V, W, dn, dt_):
+        imp = dn[:, None] * n_ro + dt_[:, None] * t_ro  # on the robot
+        V, W = apply_obj(V, W, -imp, arm_ro)
+        return v + imp * inv_m, w - r * dt_ * inv_i, V, W
+
+    def apply_rr(v, w, dn, dt_):
+        imp = dn[..., None] * n_rr + dt_[..., None] * t_rr  # on j, minus on i
+        v = v + (jnp.sum(imp, 0) - jnp.sum(imp, 1)) * inv_m
+        return v, w - r * (jnp.sum(dt_, 0) + jnp.sum(dt_, 1)) * inv_i
+
+    def apply_rw(v, w, dn, dt_):
+        return v + (dn @ n_w + dt_ @ t_w) * inv_m, w - r * jnp.sum(dt_, -1) * inv_i
+
+    def apply_ow(V, W, dn, dt_):
+        imp = dn[..., None] * n_w[None] + dt_[..., None] * t_w[None]  # (4, 4, 2)
+        return apply_obj(V, W, imp.reshape(-1, 2), jnp.repeat(arm_c, 4, 0))
+
+    acc = b.impulses
+    v, w = apply_wheel(v, w, acc["wl"], -1.0)
+    v, w = apply_wheel(v, w, acc["wr"], 1.0)
+    v = apply_lat(v, acc["lat"])
+    v, w, V, W = apply_ro(v, w, V, W, acc["ro_n"], acc["ro_t"])
+    if n > 1:
+        v, w = apply_rr(v, w, acc["rr_n"], acc["rr_t"])
     if cfg.walls:
-        acc.update(
-            rw_n=jnp.zeros((n, 4), jnp.float32),
-            rw_t=jnp.zeros((n, 4), jnp.float32),
-            ow_n=jnp.zeros((4, 4), jnp.float32),
-            ow_t=jnp.zeros((4, 4), jnp.float32),
-        )
+        v, w = apply_rw(v, w, acc["rw_n"], acc["rw_t"])
+        V, W = apply_ow(V, W, acc["ow_n"], acc["ow_t"])
+    lam_g = to_world(b.ground_impulse, b.obj_theta)
+    V, W = apply_obj(V, W, lam_g, arm_g)
 
     def clamp_acc(old, delta, lo, hi):
         new = jnp.clip(old + delta, lo, hi)
@@ -192,39 +223,32 @@ def substep(b: Bodies, wheel_speed: jnp.ndarray, params: SimParams, cfg: SimConf
         v, w, V, W, acc, lam_g = carry
         acc = dict(acc)
         # 1. wheels: longitudinal speed at each wheel towards its command
-        for key, side in (("wl", -1.0), ("wr", 1.0)):
+        for key, side, col in (("wl", -1.0, 0), ("wr", 1.0, 1)):
             v_long = jnp.sum(v * fwd, -1) + side * w * hb
-            target = wheel_speed[:, 0] if key == "wl" else wheel_speed[:, 1]
-            acc[key], d = clamp_acc(acc[key], (target - v_long) * k_wheel, -wheel_cap, wheel_cap)
-            v = v + (d * inv_m)[:, None] * fwd
-            w = w + side * hb * d * inv_i
+            acc[key], d = clamp_acc(acc[key], (wheel_speed[:, col] - v_long) * k_wheel, -wheel_cap, wheel_cap)
+            v, w = apply_wheel(v, w, d, side)
         v_lat = jnp.sum(v * left, -1)
         acc["lat"], d = clamp_acc(acc["lat"], -v_lat * k_lat, -lat_cap, lat_cap)
-        v = v + (d * inv_m)[:, None] * left
+        v = apply_lat(v, d)
 
         # 2a. robot-object contacts (Jacobi over robots)
         v_obj_pt = V + W * perp(arm_ro)
         vn = jnp.sum((v - v_obj_pt) * n_ro, -1)
         acc["ro_n"], dn = clamp_acc(acc["ro_n"], (tgt_ro - vn) * kn_ro, 0.0, jnp.inf)
-        v_rob_pt = v - (w * r)[:, None] * t_ro
-        vt = jnp.sum((v_rob_pt - v_obj_pt) * t_ro, -1)
+        vt = jnp.sum((v - v_obj_pt) * t_ro, -1) - w * r
         fmax = params.mu_contact * acc["ro_n"]
         acc["ro_t"], dt_ = clamp_acc(acc["ro_t"], -vt * kt_ro, -fmax, fmax)
-        imp = dn[:, None] * n_ro + dt_[:, None] * t_ro  # on the robot
-        v = v + imp * inv_m
-        w = w - r * dt_ * inv_i
-        V, W = apply_obj(V, W, -imp, arm_ro)
+        v, w, V, W = apply_ro(v, w, V, W, dn, dt_)
 
         # 2b. robot-robot contacts (pairs i < j, Jacobi)
-        dv = v[None, :, :] - v[:, None, :]
-        vn = jnp.sum(dv * n_rr, -1)
-        acc["rr_n"], dn = clamp_acc(acc["rr_n"], (tgt_rr - vn) * kn_rr * pair, 0.0, jnp.inf)
-        vt = jnp.sum(dv * t_rr, -1) - (w[None, :] + w[:, None]) * r
-        fmax = params.mu_contact * acc["rr_n"]
-        acc["rr_t"], dt_ = clamp_acc(acc["rr_t"], -vt * kt_rr * pair, -fmax, fmax)
-        imp = dn[..., None] * n_rr + dt_[..., None] * t_rr  # on j, minus on i
-        v = v + (jnp.sum(imp, 0) - jnp.sum(imp, 1)) * inv_m
-        w = w - r * (jnp.sum(dt_, 0) + jnp.sum(dt_, 1)) * inv_i
+        if n > 1:
+            dv = v[None, :, :] - v[:, None, :]
+            vn = jnp.sum(dv * n_rr, -1)
+            acc["rr_n"], dn = clamp_acc(acc["rr_n"], (tgt_rr - vn) * kn_rr * pair, 0.0, jnp.inf)
+            vt = jnp.sum(dv * t_rr, -1) - (w[None, :] + w[:, None]) * r
+            fmax = params.mu_contact * acc["rr_n"]
+            acc["rr_t"], dt_ = clamp_acc(acc["rr_t"], -vt * kt_rr * pair, -fmax, fmax)
+            v, w = apply_rr(v, w, dn, dt_)
 
         if cfg.walls:
             # 2c. robots against walls
@@ -233,8 +257,7 @@ def substep(b: Bodies, wheel_speed: jnp.ndarray, params: SimParams, cfg: SimConf
             vt = v @ t_w.T - (w * r)[:, None]
             fmax = params.mu_contact * acc["rw_n"]
             acc["rw_t"], dt_ = clamp_acc(acc["rw_t"], -vt / (inv_m + r * r * inv_i), -fmax, fmax)
-            v = v + (dn @ n_w + dt_ @ t_w) * inv_m
-            w = w - r * jnp.sum(dt_, -1) * inv_i
+            v, w = apply_rw(v, w, dn, dt_)
             # 2d. object corners against walls
             vc = V + W * perp(arm_c)  # (4, 2)
             vn = vc @ n_w.T
@@ -242,27 +265,24 @@ def substep(b: Bodies, wheel_speed: jnp.ndarray, params: SimParams, cfg: SimConf
             vt = vc @ t_w.T
             fmax = params.mu_contact * acc["ow_n"]
             acc["ow_t"], dt_ = clamp_acc(acc["ow_t"], -vt * kt_ow, -fmax, fmax)
-            imp = dn[..., None] * n_w[None] + dt_[..., None] * t_w[None]  # (4, 4, 2)
-            V, W = apply_obj(V, W, imp.reshape(-1, 2), jnp.repeat(arm_c, 4, 0))
+            V, W = apply_ow(V, W, dn, dt_)
 
         # 3. ground friction: projected Gauss-Seidel over the footprint points
         # (unrolled: P is static and small, and unrolling lets XLA fuse the
-        # whole sweep into one loop over the batch)
-        lam_list = [lam_g[k] for k in range(n_pts)]
+        # sweep instead of running a dynamic loop of tiny kernels)
+        lam = [lam_g[k] for k in range(n_pts)]
         for _ in range(cfg.friction_passes):
             for k in range(n_pts):
-                a = arm_g[k]
-                vk = V + W * perp(a)
-                old = lam_list[k]
-                new = old - kinv[k] @ vk
+                vk = V + W * pa[k]
+                old = lam[k]
+                new = old - (kinv[k, 0] * vk[0] + kinv[k, 1] * vk[1])
                 norm = jnp.sqrt(jnp.sum(new * new) + 1e-30)
                 new = new * jnp.minimum(1.0, cap_g / norm)
                 d = new - old
                 V = V + d * inv_M
-                W = W + cross(a, d) * inv_I
-                lam_list[k] = new
-        lam_g = jnp.stack(lam_list)
-        return v, w, V, W, acc, lam_g
+                W = W + cross(arm_g[k], d) * inv_I
+                lam[k] = new
+        return v, w, V, W, acc, jnp.stack(lam)
 
     carry = (v, w, V, W, acc, lam_g)
     if cfg.unroll:
@@ -282,6 +302,7 @@ def substep(b: Bodies, wheel_speed: jnp.ndarray, params: SimParams, cfg: SimConf
         obj_vel=V,
         obj_omega=W,
         ground_impulse=to_local(lam_g, jnp.zeros(2, jnp.float32), b.obj_theta),
+        impulses=acc,
     )
 
 

@@ -1,0 +1,389 @@
+"""Evolutionary runs as compiled programs, with run directories and resume.
+
+One generation of one run (build the generation's E trials, evaluate every
+genotype on them, breed) is a pure function; a chunk of generations is a
+``lax.scan`` over it, and independent runs are vmapped together, so the
+paper's 20 runs x K generations are one compiled call. All randomness of run
+``r`` at generation ``g`` comes from ``fold_in(fold_in(key(seed), r), g)``, so a
+resumed run ends with the same bits as an uninterrupted one.
+
+Run directory layout (all files written atomically):
+
+* ``config.json``   full configuration and seed
+* ``stats.csv``     run, generation, best, mean, std (one row per run and generation)
+* ``best_genotypes.npy``  (runs, generations, 165) best genotype of every generation
+* ``checkpoint.npz`` populations and generation counter, every K generations
+* ``fitness.png``   fitness curves; ``summary.json`` at the end
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+import json
+import os
+import time
+from functools import partial
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from jaxtransport import ctrnn, policies, scenarios
+from jaxtransport.config import ConfigError, SimConfig, default_params
+from jaxtransport.evolution.ga import GAParams, next_generation
+from jaxtransport.fitness import trial_fitness
+from jaxtransport.rollout import run_population
+from jaxtransport.sensors import SENSOR_SLICES, sensor_mask
+
+FORMAT_VERSION = 1
+
+
+@dataclasses.dataclass(frozen=True)
+class EvoConfig:
+    """Everything that defines an evolution (all of it is written to config.json)."""
+
+    runs: int = 1
+    generations: int = 30
+    population: int = 40
+    trials: int = 4
+    steps: int = 400
+    seed: int = 0
+    n_robots: int = 4
+    obj_length: float = 0.30
+    obj_mass: float = 0.600
+    success_distance: float = 2.0
+    n_elite: int = 8
+    n_parents: int = 24
+    crossover: float = 0.3
+    mutation_rate: float = 0.15
+    mutation_sigma: float = 0.1
+    disable_sensors: tuple[str, ...] = ()
+    checkpoint_every: int = 10
+    substeps: int = SimConfig.substeps
+    iterations: int = SimConfig.iterations
+    friction_nx: int = SimConfig.friction_nx
+    friction_ny: int = SimConfig.friction_ny
+
+    def validate(self) -> "EvoConfig":
+        ints = dict(runs=1, generations=1, population=2, trials=1, steps=1, n_robots=1, checkpoint_every=1)
+        for name, lo in ints.items():
+            if getattr(self, name) < lo:
+                raise ConfigError(f"{name} must be >= {lo}, got {getattr(self, name)}")
+        if not 0 <= self.n_elite < self.population:
+            raise ConfigError(f"n_elite must be in [0, population), got {self.n_elite}")
+        if not 1 <= self.n_parents <= self.population:
+            raise ConfigError(f"n_parents must be in [1, population], got {self.n_parents}")
+        for name in ("crossover", "mutation_rate"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ConfigError(f"{name} must be in [0, 1], got {getattr(self, name)}")
+        if self.mutation_sigma < 0:
+            raise ConfigError(f"mutation_sigma must be >= 0, got {self.mutation_sigma}")
+        for s in self.disable_sensors:
+            if s not in SENSOR_SLICES:
+                raise ConfigError(f"unknown sensor {s!r}; choose from {', '.join(SENSOR_SLICES)}")
+        self.sim_config()
+        self.sim_params()
+        return self
+
+    def sim_config(self) -> SimConfig:
+        return SimConfig(
+            n_robots=self.n_robots,
+            substeps=self.substeps,
+            iterations=self.iterations,
+            friction_nx=self.friction_nx,
+            friction_ny=self.friction_ny,
+            walls=False,
+        ).validate()
+
+    def sim_params(self):
+        return default_params(
+            obj_length=self.obj_length, obj_mass=self.obj_mass, success_distance=self.success_distance
+        )
+
+    def ga(self) -> GAParams:
+        return GAParams(self.n_elite, self.n_parents, self.crossover, self.mutation_rate, self.mutation_sigma)
+
+    def to_json(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["disable_sensors"] = list(self.disable_sensors)
+        return d
+
+    @classmethod
+    def from_json(cls, d: dict) -> "EvoConfig":
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = set(d) - known
+        if unknown:
+            raise ConfigError(f"unknown config field(s): {', '.join(sorted(unknown))}")
+        d = dict(d)
+        if "disable_sensors" in d:
+            d["disable_sensors"] = tuple(d["disable_sensors"])
+        return cls(**d)
+
+    def replace(self, **changes) -> "EvoConfig":
+        return dataclasses.replace(self, **changes)
+
+
+#: Named starting points; flags override any field.
+PRESETS = {
+    # a few minutes on a 2-core laptop CPU; fitness already rises
+    "quick": EvoConfig(),
+    # MODEL.md section 4: 20 runs x 3000 generations x 100 genotypes x 12 trials x 900 steps
+    "paper": EvoConfig(
+        runs=20, generations=3000, population=100, trials=12, steps=900, n_parents=60, checkpoint_every=50
+    ),
+}
+
+
+def run_key(seed: int, run: int) -> jax.Array:
+    return jax.random.fold_in(jax.random.key(seed), run)
+
+
+def evaluate_generation(key: jax.Array, pop: jnp.ndarray, params, cfg: EvoConfig) -> jnp.ndarray:
+    """Mean fitness (P,) of every genotype over the generation's shared trials.
+
+    ``params`` (SimParams) is passed in rather than built here: as traced
+    inputs they keep XLA from constant-folding the whole simulator, which
+    makes compilation minutes slower."""
+    sim = cfg.sim_config()
+    keys = jax.random.split(key, cfg.trials)
+    bodies = jax.vmap(lambda k: scenarios.evolution_start(k, params, sim))(keys)
+    mask = sensor_mask(cfg.disable_sensors) if cfg.disable_sensors else None
+    final = run_population(keys, bodies, pop, params, sim, policies.CTRNN, cfg.steps, mask, share=cfg.runs)
+    return jnp.mean(trial_fitness(final, cfg.steps), -1)
+
+
+def generation_step(pop: jnp.ndarray, gen: jnp.ndarray, rkey: jax.Array, params, cfg: EvoConfig):
+    """One generation of one run: evaluate ``pop`` (P, 165), then breed.
+
+    Returns ``(next_pop, (best, mean, std, best_genotype))``."""
+    k = jax.random.fold_in(rkey, gen)
+    k_eval, k_ga = jax.random.split(k)
+    fit = evaluate_generation(k_eval, pop, params, cfg)
+    best = jnp.argmax(fit)
+    stats = (fit[best], jnp.mean(fit), jnp.std(fit), pop[best])
+    return next_generation(k_ga, pop, fit, cfg.ga()), stats
+
+
+@partial(jax.jit, static_argnames=("cfg", "length"))
+def evolve_chunk(pops: jnp.ndarray, start: jnp.ndarray, rkeys: jax.Array, params, cfg: EvoConfig, length: int):
+    """``length`` generations of every run, as one program.
+
+    ``pops`` (R, P, 165), ``rkeys`` (R,) run keys, ``start`` the first generation
+    index. Returns the populations after the chunk and per-generation stats
+    with leading axes (R, length)."""
+
+    def one_run(pop, rkey):
+        def body(p, g):
+            return generation_step(p, g, rkey, params, cfg)
+
+        return jax.lax.scan(body, pop, start + jnp.arange(length))
+
+    return jax.vmap(one_run)(pops, rkeys)
+
+
+def initial_population(cfg: EvoConfig) -> jnp.ndarray:
+    """(R, P, 165) uniform random genes, one independent stream per run."""
+    keys = jnp.stack([jax.random.fold_in(run_key(cfg.seed, r), 0xFFFFFFFF) for r in range(cfg.runs)])
+    return jax.vmap(lambda k: jax.random.uniform(k, (cfg.population, ctrnn.N_GENES)))(keys)
+
+
+def shard_runs(x: jnp.ndarray) -> jnp.ndarray:
+    """Place the runs axis across all visible devices when it divides evenly.
+
+    Runs are independent, so the result does not depend on the device count.
+    """
+    devs = jax.devices()
+    if len(devs) < 2 or x.shape[0] % len(devs):
+        return x
+    mesh = jax.sharding.Mesh(np.array(devs), ("runs",))
+    spec = jax.sharding.PartitionSpec("runs", *([None] * (x.ndim - 1)))
+    return jax.device_put(x, jax.sharding.NamedSharding(mesh, spec))
+
+
+# --- run directories ---------------------------------------------------------
+
+
+def atomic_write(path: str, data: bytes) -> None:
+    tmp = f"{path}.tmp-{os.getpid()}"
+    with open(tmp, "wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def _npy_bytes(a: np.ndarray) -> bytes:
+    buf = io.BytesIO()
+    np.save(buf, a)
+    return buf.getvalue()
+
+
+def _npz_bytes(**arrays) -> bytes:
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
+    return buf.getvalue()
+
+
+def config_diff(a: EvoConfig, b: EvoConfig, ignore=("generations", "checkpoint_every")) -> list[str]:
+    da, db = a.to_json(), b.to_json()
+    return [k for k in da if k not in ignore and da[k] != db[k]]
+
+
+def load_config(run_dir: str) -> EvoConfig:
+    path = os.path.join(run_dir, "config.json")
+    try:
+        with open(path) as f:
+            d = json.load(f)
+    except FileNotFoundError:
+        raise ConfigError(f"{run_dir} is not a run directory (no config.json)") from None
+    except json.JSONDecodeError as e:
+        raise ConfigError(f"{path} is corrupt: {e}") from None
+    if d.get("format") != FORMAT_VERSION:
+        raise ConfigError(f"{path} has format {d.get('format')!r}, expected {FORMAT_VERSION}")
+    return EvoConfig.from_json(d["config"])
+
+
+class RunState:
+    """What a checkpoint holds: populations, generations done, history."""
+
+    def __init__(self, pops, done, stats, best):
+        self.pops = pops  # (R, P, 165)
+        self.done = done  # generations completed
+        self.stats = stats  # (R, done, 3) best, mean, std
+        self.best = best  # (R, done, 165)
+
+
+def load_checkpoint(run_dir: str, cfg: EvoConfig) -> RunState:
+    path = os.path.join(run_dir, "checkpoint.npz")
+    try:
+        with np.load(path) as z:
+            pops, done, stats, best = z["pops"], int(z["done"]), z["stats"], z["best"]
+    except FileNotFoundError:
+        raise ConfigError(f"{run_dir} has no checkpoint.npz to resume from") from None
+    except Exception as e:  # zip/npy format errors
+        raise ConfigError(f"{path} is corrupt: {e}") from None
+    want = (cfg.runs, cfg.population, ctrnn.N_GENES)
+    if pops.shape != want or stats.shape[:2] != (cfg.runs, done) or best.shape != (cfg.runs, done, ctrnn.N_GENES):
+        raise ConfigError(f"{path} does not match config.json (populations {pops.shape}, expected {want})")
+    return RunState(pops, done, stats, best)
+
+
+def write_outputs(run_dir: str, cfg: EvoConfig, st: RunState, plot: bool = True) -> None:
+    """Checkpoint, statistics CSV, best genotypes and the fitness plot (atomic)."""
+    atomic_write(
+        os.path.join(run_dir, "checkpoint.npz"),
+        _npz_bytes(pops=np.asarray(st.pops), done=np.asarray(st.done), stats=st.stats, best=st.best),
+    )
+    atomic_write(os.path.join(run_dir, "best_genotypes.npy"), _npy_bytes(st.best))
+    lines = ["run,generation,best,mean,std"]
+    for r in range(st.stats.shape[0]):
+        for g in range(st.stats.shape[1]):
+            b, m, s = st.stats[r, g]
+            lines.append(f"{r},{g},{b:.6f},{m:.6f},{s:.6f}")
+    atomic_write(os.path.join(run_dir, "stats.csv"), ("\n".join(lines) + "\n").encode())
+    if plot and st.stats.shape[1] > 0:
+        from jaxtransport.plots import fitness_curves
+
+        fitness_curves(st.stats, os.path.join(run_dir, "fitness.png"), title=f"{cfg.runs} run(s), seed {cfg.seed}")
+
+
+def prepare_run_dir(run_dir: str, cfg: EvoConfig, overwrite: bool = False) -> None:
+    """Create a fresh run directory; refuse to replace an existing run."""
+    if os.path.exists(os.path.join(run_dir, "config.json")) and not overwrite:
+        raise ConfigError(f"{run_dir} already holds a run; use --resume {run_dir} or --overwrite")
+    os.makedirs(run_dir, exist_ok=True)
+    for name in ("checkpoint.npz", "summary.json", "stats.csv", "best_genotypes.npy", "fitness.png"):
+        if overwrite and os.path.exists(os.path.join(run_dir, name)):
+            os.remove(os.path.join(run_dir, name))
+    meta = {"format": FORMAT_VERSION, "config": cfg.to_json(), "jax": jax.__version__}
+    atomic_write(os.path.join(run_dir, "config.json"), (json.dumps(meta, indent=2) + "\n").encode())
+
+
+def evolve(
+    run_dir: str,
+    cfg: EvoConfig,
+    resume: bool = False,
+    progress: bool = True,
+    overwrite: bool = False,
+    log=print,
+) -> dict:
+    """Run (or continue) an evolution in ``run_dir`` up to ``cfg.generations``.
+
+    Returns the summary dict (also written to summary.json)."""
+    cfg.validate()
+    if resume:
+        saved = load_config(run_dir)
+        diff = config_diff(saved, cfg)
+        if diff:
+            raise ConfigError(f"cannot resume {run_dir}: config differs in {', '.join(diff)}")
+        st = load_checkpoint(run_dir, saved)
+        if cfg.generations != saved.generations or cfg.checkpoint_every != saved.checkpoint_every:
+            meta = {"format": FORMAT_VERSION, "config": cfg.to_json(), "jax": jax.__version__}
+            atomic_write(os.path.join(run_dir, "config.json"), (json.dumps(meta, indent=2) + "\n").encode())
+    else:
+        prepare_run_dir(run_dir, cfg, overwrite)
+        st = RunState(
+            np.asarray(initial_population(cfg)),
+            0,
+            np.zeros((cfg.runs, 0, 3), np.float32),
+            np.zeros((cfg.runs, 0, ctrnn.N_GENES), np.float32),
+        )
+    rkeys = jnp.stack([run_key(cfg.seed, r) for r in range(cfg.runs)])
+    params = cfg.sim_params()
+    pops = shard_runs(jnp.asarray(st.pops))
+    env_per_gen = cfg.runs * cfg.population * cfg.trials * cfg.steps
+    total = cfg.generations
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=total, initial=st.done, unit="gen", dynamic_ncols=True)
+    t0 = time.time()
+    run_env = 0
+    compiled = {}
+    while st.done < total:
+        length = min(cfg.checkpoint_every - st.done % cfg.checkpoint_every, total - st.done)
+        if length not in compiled:
+            compiled[length] = evolve_chunk.lower(pops, jnp.int32(st.done), rkeys, params, cfg, length).compile()
+        tc = time.time()
+        pops, (best, mean, std, best_g) = compiled[length](pops, jnp.int32(st.done), rkeys, params)
+        best = np.asarray(best)
+        dt = time.time() - tc
+        run_env += env_per_gen * length
+        stats = np.stack([best, np.asarray(mean), np.asarray(std)], -1)
+        st = RunState(
+            np.asarray(pops),
+            st.done + length,
+            np.concatenate([st.stats, stats], 1),
+            np.concatenate([st.best, np.asarray(best_g)], 1),
+        )
+        write_outputs(run_dir, cfg, st)
+        if bar is not None:
+            bar.update(length)
+            bar.set_postfix(best=f"{best[:, -1].max():.3f}", mean=f"{float(np.mean(mean[:, -1])):.3f}",
+                            env_s=f"{env_per_gen * length / dt:.3g}")
+    if bar is not None:
+        bar.close()
+    wall = time.time() - t0
+    summary = {
+        "run_dir": run_dir,
+        "runs": cfg.runs,
+        "generations": st.done,
+        "best_fitness_per_run": [float(x) for x in st.stats[:, :, 0].max(1)],
+        "final_best_per_run": [float(x) for x in st.stats[:, -1, 0]],
+        "first_best_per_run": [float(x) for x in st.stats[:, 0, 0]],
+        "env_steps": int(run_env),
+        "wall_seconds": round(wall, 3),
+        "env_steps_per_second": round(run_env / wall, 1) if wall > 0 and run_env else None,
+        "backend": jax.default_backend(),
+        "devices": len(jax.devices()),
+    }
+    atomic_write(os.path.join(run_dir, "summary.json"), (json.dumps(summary, indent=2) + "\n").encode())
+    return summary
+
+
+def load_stats(run_dir: str) -> np.ndarray:
+    """(runs, generations, 3) best/mean/std from stats.csv."""
+    data = np.loadtxt(os.path.join(run_dir, "stats.csv"), delimiter=",", skiprows=1, ndmin=2)
+    runs = int(data[:, 0].max()) + 1
+    return data[:, 2:].reshape(runs, -1, 3)

@@ -1,0 +1,26 @@
+"""Trial fitness F_e = f1 + f2 - f3 (MODEL.md section 4).
+
+* f1 = sum over robots of (1 - d_r), d_r the robot-object centroid distance
+  (m) at the end of the trial, set to 0 when below 0.2 m;
+* f2 = object displacement (m);
+* f3 = t / T, t the steps used (fewer when the trial ended early at 2 m).
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+from jaxtransport.rollout import TrialState
+
+NEAR = 0.2  # m: a robot this close to the object centre counts as d_r = 0
+
+
+def trial_fitness(final: TrialState, max_steps: int) -> jnp.ndarray:
+    """Fitness of final trial state(s); any leading batch axes."""
+    b = final.bodies
+    d = jnp.linalg.norm(b.robot_pos - b.obj_pos[..., None, :], axis=-1)  # (..., N)
+    d = jnp.where(d < NEAR, 0.0, d)
+    f1 = jnp.sum(1.0 - d, -1)
+    f2 = jnp.linalg.norm(b.obj_pos - final.obj_start, axis=-1)
+    f3 = final.steps.astype(jnp.float32) / max_steps
+    return f1 + f2 - f3
