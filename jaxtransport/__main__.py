@@ -1,0 +1,5 @@
+import sys
+
+from jaxtransport.cli import main
+
+sys.exit(main())

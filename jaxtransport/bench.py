@@ -1,0 +1,81 @@
+"""The evolution workload, timed after compilation (``jaxtransport bench``).
+
+By default one generation of the paper's whole experiment: 20 runs x 100
+random genotypes x 12 trials of 900 steps = 24,000 trials in one call. One
+env-step is one 0.13 s control step of one whole trial (all its robots,
+sensors, controllers and physics substeps).
+"""
+
+from __future__ import annotations
+
+import resource
+import time
+
+import jax
+import jax.numpy as jnp
+
+from jaxtransport import ctrnn, policies, scenarios
+from jaxtransport.config import SimConfig, default_params
+from jaxtransport.rollout import run_population
+
+
+def run_bench(runs=20, robots=4, genotypes=100, trials=12, steps=900, seed=0, sim: SimConfig | None = None) -> dict:
+    sim = (sim or SimConfig()).replace(n_robots=robots, walls=False)
+    params = default_params()
+    key = jax.random.key(seed)
+    k_t, k_g = jax.random.split(key)
+    tkeys = jax.random.split(k_t, runs * trials).reshape(runs, trials)
+    bodies = jax.vmap(jax.vmap(lambda k: scenarios.evolution_start(k, params, sim)))(tkeys)
+    genos = jax.random.uniform(k_g, (runs, genotypes, ctrnn.N_GENES))
+
+    def workload(tkeys, bodies, genos, params):
+        one_run = lambda k, b, g: run_population(k, b, g, params, sim, policies.CTRNN, steps, share=runs)  # noqa: E731
+        final = jax.vmap(one_run)(tkeys, bodies, genos)
+        return jnp.linalg.norm(final.bodies.obj_pos - final.obj_start, axis=-1)
+
+    t0 = time.time()
+    compiled = jax.jit(workload).lower(tkeys, bodies, genos, params).compile()
+    compile_s = time.time() - t0
+    jax.block_until_ready(compiled(tkeys, bodies, genos, params))  # warm-up
+    t0 = time.time()
+    jax.block_until_ready(compiled(tkeys, bodies, genos, params))
+    run_s = time.time() - t0
+    n_trials = runs * genotypes * trials
+    env_steps = n_trials * steps
+    flops = None
+    try:
+        ca = compiled.cost_analysis()
+        ca = ca[0] if isinstance(ca, (list, tuple)) else ca
+        if ca and "flops" in ca:
+            # XLA counts a while-loop body once; scale by the control steps
+            flops = float(ca["flops"]) / n_trials
+    except Exception:  # cost analysis is optional per backend
+        flops = None
+    peak_device = None
+    try:
+        stats = jax.devices()[0].memory_stats() or {}
+        peak_device = stats.get("peak_bytes_in_use")
+    except Exception:
+        peak_device = None
+    dev = jax.devices()[0]
+    return {
+        "runs": runs,
+        "robots": robots,
+        "genotypes": genotypes,
+        "trials": trials,
+        "steps": steps,
+        "trials_per_call": n_trials,
+        "env_steps": env_steps,
+        "env_steps_per_second": round(env_steps / run_s, 1),
+        "seconds_per_generation": round(run_s, 3),
+        "compile_seconds": round(compile_s, 3),
+        "backend": jax.default_backend(),
+        "device": getattr(dev, "device_kind", str(dev)),
+        "n_devices": len(jax.devices()),
+        "xla_flops_per_env_step": flops,
+        "peak_device_bytes": peak_device,
+        "peak_host_rss_bytes": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024,
+        "substeps": sim.substeps,
+        "iterations": sim.iterations,
+        "friction_grid": [sim.friction_nx, sim.friction_ny],
+    }

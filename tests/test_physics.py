@@ -1,0 +1,92 @@
+"""Physics invariants: static friction, force through chains, random scenes."""
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from jaxtransport import policies, scenarios
+from jaxtransport.config import SimConfig, default_params, noiseless
+from jaxtransport.rollout import run_batch
+from jaxtransport.world import physics
+
+R = 0.037
+
+
+def _stack(*b):
+    return jax.tree_util.tree_map(lambda *x: jnp.stack(x), *b)
+
+
+def test_object_at_rest_stays_at_rest_and_probe_below_threshold_holds():
+    cfg = SimConfig(n_robots=1)
+    p = noiseless(default_params(obj_mass=0.4, obj_length=0.4))
+    mg = float(p.mu_object * p.obj_mass * p.gravity)
+    far = scenarios.make_bodies([[5.0, 5.0]], [0.0], jnp.zeros(2), 0.3, cfg)
+    keys = jax.random.split(jax.random.key(0), 1)
+    for force, point in (([0.0, 0.97 * mg], [0.0, 0.0]), ([0.0, 0.40 * mg], [0.2, 0.0]), ([0.0, 0.0], [0.0, 0.0])):
+        pp = p.replace(ext_force=jnp.array(force, jnp.float32), ext_point=jnp.array(point, jnp.float32))
+        final, _ = run_batch(keys, _stack(far), jnp.zeros(2), pp, cfg, policies.CONSTANT, 60)
+        assert float(jnp.linalg.norm(final.bodies.obj_pos[0])) < 1e-4  # no creep
+        assert abs(float(final.bodies.obj_theta[0]) - 0.3) < 1e-3  # < 0.06 deg in 8 s
+
+
+def test_force_travels_through_a_chain_of_robots():
+    """Two robots in a column (the back one pushing the front one) move a mass
+    that one robot cannot, and the front robot alone cannot."""
+    p = noiseless(default_params(obj_mass=1.6 * 0.175, success_distance=100.0))  # needs > 1.6 F_r
+    y0 = -(0.03 + R + 0.001)
+    col = SimConfig(n_robots=2)
+    chain = scenarios.make_bodies([[0.0, y0], [0.0, y0 - 2 * R - 0.001]], [math.pi / 2] * 2, jnp.zeros(2), 0.0, col)
+    one = SimConfig(n_robots=1)
+    single = scenarios.make_bodies([[0.0, y0]], [math.pi / 2], jnp.zeros(2), 0.0, one)
+    keys = jax.random.split(jax.random.key(0), 1)
+    f2, _ = run_batch(keys, _stack(chain), jnp.ones(2), p, col, policies.CONSTANT, 150)
+    f1, _ = run_batch(keys, _stack(single), jnp.ones(2), p, one, policies.CONSTANT, 150)
+    assert float(jnp.linalg.norm(f2.bodies.obj_pos[0])) > 0.3
+    assert float(jnp.linalg.norm(f1.bodies.obj_pos[0])) < 0.01
+
+
+def test_blocked_robot_stalls_and_free_robot_reaches_vmax():
+    cfg = SimConfig(n_robots=1, walls=True)
+    p = noiseless(default_params())
+    b = scenarios.make_bodies([[0.0, -1.1 + R + 0.001]], [-math.pi / 2], jnp.zeros(2), 0.0, cfg)  # facing the wall
+    free = scenarios.make_bodies([[0.0, -0.5]], [0.0], jnp.zeros(2), math.pi / 2, cfg)
+    keys = jax.random.split(jax.random.key(0), 2)
+    final, tr = run_batch(keys, _stack(b, free), jnp.ones(2), p, cfg, policies.CONSTANT, 30, record=True)
+    assert abs(float(final.bodies.robot_pos[0, 0, 1]) - (-1.1 + R)) < 0.003
+    speed = float(jnp.linalg.norm(final.bodies.robot_vel[1, 0]))
+    assert speed == pytest.approx(0.128, rel=0.01)
+
+
+@pytest.mark.slow
+def test_random_scenes_stay_finite_and_separated():
+    """10^5 scene-steps (128 scenes x 800 steps) of 6 robots under random
+    commands in a walled arena: finite, penetration <= 3 mm, all inside."""
+    cfg = SimConfig(n_robots=6, walls=True)
+    p = default_params(obj_mass=0.3, success_distance=100.0)
+    n = 128
+    keys = jax.random.split(jax.random.key(3), n)
+    radius = jax.random.uniform(jax.random.key(4), (n,), minval=0.2, maxval=0.9)
+    bodies = jax.vmap(lambda k, r: scenarios.evolution_start(k, p, cfg, r))(keys, radius)
+    final, tr = run_batch(keys, bodies, jnp.zeros(2), p, cfg, policies.RANDOM, 800, record=True)
+    assert np.all(np.isfinite(np.asarray(tr.robot_pos))) and np.all(np.isfinite(np.asarray(tr.obj_pos)))
+    assert float(np.max(np.asarray(tr.penetration))) <= 0.003
+    assert float(np.max(np.abs(np.asarray(tr.robot_pos)))) <= 1.1
+    # friction never creates energy: with motors off, kinetic energy only decays
+    cmd0 = jnp.zeros(2)
+    f2, tr2 = run_batch(keys, final.bodies, cmd0, p, cfg, policies.CONSTANT, 20, record=True)
+    ke = 0.5 * float(p.obj_mass) * np.sum(np.diff(np.asarray(tr2.obj_pos), axis=1) ** 2, -1)
+    assert np.all(ke[:, -1] <= ke[:, 0] + 1e-12)
+
+
+def test_substep_jit_equals_eager():
+    cfg = SimConfig(n_robots=2, substeps=1, iterations=2, friction_nx=4, friction_ny=1, walls=True)
+    p = default_params()
+    b = scenarios.make_bodies([[0.0, -0.03 - R - 0.0005], [0.2, 0.2]], [math.pi / 2, 0.3], jnp.zeros(2), 0.1, cfg)
+    ws = jnp.array([[0.128, 0.128], [0.05, -0.1]])
+    eager = physics.substep(b, ws, p, cfg)
+    jitted = jax.jit(physics.substep, static_argnums=3)(b, ws, p, cfg)
+    for a, c in zip(jax.tree_util.tree_leaves(eager), jax.tree_util.tree_leaves(jitted)):
+        np.testing.assert_allclose(np.asarray(a), np.asarray(c), rtol=1e-5, atol=1e-6)
