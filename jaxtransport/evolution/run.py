@@ -43,22 +43,22 @@ class EvoConfig:
     """Everything that defines an evolution (all of it is written to config.json)."""
 
     runs: int = 1
-    generations: int = 30
-    population: int = 40
-    trials: int = 4
-    steps: int = 400
+    generations: int = 12
+    population: int = 100
+    trials: int = 20
+    steps: int = 250
     seed: int = 0
     n_robots: int = 4
     obj_length: float = 0.30
     obj_mass: float = 0.600
     success_distance: float = 2.0
     n_elite: int = 8
-    n_parents: int = 24
+    n_parents: int = 60
     crossover: float = 0.3
     mutation_rate: float = 0.15
     mutation_sigma: float = 0.1
     disable_sensors: tuple[str, ...] = ()
-    checkpoint_every: int = 10
+    checkpoint_every: int = 4
     substeps: int = SimConfig.substeps
     iterations: int = SimConfig.iterations
     friction_nx: int = SimConfig.friction_nx
@@ -125,7 +125,9 @@ class EvoConfig:
 
 #: Named starting points; flags override any field.
 PRESETS = {
-    # a few minutes on a 2-core laptop CPU; fitness already rises
+    # a few minutes on a 2-core laptop CPU; fitness already rises. 100 x 20 =
+    # 2000 trials per generation fills the CPU batch that runs fast anyway
+    # (rollout.MIN_CPU_BATCH), with short 32.5 s trials.
     "quick": EvoConfig(),
     # MODEL.md section 4: 20 runs x 3000 generations x 100 genotypes x 12 trials x 900 steps
     "paper": EvoConfig(

@@ -1,0 +1,98 @@
+"""Evolution runs: scan vs loop, determinism, resume, devices, bad input."""
+
+import json
+import os
+import subprocess
+import sys
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from jaxtransport.cli import main
+from jaxtransport.evolution import run as R
+
+SMALL = R.EvoConfig(
+    runs=2, generations=4, population=8, n_elite=2, n_parents=6, trials=2, steps=20, n_robots=2, checkpoint_every=2
+)
+
+
+def test_scan_equals_python_loop():
+    cfg = SMALL
+    params = cfg.sim_params()
+    pops = R.initial_population(cfg)
+    rkeys = jnp.stack([R.run_key(cfg.seed, r) for r in range(cfg.runs)])
+    p_scan, s_scan = R.evolve_chunk(pops, jnp.int32(0), rkeys, params, cfg, 2)
+    p = pops
+    bests = []
+    for g in range(2):
+        p, s = R.evolve_chunk(p, jnp.int32(g), rkeys, params, cfg, 1)
+        bests.append(np.asarray(s[0])[:, 0])
+    np.testing.assert_array_equal(np.asarray(p_scan), np.asarray(p))
+    np.testing.assert_array_equal(np.asarray(s_scan[0]), np.stack(bests, 1))
+
+
+def test_same_seed_same_bits_and_resume_equals_uninterrupted(tmp_path):
+    a, b, c = (str(tmp_path / x) for x in "abc")
+    R.evolve(a, SMALL, progress=False)
+    R.evolve(b, SMALL, progress=False)
+    sa, sb = R.load_stats(a), R.load_stats(b)
+    np.testing.assert_array_equal(sa, sb)
+    assert sa.shape == (2, 4, 3)
+    # interrupted after 2 generations, then resumed to 4
+    R.evolve(c, SMALL.replace(generations=2), progress=False)
+    R.evolve(c, SMALL, resume=True, progress=False)
+    np.testing.assert_array_equal(R.load_stats(c), sa)
+    np.testing.assert_array_equal(np.load(os.path.join(c, "best_genotypes.npy")), np.load(os.path.join(a, "best_genotypes.npy")))
+    summary = json.load(open(os.path.join(a, "summary.json")))
+    assert summary["generations"] == 4 and len(summary["best_fitness_per_run"]) == 2
+    cfg = json.load(open(os.path.join(a, "config.json")))
+    assert cfg["config"]["seed"] == 0 and cfg["config"]["population"] == 8
+    assert os.path.getsize(os.path.join(a, "fitness.png")) > 1000
+
+
+def test_bad_input_exits_2_and_keeps_files(tmp_path, capsys):
+    out = str(tmp_path / "run")
+    assert main(["evolve", "--population", "1", "--out", out, "--no-progress"]) == 2
+    assert "population" in capsys.readouterr().err
+    args = ["--runs", "1", "--generations", "2", "--population", "8", "--elite", "2", "--parents", "6",
+            "--trials", "2", "--steps", "10", "--robots", "2", "--checkpoint-every", "2", "--no-progress"]
+    assert main(["evolve", *args, "--out", out]) == 0
+    before = open(os.path.join(out, "stats.csv")).read()
+    assert main(["evolve", *args, "--out", out]) == 2  # never overwrite a run
+    assert "already holds a run" in capsys.readouterr().err
+    assert main(["evolve", "--resume", out, "--population", "10"]) == 2
+    assert "population" in capsys.readouterr().err
+    assert open(os.path.join(out, "stats.csv")).read() == before
+    with open(os.path.join(out, "checkpoint.npz"), "wb") as f:
+        f.write(b"garbage")
+    assert main(["evolve", "--resume", out, "--generations", "4"]) == 2
+    assert "corrupt" in capsys.readouterr().err
+    assert main(["evolve", "--resume", str(tmp_path / "missing")]) == 2
+    assert main(["evolve", "--disable-sensor", "optic_flow", "--mutation-rate", "2", "--out", str(tmp_path / "x")]) == 2
+
+
+def test_short_evolution_raises_fitness(tmp_path):
+    cfg = R.EvoConfig(runs=1, generations=8, population=24, n_elite=4, n_parents=12, trials=3, steps=120,
+                      n_robots=4, checkpoint_every=8, seed=1)
+    R.evolve(str(tmp_path / "r"), cfg, progress=False)
+    s = R.load_stats(str(tmp_path / "r"))[0]
+    assert s[-2:, 0].mean() > s[:2, 0].mean() + 0.2, s[:, 0]
+    assert s[-2:, 1].mean() > s[:2, 1].mean(), s[:, 1]
+
+
+@pytest.mark.slow
+def test_two_devices_match_one(tmp_path):
+    code = (
+        "import sys, jax; from jaxtransport.evolution import run as R; from tests.test_evolution import SMALL; "
+        "assert len(jax.devices()) == int(sys.argv[2]); R.evolve(sys.argv[1], SMALL.replace(generations=2), progress=False)"
+    )
+    env = dict(os.environ)
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    env["PYTHONPATH"] = root + os.pathsep + env.get("PYTHONPATH", "")
+    for n in (1, 2):
+        env["XLA_FLAGS"] = f"--xla_force_host_platform_device_count={n}"
+        subprocess.run([sys.executable, "-c", code, str(tmp_path / f"d{n}"), str(n)], check=True, env=env, cwd=root)
+    s1, s2 = R.load_stats(str(tmp_path / "d1")), R.load_stats(str(tmp_path / "d2"))
+    np.testing.assert_allclose(s1, s2, rtol=1e-5, atol=1e-5)
