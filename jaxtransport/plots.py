@@ -45,3 +45,38 @@ def fitness_curves(stats: np.ndarray, path: str, title: str = "") -> None:
     ax.legend(loc="lower right")
     _save(fig, path)
     plt.close(fig)
+
+
+def trajectory(trace, params, path: str, trial: int = 0, title: str = "") -> None:
+    """Top-down plot of one recorded trial: object outline every few seconds,
+    robot paths, start and end poses. ``trace`` from ``run_batch(record=True)``."""
+    plt = _plt()
+    from matplotlib.patches import Circle, Polygon
+
+    op = np.asarray(trace.obj_pos[trial])
+    ot = np.asarray(trace.obj_theta[trial])
+    rp = np.asarray(trace.robot_pos[trial])
+    rt = np.asarray(trace.robot_theta[trial])
+    L, W, r = float(params.obj_length), float(params.obj_width), float(params.robot_radius)
+    corners = np.array([[L, W], [-L, W], [-L, -W], [L, -W]]) / 2
+    fig, ax = plt.subplots(figsize=(5.5, 5.5))
+    every = max(1, len(op) // 10)
+    for k in list(range(0, len(op), every)) + [len(op) - 1]:
+        c, s = np.cos(ot[k]), np.sin(ot[k])
+        pts = corners @ np.array([[c, s], [-s, c]]) + op[k]
+        ax.add_patch(Polygon(pts, closed=True, fill=False, ec="0.3", alpha=0.25 + 0.75 * k / max(1, len(op) - 1)))
+    for i in range(rp.shape[1]):
+        ax.plot(rp[:, i, 0], rp[:, i, 1], lw=1, color=f"C{i % 10}", label=f"robot {i + 1}")
+        for k, a in ((0, 0.4), (len(rp) - 1, 1.0)):
+            ax.add_patch(Circle(rp[k, i], r, fill=False, ec=f"C{i % 10}", alpha=a))
+            ax.plot([rp[k, i, 0], rp[k, i, 0] + r * np.cos(rt[k, i])], [rp[k, i, 1], rp[k, i, 1] + r * np.sin(rt[k, i])],
+                    color=f"C{i % 10}", alpha=a)
+    ax.plot(op[:, 0], op[:, 1], "k--", lw=1, label="object centre")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title or f"trial {trial}: {len(op)} steps ({0.13 * len(op):.0f} s)")
+    ax.legend(fontsize=7, loc="upper right")
+    ax.grid(alpha=0.3)
+    _save(fig, path)
+    plt.close(fig)

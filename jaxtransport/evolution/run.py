@@ -43,10 +43,10 @@ class EvoConfig:
     """Everything that defines an evolution (all of it is written to config.json)."""
 
     runs: int = 1
-    generations: int = 12
+    generations: int = 10
     population: int = 100
     trials: int = 20
-    steps: int = 250
+    steps: int = 220
     seed: int = 0
     n_robots: int = 4
     obj_length: float = 0.30
@@ -58,7 +58,7 @@ class EvoConfig:
     mutation_rate: float = 0.15
     mutation_sigma: float = 0.1
     disable_sensors: tuple[str, ...] = ()
-    checkpoint_every: int = 4
+    checkpoint_every: int = 5
     substeps: int = SimConfig.substeps
     iterations: int = SimConfig.iterations
     friction_nx: int = SimConfig.friction_nx
@@ -127,7 +127,7 @@ class EvoConfig:
 PRESETS = {
     # a few minutes on a 2-core laptop CPU; fitness already rises. 100 x 20 =
     # 2000 trials per generation fills the CPU batch that runs fast anyway
-    # (rollout.MIN_CPU_BATCH), with short 32.5 s trials.
+    # (rollout.MIN_CPU_BATCH), with short 28.6 s trials.
     "quick": EvoConfig(),
     # MODEL.md section 4: 20 runs x 3000 generations x 100 genotypes x 12 trials x 900 steps
     "paper": EvoConfig(

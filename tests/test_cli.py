@@ -1,0 +1,40 @@
+"""The command line: help, JSON output, bad input."""
+
+import json
+
+import pytest
+
+from jaxtransport.cli import _int_list, main
+
+
+def test_help_lists_commands(capsys):
+    with pytest.raises(SystemExit) as e:
+        main(["--help"])
+    assert e.value.code == 0
+    out = capsys.readouterr().out
+    for cmd in ("evolve", "calibrate", "bench"):
+        assert cmd in out
+
+
+def test_group_lists():
+    assert _int_list("3,4,5,6") == (3, 4, 5, 6)
+    assert _int_list("3-6,8") == (3, 4, 5, 6, 8)
+
+
+def test_bench_prints_a_json_line(capsys):
+    assert main(["bench", "--runs", "1", "--genotypes", "2", "--trials", "2", "--steps", "3", "--json"]) == 0
+    line = capsys.readouterr().out.strip().splitlines()[-1]
+    r = json.loads(line)
+    assert r["env_steps"] == 12 and r["env_steps_per_second"] > 0 and r["backend"] == "cpu"
+    for key in ("seconds_per_generation", "compile_seconds", "device", "xla_flops_per_env_step", "peak_host_rss_bytes"):
+        assert key in r
+
+
+def test_bad_input_exit_code_2(capsys):
+    assert main(["bench", "--robots", "0"]) == 2
+    assert main(["calibrate", "--groups", "1,3"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("jaxtransport: error:") == 2 and "\n" == err[-1]
+    with pytest.raises(SystemExit) as e:
+        main(["evolve", "--preset", "nope"])
+    assert e.value.code == 2
