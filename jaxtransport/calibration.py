@@ -13,10 +13,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxtransport.config import MASS_PER_ROBOT, SimConfig, SimParams, default_params, noiseless
+from jaxtransport.config import MASS_PER_ROBOT, SimConfig, default_params, noiseless
 from jaxtransport import policies, scenarios
 from jaxtransport.rollout import run_batch
-from jaxtransport.world.physics import Bodies
 
 STEPS_60S = 462  # 60 s of 0.13 s control steps
 PIVOT = math.sqrt(2.0) - 1.0  # least end-push force of a thin bar / (mu m g)
@@ -32,48 +31,91 @@ class Check(NamedTuple):
         return {"name": self.name, "measured": float(self.measured), "required": self.required, "pass": bool(self.passed)}
 
 
-def _push(params: SimParams, cfg: SimConfig, bodies: Bodies, steps: int = STEPS_60S, command=(1.0, 1.0)):
-    """Scripted pushers: every robot drives both wheels at ``command`` for ``steps``.
-
-    ``bodies`` has a leading batch axis. Returns (displacement (B,) m,
-    |rotation| (B,) deg, final states)."""
-    batch = bodies.obj_pos.shape[0]
-    keys = jax.random.split(jax.random.key(0), batch)
-    final, _ = run_batch(keys, bodies, jnp.asarray(command, jnp.float32), params, cfg, policies.CONSTANT, steps)
-    disp = np.linalg.norm(np.asarray(final.bodies.obj_pos - final.obj_start), axis=-1)
-    rot = np.degrees(np.abs(np.asarray(final.bodies.obj_theta - bodies.obj_theta)))
-    return disp, rot, final
+def _stack(*trees):
+    return jax.tree_util.tree_map(lambda *x: jnp.stack(x), *trees)
 
 
-def _stack(*bodies: Bodies) -> Bodies:
-    return jax.tree_util.tree_map(lambda *x: jnp.stack(x), *bodies)
+def _push_many(jobs, base: SimConfig, steps: int = STEPS_60S):
+    """Scripted pushers (both wheels at full speed) for many scenes at once.
 
-
-def _single(base: SimConfig, length: float, mass: float, offsets, sim_kwargs=None):
-    cfg = base.replace(n_robots=1, walls=False)
-    params = noiseless(default_params(obj_length=length, obj_mass=mass, success_distance=100.0, **(sim_kwargs or {})))
-    bodies = _stack(*[scenarios.face_start(params, cfg, [o]) for o in offsets])
-    return params, cfg, bodies
-
-
-def check_single_robot(base: SimConfig) -> list[Check]:
-    """Checks 1-3 with one scripted pusher (L, H, R)."""
-    out = []
-    params, cfg, b = _single(base, 0.30, 0.150, [0.0])
-    d, _, _ = _push(params, cfg, b)
-    out.append(Check("L: 30 cm / 150 g, centre push, displacement (m)", d[0], ">= 0.3", d[0] >= 0.3))
-
-    offs = [0.0, 0.075, 0.15]
-    params, cfg, b = _single(base, 0.30, 0.600, offs)
-    d, rot, _ = _push(params, cfg, b)
-    out.append(Check("H: 30 cm / 600 g, centre/quarter/end push, max displacement (m)", d.max(), "< 0.01", d.max() < 0.01))
-    out.append(Check("H: 30 cm / 600 g, centre/quarter/end push, max rotation (deg)", rot.max(), "< 2", rot.max() < 2.0))
-
-    params, cfg, b = _single(base, 0.40, 0.400, [0.20, 0.0])
-    d, rot, _ = _push(params, cfg, b)
-    out.append(Check("R: 40 cm / 400 g, end push, rotation (deg)", rot[0], ">= 20", rot[0] >= 20.0))
-    out.append(Check("R: 40 cm / 400 g, centre push, displacement (m)", d[1], "< 0.01", d[1] < 0.01))
+    ``jobs``: list of ``(params, bodies)`` (unbatched). Scenes with the same
+    number of robots run as one batch with per-trial parameters, so the whole
+    calibration compiles once per group size. Returns a list of
+    ``(displacement m, |rotation| deg)``."""
+    out = [None] * len(jobs)
+    by_n = {}
+    for i, (_, b) in enumerate(jobs):
+        by_n.setdefault(int(b.robot_pos.shape[0]), []).append(i)
+    for n, idx in by_n.items():
+        cfg = base.replace(n_robots=n, walls=False)
+        params = _stack(*[jobs[i][0] for i in idx])
+        bodies = _stack(*[jobs[i][1] for i in idx])
+        keys = jax.random.split(jax.random.key(0), len(idx))
+        final, _ = run_batch(keys, bodies, jnp.ones(2), params, cfg, policies.CONSTANT, steps, params_batched=True)
+        disp = np.linalg.norm(np.asarray(final.bodies.obj_pos - final.obj_start), axis=-1)
+        rot = np.degrees(np.abs(np.asarray(final.bodies.obj_theta - bodies.obj_theta)))
+        for k, i in enumerate(idx):
+            out[i] = (float(disp[k]), float(rot[k]))
     return out
+
+
+def _single(length: float, mass: float, offset: float):
+    cfg = SimConfig(n_robots=1)
+    params = noiseless(default_params(obj_length=length, obj_mass=mass, success_distance=100.0))
+    return params, scenarios.face_start(params, cfg, [offset])
+
+
+def _row(n_push: int, mass: float, length: float):
+    cfg = SimConfig(n_robots=n_push)
+    params = noiseless(default_params(obj_length=length, obj_mass=mass, success_distance=100.0))
+    pitch = 2 * float(params.robot_radius) + 0.002
+    offsets = (np.arange(n_push) - (n_push - 1) / 2) * pitch
+    return params, scenarios.face_start(params, cfg, offsets)
+
+
+def check_pushers(base: SimConfig, groups=(3, 4, 5, 6)) -> list[Check]:
+    """Checks 1-3 (L, H, R with one scripted pusher) and 4 (forces add: N
+    robots side by side move 0.95 N F_r/(mu g) and not 1.05 N F_r/(mu g); for
+    N = 3..6 also N - 1 robots leave N*150 g still and N robots move N*163.3 g).
+    Each entry: (job, check built from (displacement, rotation))."""
+    entries = [
+        (_single(0.30, 0.150, 0.0), lambda d, r: Check("L: 30 cm / 150 g, centre push, displacement (m)", d, ">= 0.3", d >= 0.3)),
+    ]
+    h_jobs = [_single(0.30, 0.600, o) for o in (0.0, 0.075, 0.15)]
+    entries += [
+        (_single(0.40, 0.400, 0.20), lambda d, r: Check("R: 40 cm / 400 g, end push, rotation (deg)", r, ">= 20", r >= 20.0)),
+        (_single(0.40, 0.400, 0.0), lambda d, r: Check("R: 40 cm / 400 g, centre push, displacement (m)", d, "< 0.01", d < 0.01)),
+    ]
+    p = default_params()
+    unit = float(p.push_force / (p.mu_object * p.gravity))  # kg one robot can just move
+    pitch = 2 * float(p.robot_radius) + 0.002
+
+    def moves(name):
+        return lambda d, r: Check(name, d, ">= 0.5", d >= 0.5)
+
+    def still(name):
+        return lambda d, r: Check(name, d, "< 0.01", d < 0.01)
+
+    for n in groups:
+        length = n * pitch + 0.06
+        light, heavy = 0.95 * n * unit, 1.05 * n * unit
+        entries.append((_row(n, light, length), moves(f"forces add: {n} robots move {light:.3f} kg (m)")))
+        entries.append((_row(n, heavy, length), still(f"forces add: {n} robots leave {heavy:.3f} kg still (m)")))
+        if 3 <= n <= 6:
+            m_still, m_move = n * MASS_PER_ROBOT[0], n * MASS_PER_ROBOT[1]
+            entries.append((_row(n - 1, m_still, length), still(f"{n - 1} robots leave {m_still:.3f} kg still (m)")))
+            entries.append((_row(n, m_move, length), moves(f"{n} robots move {m_move:.3f} kg (m)")))
+    res = _push_many(h_jobs + [job for job, _ in entries], base)
+    hd, hr = max(x[0] for x in res[:3]), max(x[1] for x in res[:3])
+    checks = [make(*r) for (_, make), r in zip(entries, res[3:])]
+    return (
+        checks[:1]
+        + [
+            Check("H: 30 cm / 600 g, centre/quarter/end push, max displacement (m)", hd, "< 0.01", hd < 0.01),
+            Check("H: 30 cm / 600 g, centre/quarter/end push, max rotation (deg)", hr, "< 2", hr < 2.0),
+        ]
+        + checks[1:]
+    )
 
 
 def least_moving_force(base: SimConfig, length: float, mass: float, at_end: bool, factors: np.ndarray, steps: int = 40):
@@ -85,15 +127,18 @@ def least_moving_force(base: SimConfig, length: float, mass: float, at_end: bool
     mg = float(p0.mu_object * p0.obj_mass * p0.gravity)
     point = jnp.array([length / 2 if at_end else 0.0, 0.0])
 
-    def one(fac):
-        params = p0.replace(ext_force=jnp.stack([0.0, fac * mg]), ext_point=point)
-        far = scenarios.make_bodies([[50.0, 50.0]], [0.0], jnp.zeros(2), 0.0, cfg)
-        key = jax.random.key(0)
-        b = jax.tree_util.tree_map(lambda x: x[None], far)
-        final, _ = run_batch(key[None], b, jnp.zeros(2), params, cfg, policies.CONSTANT, steps)
-        return jnp.linalg.norm(final.bodies.obj_pos[0]), jnp.abs(final.bodies.obj_theta[0])
-
-    d, th = jax.jit(jax.vmap(one))(jnp.asarray(factors, jnp.float32))
+    f = jnp.asarray(factors, jnp.float32)
+    k = f.shape[0]
+    params = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (k,) + x.shape), p0)
+    params = params.replace(
+        ext_force=jnp.stack([jnp.zeros(k), f * mg], -1), ext_point=jnp.broadcast_to(point, (k, 2))
+    )
+    far = scenarios.make_bodies([[50.0, 50.0]], [0.0], jnp.zeros(2), 0.0, cfg)  # robot out of the way
+    bodies = _stack(*([far] * k))
+    keys = jax.random.split(jax.random.key(0), k)
+    final, _ = run_batch(keys, bodies, jnp.zeros(2), params, cfg, policies.CONSTANT, steps, params_batched=True)
+    d = jnp.linalg.norm(final.bodies.obj_pos, axis=-1)
+    th = jnp.abs(final.bodies.obj_theta)
     moved = (np.asarray(d) > 1e-3) | (np.degrees(np.asarray(th)) > 0.1)
     return float(factors[np.argmax(moved)]) if moved.any() else float("nan")
 
@@ -106,37 +151,6 @@ def check_thresholds(base: SimConfig) -> list[Check]:
         Check("least force moving a bar, centre push (x mu m g)", c, "1 +- 2%", abs(c - 1.0) <= 0.02),
         Check("least force moving a bar, end push (x mu m g)", e, f"{PIVOT:.3f} +- 3%", abs(e / PIVOT - 1.0) <= 0.03),
     ]
-
-
-def _row(base: SimConfig, n_push: int, mass: float, length: float):
-    cfg = base.replace(n_robots=n_push, walls=False)
-    params = noiseless(default_params(obj_length=length, obj_mass=mass, success_distance=100.0))
-    pitch = 2 * float(params.robot_radius) + 0.002
-    offsets = (np.arange(n_push) - (n_push - 1) / 2) * pitch
-    return params, cfg, _stack(scenarios.face_start(params, cfg, offsets))
-
-
-def check_forces_add(base: SimConfig, groups=(3, 4, 5, 6)) -> list[Check]:
-    """Check 4: N robots side by side move 0.95 N F_r/(mu g) and not 1.05 N F_r/(mu g);
-    for N = 3..6 also N - 1 robots leave N*150 g still and N robots move N*163.3 g."""
-    out = []
-    p = default_params()
-    unit = float(p.push_force / (p.mu_object * p.gravity))  # kg one robot can just move
-    pitch = 2 * float(p.robot_radius) + 0.002
-    for n in groups:
-        length = n * pitch + 0.06
-        light, heavy = 0.95 * n * unit, 1.05 * n * unit
-        d_light = _push(*_row(base, n, light, length))[0][0]
-        d_heavy = _push(*_row(base, n, heavy, length))[0][0]
-        out.append(Check(f"forces add: {n} robots move {light:.3f} kg (m)", d_light, ">= 0.5", d_light >= 0.5))
-        out.append(Check(f"forces add: {n} robots leave {heavy:.3f} kg still (m)", d_heavy, "< 0.01", d_heavy < 0.01))
-        if 3 <= n <= 6:
-            m_still, m_move = n * MASS_PER_ROBOT[0], n * MASS_PER_ROBOT[1]
-            d_still = _push(*_row(base, n - 1, m_still, length))[0][0]
-            d_move = _push(*_row(base, n, m_move, length))[0][0]
-            out.append(Check(f"{n - 1} robots leave {m_still:.3f} kg still (m)", d_still, "< 0.01", d_still < 0.01))
-            out.append(Check(f"{n} robots move {m_move:.3f} kg (m)", d_move, ">= 0.5", d_move >= 0.5))
-    return out
 
 
 def check_optic_flow(base: SimConfig) -> list[Check]:
@@ -178,10 +192,4 @@ def check_random_scenes(base: SimConfig, n_scenes: int = 64, steps: int = 200, n
 def run_all(base: SimConfig | None = None, groups=(3, 4, 5, 6)) -> list[Check]:
     """Every check of MODEL.md section 6."""
     base = base or SimConfig()
-    return (
-        check_single_robot(base)
-        + check_thresholds(base)
-        + check_forces_add(base, groups)
-        + check_optic_flow(base)
-        + check_random_scenes(base)
-    )
+    return check_pushers(base, groups) + check_thresholds(base) + check_optic_flow(base) + check_random_scenes(base)

@@ -164,7 +164,7 @@ def run_trial(
     return final, trace
 
 
-@partial(jax.jit, static_argnames=("cfg", "policy", "steps", "record"))
+@partial(jax.jit, static_argnames=("cfg", "policy", "steps", "record", "params_batched"))
 def _run_batch(
     keys: jax.Array,
     bodies: Bodies,
@@ -175,16 +175,14 @@ def _run_batch(
     steps: int,
     record: bool = False,
     mask: jnp.ndarray | None = None,
+    params_batched: bool = False,
 ):
-    """Trials batched along the leading axis of ``keys`` and ``bodies``.
+    """Trials batched along the leading axis of ``keys`` and ``bodies``."""
 
-    ``theta`` and ``params`` are shared by all trials; vmap this function again
-    (or use :func:`run_grid`) to batch over them too.
-    """
     def fn(k, b, th, p, m):
         return run_trial(k, b, th, p, cfg, policy, steps, record, m)
 
-    return jax.vmap(fn, in_axes=(0, 0, None, None, None))(keys, bodies, theta, params, mask)
+    return jax.vmap(fn, in_axes=(0, 0, None, 0 if params_batched else None, None))(keys, bodies, theta, params, mask)
 
 
 def batch_axes(tree: Any, axis: int | None) -> Any:
@@ -214,15 +212,30 @@ def _run_population(
     return final
 
 
-def run_batch(keys, bodies, theta, params, cfg: SimConfig, policy: Policy, steps: int, record: bool = False, mask=None):
+def run_batch(
+    keys,
+    bodies,
+    theta,
+    params,
+    cfg: SimConfig,
+    policy: Policy,
+    steps: int,
+    record: bool = False,
+    mask=None,
+    params_batched: bool = False,
+):
     """Trials batched along the leading axis of ``keys`` and ``bodies`` (jitted).
 
     Returns ``(final TrialState, Trace or None)`` with that leading axis.
-    ``theta`` and ``params`` are shared by all trials."""
+    ``theta`` is shared by all trials; so is ``params`` unless
+    ``params_batched``, in which case every leaf of ``params`` has the same
+    leading axis as ``keys`` (one object, friction, noise level... per trial)."""
     n = keys.shape[0]
     m = _padded_size(n)
     keys_p, bodies_p = (_pad(keys, m), _pad(bodies, m)) if m != n else (keys, bodies)
-    final, trace = _run_batch(keys_p, bodies_p, theta, params, cfg, policy, steps, record, mask)
+    if params_batched and m != n:
+        params = _pad(params, m)
+    final, trace = _run_batch(keys_p, bodies_p, theta, params, cfg, policy, steps, record, mask, params_batched)
     if m != n:
         final = _unpad(final, n)
         trace = None if trace is None else _unpad(trace, n)

@@ -78,3 +78,21 @@ def test_trace_shapes():
     assert tr.wheels.shape == (2, 12, 4, 2)
     assert tr.touch_robot.shape == (2, 12, 4, 4)
     assert tr.robot_pos.shape == (2, 12, 4, 2)
+
+
+def test_params_vmapped_over_trials():
+    """Object mass is a traced parameter: one batch, light and heavy objects."""
+    cfg = SimConfig(n_robots=1)
+    base = default_params(motor_noise=0.0, success_distance=100.0)
+    from jaxtransport.config import SimParams
+
+    masses = jnp.array([0.15, 0.6])
+    params = jax.tree_util.tree_map(lambda x: jnp.stack([x, x]), base)
+    params = params.replace(obj_mass=masses)
+    assert isinstance(params, SimParams)
+    b = scenarios.face_start(base, cfg, [0.0])
+    b2 = jax.tree_util.tree_map(lambda x: jnp.stack([x, x]), b)
+    keys = jax.random.split(jax.random.key(0), 2)
+    final, _ = rollout.run_batch(keys, b2, jnp.ones(2), params, cfg, policies.CONSTANT, 100, params_batched=True)
+    d = np.linalg.norm(np.asarray(final.bodies.obj_pos - final.obj_start), axis=-1)
+    assert d[0] > 0.3 and d[1] < 0.01
