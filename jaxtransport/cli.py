@@ -125,8 +125,11 @@ def _cmd_evolve(a) -> int:
         print(f"best fitness per run: {', '.join(f'{b:.3f}' for b in best)} (generation 1: "
               f"{', '.join(f'{f:.3f}' for f in first)})")
         rate = summary["env_steps_per_second"]
-        print(f"{summary['env_steps']:,} env-steps in {summary['wall_seconds']:.1f} s "
-              f"({rate:,.0f} env-steps/s incl. compilation) on {summary['backend']}")
+        if rate:
+            print(f"{summary['env_steps']:,} env-steps in {summary['wall_seconds']:.1f} s "
+                  f"({rate:,.0f} env-steps/s incl. compilation) on {summary['backend']}")
+        else:
+            print(f"nothing to run: {run_dir} already has {summary['generations']} generations")
         print(f"wrote {run_dir}/: config.json stats.csv best_genotypes.npy checkpoint.npz fitness.png summary.json")
     return 0
 

@@ -62,6 +62,8 @@ def test_bad_input_exits_2_and_keeps_files(tmp_path, capsys):
     before = open(os.path.join(out, "stats.csv")).read()
     assert main(["evolve", *args, "--out", out]) == 2  # never overwrite a run
     assert "already holds a run" in capsys.readouterr().err
+    assert main(["evolve", "--resume", out, "--no-progress"]) == 0  # finished: nothing to run, nothing lost
+    assert "nothing to run" in capsys.readouterr().out
     assert main(["evolve", "--resume", out, "--population", "10"]) == 2
     assert "population" in capsys.readouterr().err
     assert open(os.path.join(out, "stats.csv")).read() == before
