@@ -55,7 +55,11 @@ class SimConfig:
     friction_passes: int = 1
     #: walled square arena (evaluation) or boundless plane (evolution).
     walls: bool = False
-    #: unroll the solver passes inside a substep (faster code, longer compile)
+    #: unroll the solver passes inside a substep (a Python loop) instead of a
+    #: ``fori_loop``. Measured below the padded CPU batch size (1,200 trials):
+    #: unrolled compiled in 33 s vs 6 s and ran 4.2k vs 7.9k env-steps/s, so
+    #: the rolled loop may be the better default; not yet re-measured at the
+    #: padded batch sizes the calibration above was validated with.
     unroll: bool = True
 
     def validate(self) -> "SimConfig":

@@ -185,11 +185,6 @@ def _run_batch(
     return jax.vmap(fn, in_axes=(0, 0, None, 0 if params_batched else None, None))(keys, bodies, theta, params, mask)
 
 
-def batch_axes(tree: Any, axis: int | None) -> Any:
-    """A vmap in_axes pytree with the same axis for every leaf."""
-    return jax.tree_util.tree_map(lambda _: axis, tree)
-
-
 @partial(jax.jit, static_argnames=("cfg", "policy", "steps"))
 def _run_population(
     keys: jax.Array,
