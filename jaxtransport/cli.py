@@ -84,15 +84,9 @@ def _add_evolve(sub):
     p.set_defaults(func=_cmd_evolve)
 
 
-def _fresh_dir(base: str) -> str:
-    path, i = base, 1
-    while os.path.exists(os.path.join(path, "config.json")):
-        path, i = f"{base}-{i}", i + 1
-    return path
-
-
 def _cmd_evolve(a) -> int:
     from jaxtransport.evolution.run import PRESETS, evolve, load_config
+    from jaxtransport.files import fresh_dir
 
     overrides = {field: getattr(a, flag[2:].replace("-", "_")) for flag, (field, _, _) in _EVO_FLAGS.items()}
     overrides = {k: v for k, v in overrides.items() if v is not None}
@@ -107,7 +101,7 @@ def _cmd_evolve(a) -> int:
         preset = a.preset or "quick"
         cfg = PRESETS[preset].replace(**overrides)
         cfg.validate()
-        run_dir = a.out or _fresh_dir(os.path.join("runs", f"{preset}-s{cfg.seed}"))
+        run_dir = a.out or fresh_dir(os.path.join("runs", f"{preset}-s{cfg.seed}"), "config.json")
     if not a.json:
         print(f"run directory: {run_dir}")
         print(

@@ -56,11 +56,15 @@ class SimConfig:
     #: walled square arena (evaluation) or boundless plane (evolution).
     walls: bool = False
     #: unroll the solver passes inside a substep (a Python loop) instead of a
-    #: ``fori_loop``. Measured below the padded CPU batch size (1,200 trials):
-    #: unrolled compiled in 33 s vs 6 s and ran 4.2k vs 7.9k env-steps/s, so
-    #: the rolled loop may be the better default; not yet re-measured at the
-    #: padded batch sizes the calibration above was validated with.
-    unroll: bool = True
+    #: ``fori_loop`` (C). Measured on a 2-core CPU (jax 0.10, fusion emitters
+    #: off): rolled compiles 4-5x faster (6.5 s vs 29 s at 1,200 trials) and
+    #: runs faster up to a few thousand trials (13.2k vs 11.2k env-steps/s at
+    #: 1,200; 26.8k vs 16.9k at 160); unrolled is faster only at the paper's
+    #: 24,000 trials (44.8k vs 38.3k).
+    unroll: bool = False
+    #: the non-static test of Table 1: a hand pushes the object against the
+    #: heading of the robots touching it (``SimParams.counter_force``).
+    counter_push: bool = False
 
     def validate(self) -> "SimConfig":
         checks = [
@@ -107,6 +111,8 @@ class SimParams:
     success_distance: jnp.ndarray  # m, trial ends when the object moved this far
     ext_force: jnp.ndarray  # (2,) N, steady probe force on the object (world frame)
     ext_point: jnp.ndarray  # (2,) m, its point of application (object frame)
+    counter_force: jnp.ndarray  # N, the hand's push in the non-static test (SimConfig.counter_push)
+    counter_speed: jnp.ndarray  # m/s, the hand pushes while the object moves slower than this
     baumgarte: jnp.ndarray  # fraction of penetration removed per substep (C: 0.2)
     slop: jnp.ndarray  # m, penetration allowed without correction (C: 0.5 mm)
 
@@ -147,6 +153,8 @@ def default_params(**overrides) -> SimParams:
         success_distance=2.0,
         ext_force=(0.0, 0.0),
         ext_point=(0.0, 0.0),
+        counter_force=0.0,
+        counter_speed=0.05,
         baumgarte=0.2,
         slop=0.0005,
     )
@@ -192,6 +200,8 @@ def validate_params(params: SimParams) -> None:
         "motor_noise",
         "baumgarte",
         "slop",
+        "counter_force",
+        "counter_speed",
     ]
     if any(isinstance(getattr(params, f.name), jax.core.Tracer) for f in dataclasses.fields(params)):
         return  # traced values: validated where they were made concrete

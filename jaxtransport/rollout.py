@@ -9,6 +9,7 @@ object has moved ``success_distance`` from its start is frozen from then on
 
 from __future__ import annotations
 
+import os
 from functools import partial
 from typing import Any
 
@@ -25,13 +26,15 @@ from jaxtransport.world.physics import Bodies, control_step, penetration
 CONTACT_DISTANCE = 0.005  # m (C): a robot "touches" a body within 5 mm of it
 
 #: Batches smaller than this are padded (by repeating trials) before they run
-#: on the CPU backend. Measured with jax 0.10 on a 2-core CPU: XLA:CPU emits its
-#: elementwise fusions through YNNPACK only when arrays hold >= ~2048 elements;
-#: below that its own loop emitter is ~10x slower to run *and* to compile, so a
-#: padded batch of 2048 trials finishes sooner than an unpadded one of 300.
-#: Padding never changes a trial's result (trials are independent). Set to 0
-#: to disable.
-MIN_CPU_BATCH = 2048
+#: on the CPU backend, but only when XLA's CPU fusion emitters are on (the
+#: user opted out of jaxtransport's XLA default, see ``jaxtransport/__init__``).
+#: Measured with jax 0.10 on a 2-core CPU: with the emitters on, XLA:CPU emits
+#: fast fusions (YNNPACK) only for arrays of >= ~2048 elements, so a padded
+#: batch of 2048 trials finishes sooner than an unpadded one of 300; with the
+#: emitters off, small batches are fast and padding only costs (160 trials:
+#: 26.8k env-steps/s unpadded, 1.7k padded). Padding never changes a trial's
+#: result (trials are independent). Set to 0 to disable.
+MIN_CPU_BATCH = 0 if "xla_cpu_use_fusion_emitters=false" in os.environ.get("XLA_FLAGS", "") else 2048
 
 
 def _padded_size(n: int, share: int = 1) -> int:
@@ -71,18 +74,25 @@ class TrialState:
 
 @pytree_dataclass
 class Trace:
-    """Per-step record of one trial (leading axis: steps)."""
+    """Per-step record of one trial (leading axis: steps).
+
+    ``record=True`` fills every field; ``record="events"`` only the poses,
+    contacts and ``done`` that the behavioural events need (the others are
+    None), about a fifth of the memory."""
 
     obj_pos: jnp.ndarray  # (T, 2)
     obj_theta: jnp.ndarray  # (T,)
     robot_pos: jnp.ndarray  # (T, N, 2)
     robot_theta: jnp.ndarray  # (T, N)
-    inputs: jnp.ndarray  # (T, N, 15) what the controller read at step t
-    wheels: jnp.ndarray  # (T, N, 2) commands in [-1, 1] before motor noise
     touch_object: jnp.ndarray  # (T, N) bool, surface within 5 mm of the object
     touch_robot: jnp.ndarray  # (T, N, N) bool, surfaces within 5 mm
-    penetration: jnp.ndarray  # (T,) m, deepest overlap after the step
     done: jnp.ndarray  # (T,) bool
+    inputs: jnp.ndarray | None = None  # (T, N, 15) what the controller read at step t
+    wheels: jnp.ndarray | None = None  # (T, N, 2) commands in [-1, 1] before motor noise
+    penetration: jnp.ndarray | None = None  # (T,) m, deepest overlap after the step
+
+
+RECORD_MODES = (False, True, "events")
 
 
 def init_trial(bodies: Bodies) -> TrialState:
@@ -107,6 +117,22 @@ def contacts(b: Bodies, params: SimParams, cfg: SimConfig):
     return touch_obj, touch_rr
 
 
+def _counter_push(b: Bodies, params: SimParams, cfg: SimConfig) -> SimParams:
+    """The non-static test (Table 1): while robots touch the object, a hand
+    pushes the object against their mean heading with ``counter_force`` N, as
+    long as the object moves slower than ``counter_speed`` m/s that way."""
+    if not cfg.counter_push:
+        return params
+    touch, _ = contacts(b, params, cfg)
+    heading = jnp.stack([jnp.cos(b.robot_theta), jnp.sin(b.robot_theta)], -1)
+    d = -jnp.sum(jnp.where(touch[:, None], heading, 0.0), 0)
+    norm = jnp.sqrt(jnp.sum(d * d) + 1e-12)
+    d = d / norm
+    active = touch.any() & (norm > 1e-3) & (jnp.dot(b.obj_vel, d) < params.counter_speed)
+    force = jnp.where(active, params.counter_force * d, 0.0)
+    return params.replace(ext_force=params.ext_force + force)
+
+
 def run_trial(
     key: jax.Array,
     bodies: Bodies,
@@ -115,14 +141,17 @@ def run_trial(
     cfg: SimConfig,
     policy: Policy,
     steps: int,
-    record: bool = False,
+    record: bool | str = False,
     mask: jnp.ndarray | None = None,
 ):
     """Run one trial of ``steps`` control steps.
 
     Returns ``(final TrialState, Trace or None)``. ``key`` drives all noise of
-    the trial; ``mask`` (15,) zeroes ablated inputs.
+    the trial; ``mask`` (15,) zeroes ablated inputs; ``record`` is one of
+    ``RECORD_MODES`` (False: final state only).
     """
+    if record not in RECORD_MODES:
+        raise ValueError(f"record must be one of {RECORD_MODES}, got {record!r}")
     state = init_trial(bodies)
     pstate = policy.init(theta, cfg.n_robots)
 
@@ -134,7 +163,7 @@ def run_trial(
         ps_new, cmd = policy.act(theta, ps, x, k_act)
         cmd = jnp.clip(cmd, -1.0, 1.0)
         noise = 1.0 + params.motor_noise * jax.random.uniform(k_mot, cmd.shape, minval=-1.0, maxval=1.0)
-        nb = control_step(b, cmd * noise * params.v_max, params, cfg)
+        nb = control_step(b, cmd * noise * params.v_max, _counter_push(b, params, cfg), cfg)
         flow = to_local(nb.robot_pos, b.robot_pos, b.robot_theta)
         disp = jnp.linalg.norm(nb.obj_pos - s.obj_start)
         new = s.replace(bodies=nb, flow=flow, steps=s.steps + 1, done=disp >= params.success_distance)
@@ -144,17 +173,18 @@ def run_trial(
         if record:
             tb = new.bodies
             to, tr = contacts(tb, params, cfg)
+            full = record is True
             rec = Trace(
                 obj_pos=tb.obj_pos,
                 obj_theta=tb.obj_theta,
                 robot_pos=tb.robot_pos,
                 robot_theta=tb.robot_theta,
-                inputs=x,
-                wheels=cmd,
                 touch_object=to,
                 touch_robot=tr,
-                penetration=penetration(tb, params, cfg),
                 done=new.done,
+                inputs=x if full else None,
+                wheels=cmd if full else None,
+                penetration=penetration(tb, params, cfg) if full else None,
             )
         else:
             rec = None
@@ -173,7 +203,7 @@ def _run_batch(
     cfg: SimConfig,
     policy: Policy,
     steps: int,
-    record: bool = False,
+    record: bool | str = False,
     mask: jnp.ndarray | None = None,
     params_batched: bool = False,
 ):
@@ -185,7 +215,7 @@ def _run_batch(
     return jax.vmap(fn, in_axes=(0, 0, None, 0 if params_batched else None, None))(keys, bodies, theta, params, mask)
 
 
-@partial(jax.jit, static_argnames=("cfg", "policy", "steps"))
+@partial(jax.jit, static_argnames=("cfg", "policy", "steps", "params_batched"))
 def _run_population(
     keys: jax.Array,
     bodies: Bodies,
@@ -195,13 +225,16 @@ def _run_population(
     policy: Policy,
     steps: int,
     mask: jnp.ndarray | None = None,
+    params_batched: bool = False,
 ) -> TrialState:
     """Every genotype of ``thetas`` (leading axis G) on the same E trials
-    (``keys`` (E,), ``bodies`` with leading axis E): final states (G, E)."""
+    (``keys`` (E,), ``bodies`` and, if ``params_batched``, ``params`` with
+    leading axis E): final states (G, E)."""
+
     def fn(k, b, th, p, m):
         return run_trial(k, b, th, p, cfg, policy, steps, False, m)
 
-    per_trial = jax.vmap(fn, in_axes=(0, 0, None, None, None))
+    per_trial = jax.vmap(fn, in_axes=(0, 0, None, 0 if params_batched else None, None))
     per_geno = jax.vmap(per_trial, in_axes=(None, None, 0, None, None))
     final, _ = per_geno(keys, bodies, thetas, params, mask)
     return final
@@ -215,7 +248,7 @@ def run_batch(
     cfg: SimConfig,
     policy: Policy,
     steps: int,
-    record: bool = False,
+    record: bool | str = False,
     mask=None,
     params_batched: bool = False,
 ):
@@ -238,15 +271,25 @@ def run_batch(
 
 
 def run_population(
-    keys, bodies, thetas, params, cfg: SimConfig, policy: Policy, steps: int, mask=None, share: int = 1
+    keys,
+    bodies,
+    thetas,
+    params,
+    cfg: SimConfig,
+    policy: Policy,
+    steps: int,
+    mask=None,
+    share: int = 1,
+    params_batched: bool = False,
 ) -> TrialState:
     """Every genotype of ``thetas`` (leading axis G) on the same E trials
-    (``keys`` (E,), ``bodies`` with leading axis E): final states (G, E). Usable
-    inside jit (padding is decided from static shapes); ``share`` is the number
-    of vmapped copies of this call (independent runs) that share the batch."""
+    (``keys`` (E,), ``bodies`` with leading axis E, and ``params`` too when
+    ``params_batched``): final states (G, E). Usable inside jit (padding is
+    decided from static shapes); ``share`` is the number of vmapped copies of
+    this call (independent runs) that share the batch."""
     g, e = jax.tree_util.tree_leaves(thetas)[0].shape[0], keys.shape[0]
     m = _padded_size(g * e, share)
     g_pad = -(-m // e) if m != g * e else g
     th = _pad(thetas, g_pad) if g_pad != g else thetas
-    final = _run_population(keys, bodies, th, params, cfg, policy, steps, mask)
+    final = _run_population(keys, bodies, th, params, cfg, policy, steps, mask, params_batched)
     return _unpad(final, g) if g_pad != g else final

@@ -19,7 +19,6 @@ Run directory layout (all files written atomically):
 from __future__ import annotations
 
 import dataclasses
-import io
 import json
 import os
 import time
@@ -31,6 +30,7 @@ import numpy as np
 from jaxtransport import ctrnn, policies, scenarios
 from jaxtransport.config import ConfigError, SimConfig, default_params
 from jaxtransport.evolution.ga import GAParams, next_generation
+from jaxtransport.files import atomic_write, npy_bytes, npz_bytes
 from jaxtransport.fitness import trial_fitness
 from jaxtransport.rollout import run_population
 from jaxtransport.sensors import SENSOR_SLICES, sensor_mask
@@ -205,27 +205,6 @@ def shard_runs(x: jnp.ndarray) -> jnp.ndarray:
 # --- run directories ---------------------------------------------------------
 
 
-def atomic_write(path: str, data: bytes) -> None:
-    tmp = f"{path}.tmp-{os.getpid()}"
-    with open(tmp, "wb") as f:
-        f.write(data)
-        f.flush()
-        os.fsync(f.fileno())
-    os.replace(tmp, path)
-
-
-def _npy_bytes(a: np.ndarray) -> bytes:
-    buf = io.BytesIO()
-    np.save(buf, a)
-    return buf.getvalue()
-
-
-def _npz_bytes(**arrays) -> bytes:
-    buf = io.BytesIO()
-    np.savez(buf, **arrays)
-    return buf.getvalue()
-
-
 def config_diff(a: EvoConfig, b: EvoConfig, ignore=("generations", "checkpoint_every")) -> list[str]:
     da, db = a.to_json(), b.to_json()
     return [k for k in da if k not in ignore and da[k] != db[k]]
@@ -274,9 +253,9 @@ def write_outputs(run_dir: str, cfg: EvoConfig, st: RunState, plot: bool = True)
     """Checkpoint, statistics CSV, best genotypes and the fitness plot (atomic)."""
     atomic_write(
         os.path.join(run_dir, "checkpoint.npz"),
-        _npz_bytes(pops=np.asarray(st.pops), done=np.asarray(st.done), stats=st.stats, best=st.best),
+        npz_bytes(pops=np.asarray(st.pops), done=np.asarray(st.done), stats=st.stats, best=st.best),
     )
-    atomic_write(os.path.join(run_dir, "best_genotypes.npy"), _npy_bytes(st.best))
+    atomic_write(os.path.join(run_dir, "best_genotypes.npy"), npy_bytes(st.best))
     lines = ["run,generation,best,mean,std"]
     for r in range(st.stats.shape[0]):
         for g in range(st.stats.shape[1]):

@@ -1,0 +1,75 @@
+"""Files: atomic writes (a crash never leaves a half-written result) and
+fresh output directories (a finished result is never overwritten unasked)."""
+
+from __future__ import annotations
+
+import io
+import json
+import os
+
+import numpy as np
+
+from jaxtransport.config import ConfigError
+
+
+def atomic_write(path: str, data: bytes) -> None:
+    """Write ``data`` to ``path`` through a temporary file and a rename."""
+    tmp = f"{path}.tmp-{os.getpid()}"
+    with open(tmp, "wb") as f:
+        f.write(data)
+        f.flush()
+        os.fsync(f.fileno())
+    os.replace(tmp, path)
+
+
+def npy_bytes(a: np.ndarray) -> bytes:
+    buf = io.BytesIO()
+    np.save(buf, a)
+    return buf.getvalue()
+
+
+def npz_bytes(**arrays) -> bytes:
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
+    return buf.getvalue()
+
+
+def write_json(path: str, obj) -> None:
+    atomic_write(path, (json.dumps(obj, indent=2) + "\n").encode())
+
+
+def write_csv(path: str, header: list[str], rows: list[list]) -> None:
+    def fmt(v):
+        return f"{v:.6g}" if isinstance(v, float) else str(v)
+
+    lines = [",".join(header)] + [",".join(fmt(v) for v in row) for row in rows]
+    atomic_write(path, ("\n".join(lines) + "\n").encode())
+
+
+def read_json(path: str):
+    """Load a JSON result; a missing or corrupt file is a ConfigError."""
+    try:
+        with open(path) as f:
+            return json.load(f)
+    except FileNotFoundError:
+        raise ConfigError(f"{path} does not exist") from None
+    except (json.JSONDecodeError, UnicodeDecodeError) as e:
+        raise ConfigError(f"{path} is corrupt: {e}") from None
+
+
+def fresh_dir(base: str, marker: str) -> str:
+    """``base``, or ``base-1``, ``base-2``... : the first that holds no ``marker`` file."""
+    path, i = base, 1
+    while os.path.exists(os.path.join(path, marker)):
+        path, i = f"{base}-{i}", i + 1
+    return path
+
+
+def prepare_out(path: str, marker: str, overwrite: bool) -> None:
+    """Create output directory ``path``; refuse if it holds a finished result
+    (its ``marker`` file) unless ``overwrite``."""
+    if os.path.exists(os.path.join(path, marker)) and not overwrite:
+        raise ConfigError(f"{path} already holds a result ({marker}); pass --overwrite or another --out")
+    if os.path.exists(path) and not os.path.isdir(path):
+        raise ConfigError(f"{path} exists and is not a directory")
+    os.makedirs(path, exist_ok=True)
