@@ -1,4 +1,4 @@
-"""The ``jaxtransport`` command: evolve, calibrate, bench.
+"""The ``jaxtransport`` command: evolve, champion, evaluate, behaviour, render, calibrate, bench.
 
 Errors in the input (bad flags, impossible configs, corrupt or mismatched run
 directories) print one line ``jaxtransport: error: ...`` and exit with code 2.
@@ -128,6 +128,284 @@ def _cmd_evolve(a) -> int:
     return 0
 
 
+# --- evaluation: champion, evaluate, behaviour, render ----------------------------
+
+
+def _bar(total: int, unit: str, enabled: bool):
+    if not enabled:
+        return None
+    from tqdm.auto import tqdm
+
+    return tqdm(total=total, unit=unit, dynamic_ncols=True)
+
+
+def _out_dir(a, source: str, name: str, marker: str) -> str:
+    """--out, else ``SOURCE/<name>`` for a run directory or ``<name>s/<stem>``
+    for a genotype file, made fresh (never an existing result)."""
+    from jaxtransport.files import fresh_dir, prepare_out
+
+    if a.out:
+        prepare_out(a.out, marker, a.overwrite)
+        return a.out
+    if os.path.isdir(source):
+        base = os.path.join(source, name)
+    else:
+        base = os.path.join(f"{name}s", os.path.splitext(os.path.basename(source.rstrip("/")))[0])
+    path = fresh_dir(base, marker)
+    prepare_out(path, marker, False)
+    return path
+
+
+def _meta(a, source: str, desc: str, **extra) -> dict:
+    import jax
+
+    return {"command": " ".join(["jaxtransport", *sys.argv[1:]]) if sys.argv else "", "source": source,
+            "genotype": desc, "seed": a.seed, "jax": jax.__version__, "backend": jax.default_backend(), **extra}
+
+
+def _cmd_champion(a) -> int:
+    from jaxtransport.evaluation import ChampionConfig, candidate_generations, select_champion
+    from jaxtransport.evolution.run import load_stats
+
+    first, last = a.generations
+    cc = ChampionConfig(first=first, last=last, stride=a.stride, groups=a.groups, trials=a.trials, steps=a.steps,
+                        seed=a.seed).validate()
+    if not os.path.isdir(a.run_dir):
+        raise ConfigError(f"{a.run_dir} is not a directory")
+    try:
+        n_gen = load_stats(a.run_dir).shape
+    except (OSError, ValueError) as e:
+        raise ConfigError(f"{a.run_dir}: cannot read stats.csv ({e})") from None
+    gens, _ = candidate_generations(n_gen[1], cc)
+    total = n_gen[0] * len(gens) * len(cc.groups)
+    bar = _bar(total, "genotype x group", not a.no_progress and not a.json)
+    log = (lambda m: None) if a.json else print
+    champ = select_champion(a.run_dir, cc, overwrite=a.overwrite, progress=bar.update if bar else None, log=log)
+    if bar:
+        bar.close()
+    if a.json:
+        print(json.dumps({k: v for k, v in champ.items() if k != "genotype"}))
+    else:
+        print(f"champion: run {champ['run']}, generation {champ['generation']}: {champ['successes']}/"
+              f"{champ['trials']} successful trials ({100 * champ['score']:.0f} %), mean displacement "
+              f"{champ['mean_displacement']:.3f} m, of {champ['candidates']} candidates")
+        print(f"wrote {a.run_dir}/: champion.json champion.npy champion_ranking.csv")
+    return 0
+
+
+def _print_grid(results) -> None:
+    print(f"{'condition':<28} {'success':>9} {'95% CI':>13} {'long':>6} {'short':>6} {'time s':>7} "
+          f"{'disp m':>7} {'detach':>7}")
+    for r in results:
+        lo, hi = r.ci
+        t = f"{r.mean_time_s:.0f}" if r.mean_time_s is not None else "-"
+        det = f"{r.detachments:.2f}" if r.detachments is not None else "-"
+        nl, ns = r.trials_long, r.trials - r.trials_long
+        print(f"{r.condition.label:<28} {r.successes:>3}/{r.trials:<3} {100 * r.rate:>3.0f}% "
+              f"[{100 * lo:3.0f}, {100 * hi:3.0f}] {r.successes_long:>3}/{nl:<2} {r.successes - r.successes_long:>3}/"
+              f"{ns:<2} {t:>7} {r.mean_displacement:>7.3f} {det:>7}")
+
+
+def _cmd_evaluate(a) -> int:
+    import time
+
+    from jaxtransport.evaluation import evaluate_grid, fig2a_conditions, load_genotype, write_evaluation
+
+    genotype, desc = load_genotype(a.source)
+    conds = fig2a_conditions(a.groups)
+    if a.trials < 1 or a.steps < 1:
+        raise ConfigError("--trials and --steps must be >= 1")
+    out = _out_dir(a, a.source, "evaluation", "evaluation.json")
+    if not a.json:
+        print(f"genotype: {desc}")
+        print(f"{len(conds)} conditions x {a.trials} trials x {a.steps} steps -> {out}/")
+    bar = _bar(len(conds) * a.trials, "trial", not a.no_progress and not a.json)
+    t0 = time.time()
+    results = evaluate_grid(genotype, groups=a.groups, trials=a.trials, seed=a.seed, steps=a.steps,
+                            record_events=not a.no_events, progress=bar.update if bar else None)
+    wall = time.time() - t0
+    if bar:
+        bar.close()
+    meta = _meta(a, a.source, desc, trials=a.trials, steps=a.steps, groups=list(a.groups), wall_seconds=round(wall, 2),
+                 protocol="Fig. 2a: walled 2.2 m arena, half the trials at the long sides, half at the short sides, "
+                          "success when the object moved 1 m")
+    names = write_evaluation(out, results, meta)
+    total = sum(r.successes for r in results), sum(r.trials for r in results)
+    if a.json:
+        print(json.dumps({**meta, "out": out, "conditions": [r.as_dict() for r in results]}))
+    else:
+        _print_grid(results)
+        print(f"overall: {total[0]}/{total[1]} successful trials; {wall:.1f} s incl. compilation")
+        print(f"wrote {out}/: {' '.join(names)}")
+    return 0
+
+
+def _cmd_behaviour(a) -> int:
+    from jaxtransport import behaviour, plots
+    from jaxtransport.evaluation import load_genotype
+    from jaxtransport.files import write_csv, write_json
+
+    genotype, desc = load_genotype(a.source)
+    if a.trials < 1 or a.grid_trials < 0:
+        raise ConfigError("--trials must be >= 1 and --grid-trials >= 0")
+    out = _out_dir(a, a.source, "behaviour", "behaviour.json")
+    if not a.json:
+        print(f"genotype: {desc}")
+    tests = behaviour.single_robot_tests(genotype, trials=a.trials, seed=a.seed)
+    rows = behaviour.summarize(tests)
+    grid = []
+    if a.grid_trials:
+        from jaxtransport.evaluation import fig2a_conditions
+
+        bar = _bar(len(fig2a_conditions(a.groups)) * a.grid_trials, "trial", not a.no_progress and not a.json)
+        grid = behaviour.detachments_per_condition(genotype, groups=a.groups, trials=a.grid_trials, seed=a.seed,
+                                                   progress=bar.update if bar else None)
+        if bar:
+            bar.close()
+    meta = _meta(a, a.source, desc, trials=a.trials, grid_trials=a.grid_trials,
+                 counter_factor=behaviour.COUNTER_FACTOR,
+                 protocol="one robot 0.2 m from a long face, facing it, 60 s, unbounded plane; non-static: the object "
+                          "pushed against the robot's heading while it touches it")
+    result = {**meta, "summary": rows, "tests": tests, "detachments": [r.as_dict() for r in grid]}
+    write_json(os.path.join(out, "behaviour.json"), result)
+    write_csv(os.path.join(out, "table1.csv"), list(rows[0]), [[("" if v is None else v) for v in r.values()]
+                                                               for r in rows])
+    plots.fig2b(tests, os.path.join(out, "fig2b.png"))
+    names = ["behaviour.json", "table1.csv", "fig2b.png"]
+    if grid:
+        plots.detachments(grid, os.path.join(out, "detachments.png"))
+        names.append("detachments.png")
+    if a.json:
+        print(json.dumps({**meta, "out": out, "summary": rows, "detachments": result["detachments"]}))
+        return 0
+    print(f"{'test':<11} {'object':<14} {'repositioning':>13} {'first long side':>16} {'none':>5} "
+          f"{'other side':>10} {'time s':>7}")
+    for r in rows:
+        t = f"{r['time_to_other_side_s']:.1f}" if r["time_to_other_side_s"] is not None else "-"
+        print(f"{r['test']:<11} {r['object']:<14} {r['repositioning_mean']:>13.2f} {r['first_long_side_mean']:>16.2f} "
+              f"{r['trials_without_repositioning']:>2}/{r['trials']:<2} {r['reached_other_side']:>7}/{r['trials']:<2} "
+              f"{t:>7}")
+    if grid:
+        print("detachment events per trial:")
+        for r in grid:
+            print(f"  {r.condition.label:<28} {r.detachments:.2f}  (success {r.successes}/{r.trials})")
+    print(f"wrote {out}/: {' '.join(names)}")
+    return 0
+
+
+def _cmd_render(a) -> int:
+    from jaxtransport import render
+    from jaxtransport.evaluation import load_genotype
+    from jaxtransport.files import write_json
+
+    genotype, desc = load_genotype(a.source)
+    rc = render.RenderConfig(n_robots=a.groups, length=a.length, mass=a.mass, side=a.side, seed=a.seed,
+                             steps=a.steps, robot=a.robot, walls=not a.no_walls).validate()
+    out = _out_dir(a, a.source, "render", "trial.json")
+    params, final, trace = render.record_trial(genotype, rc)
+    render.save_trace(trace, os.path.join(out, "trial.npz"))
+    render.save_png(trace, params, rc, os.path.join(out, "render.png"))
+    names = ["trial.json", "trial.npz", "render.png"]
+    if not a.no_gif:
+        render.save_gif(trace, params, rc, os.path.join(out, "render.gif"), frames=a.frames)
+        names.append("render.gif")
+    import numpy as np
+
+    disp = float(np.linalg.norm(final.bodies.obj_pos - final.obj_start))
+    info = {**_meta(a, a.source, desc), "render": {k: getattr(rc, k) for k in rc.__dataclass_fields__},
+            "obj_mass": rc.obj_mass, "success": bool(final.done), "steps_used": int(final.steps),
+            "displacement": disp}
+    write_json(os.path.join(out, "trial.json"), info)
+    if a.json:
+        print(json.dumps({**info, "out": out}))
+    else:
+        print(f"genotype: {desc}")
+        print(f"{rc.n_robots} robots, {100 * rc.length:.0f} cm / {1000 * rc.obj_mass:.0f} g, {rc.side} start, seed "
+              f"{rc.seed}: object moved {disp:.3f} m in {int(final.steps) * 0.13:.1f} s"
+              f" ({'success' if bool(final.done) else 'no success'})")
+        print(f"wrote {out}/: {' '.join(names)}")
+    return 0
+
+
+def _gen_range(text: str) -> tuple[int, int]:
+    try:
+        a, b = text.split("-")
+        return int(a), int(b)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected FIRST-LAST like 1000-3000, got {text!r}") from None
+
+
+def _add_evaluation(sub) -> None:
+    c = sub.add_parser("champion", help="select the champion: re-evaluate each generation's best genotype",
+                       description="Re-evaluate the best genotype of every generation in a range, of every run, on "
+                       "varied group sizes, object lengths, masses and start sides (Fig. 2a protocol); write "
+                       "champion.json, champion.npy and champion_ranking.csv into the run directory.")
+    c.add_argument("run_dir")
+    c.add_argument("--generations", type=_gen_range, default=(1000, 3000),
+                   help="FIRST-LAST generations (0-based, LAST excluded; default 1000-3000; a shorter run: all)")
+    c.add_argument("--stride", type=int, default=1, help="every K-th generation")
+    c.add_argument("--groups", type=_int_list, default=(3, 4, 5, 6), help="group sizes (1-16)")
+    c.add_argument("--trials", type=int, default=8, help="trials per group size per genotype")
+    c.add_argument("--steps", type=int, default=1384, help="control steps per trial (1384 = 180 s)")
+    c.add_argument("--seed", type=int, default=1)
+    c.add_argument("--overwrite", action="store_true", help="replace an existing champion.json")
+    c.add_argument("--no-progress", action="store_true")
+    c.add_argument("--json", action="store_true", help="print the champion as one JSON line")
+    c.set_defaults(func=_cmd_champion)
+
+    e = sub.add_parser("evaluate", help="the Fig. 2a grid: success rates per group size, length and mass",
+                       description="Evaluate a genotype (a run directory's champion or best, a .npy or a .json "
+                       "file) on the Fig. 2a grid: group sizes x 30/40 cm x N*150/N*163.3 g, half the trials at the "
+                       "long sides, half at the short sides, walled 2.2 m arena, 1384 steps, success at 1 m. "
+                       "--groups 3-16 is the scalability study.")
+    e.add_argument("source", help="run directory, genotype .npy, or .json with a 'genotype' list")
+    e.add_argument("--trials", type=int, default=10, help="trials per condition")
+    e.add_argument("--groups", type=_int_list, default=(3, 4, 5, 6), help="group sizes, e.g. 3,4,5,6 or 3-16")
+    e.add_argument("--steps", type=int, default=1384, help="control steps per trial (1384 = 180 s)")
+    e.add_argument("--seed", type=int, default=0)
+    e.add_argument("--no-events", action="store_true", help="skip the detachment counts (no traces)")
+    e.add_argument("--out", default=None, help="output directory (default: SOURCE/evaluation or evaluations/NAME)")
+    e.add_argument("--overwrite", action="store_true", help="replace a result in --out")
+    e.add_argument("--no-progress", action="store_true")
+    e.add_argument("--json", action="store_true", help="print every condition as one JSON line")
+    e.set_defaults(func=_cmd_evaluate)
+
+    b = sub.add_parser("behaviour", help="single-robot tests L/H/R (Fig. 2b), static vs non-static (Table 1), "
+                       "detachments", description="Repositioning events of one robot pushing the L, H, R objects "
+                       "(Fig. 2b) and the static / non-static 30 cm / 600 g object (Table 1), and detachment events "
+                       "of groups in every Fig. 2a condition.")
+    b.add_argument("source", help="run directory, genotype .npy, or .json with a 'genotype' list")
+    b.add_argument("--trials", type=int, default=10, help="trials per single-robot test")
+    b.add_argument("--grid-trials", type=int, default=10, help="trials per Fig. 2a condition for detachments (0: skip)")
+    b.add_argument("--groups", type=_int_list, default=(3, 4, 5, 6), help="group sizes for the detachment counts")
+    b.add_argument("--seed", type=int, default=0)
+    b.add_argument("--out", default=None, help="output directory (default: SOURCE/behaviour or behaviours/NAME)")
+    b.add_argument("--overwrite", action="store_true", help="replace a result in --out")
+    b.add_argument("--no-progress", action="store_true")
+    b.add_argument("--json", action="store_true", help="print the summary as one JSON line")
+    b.set_defaults(func=_cmd_behaviour)
+
+    r = sub.add_parser("render", help="draw one trial: top-down PNG with sensor readings, and a GIF",
+                       description="Run one trial (Fig. 2a protocol by default) and draw it: trajectory, object "
+                       "outlines, contacts, the IR and optic-flow readings of one robot (PNG), an animation (GIF), "
+                       "and the full trace (trial.npz).")
+    r.add_argument("source", help="run directory, genotype .npy, or .json with a 'genotype' list")
+    r.add_argument("--groups", type=int, default=4, help="group size N (1-16)")
+    r.add_argument("--length", type=float, default=0.30, help="object length (m)")
+    r.add_argument("--mass", type=float, default=None, help="object mass (kg; default N * 0.150)")
+    r.add_argument("--side", choices=["long", "short", "evolution"], default="long", help="start placement")
+    r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--steps", type=int, default=1384, help="control steps (the trial stops at 1 m)")
+    r.add_argument("--robot", type=int, default=0, help="robot whose readings are plotted")
+    r.add_argument("--frames", type=int, default=90, help="GIF frames")
+    r.add_argument("--no-gif", action="store_true")
+    r.add_argument("--no-walls", action="store_true", help="unbounded plane instead of the 2.2 m arena")
+    r.add_argument("--out", default=None, help="output directory (default: SOURCE/render or renders/NAME)")
+    r.add_argument("--overwrite", action="store_true", help="replace a result in --out")
+    r.add_argument("--json", action="store_true", help="print the outcome as one JSON line")
+    r.set_defaults(func=_cmd_render)
+
+
 # --- calibrate -----------------------------------------------------------------
 
 
@@ -181,6 +459,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = p.add_subparsers(dest="command", required=True)
     _add_evolve(sub)
+    _add_evaluation(sub)
     c = sub.add_parser("calibrate", help="run the calibration checks of MODEL.md section 6",
                        description="Scripted pushers against the paper's facts; exit 0 only when all pass.")
     c.add_argument("--groups", type=_int_list, default=(3, 4, 5, 6), help="group sizes for the force checks (2-16)")

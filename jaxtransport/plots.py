@@ -80,3 +80,121 @@ def trajectory(trace, params, path: str, trial: int = 0, title: str = "") -> Non
     ax.grid(alpha=0.3)
     _save(fig, path)
     plt.close(fig)
+
+
+def fig2a(results, path: str, title: str = "") -> None:
+    """Success rate per condition with 95 % Wilson intervals, grouped by group
+    size as in Fig. 2a: four bars per size (length x mass per robot)."""
+    plt = _plt()
+    groups = sorted({r.condition.n_robots for r in results})
+    kinds = sorted({(r.condition.length, round(r.condition.mass / r.condition.n_robots, 4)) for r in results})
+    fig, ax = plt.subplots(figsize=(max(6.4, 1.3 * len(groups) + 2), 4.0))
+    width = 0.8 / len(kinds)
+    colors = ["#4477aa", "#88bbee", "#cc6677", "#ee99aa", "#228833", "#99dd88"]
+    for j, (L, mpr) in enumerate(kinds):
+        xs, ys, lo, hi = [], [], [], []
+        for i, n in enumerate(groups):
+            rs = [r for r in results if r.condition.n_robots == n and r.condition.length == L
+                  and round(r.condition.mass / n, 4) == mpr]
+            if not rs:
+                continue
+            r = rs[0]
+            a, b = r.ci
+            xs.append(i + (j - (len(kinds) - 1) / 2) * width)
+            ys.append(100 * r.rate)
+            lo.append(100 * (r.rate - a))
+            hi.append(100 * (b - r.rate))
+        ax.bar(xs, ys, width * 0.95, yerr=[lo, hi], capsize=2, color=colors[j % len(colors)],
+               ec="0.2", lw=0.5, label=f"{100 * L:.0f} cm, {1000 * mpr:.1f} g per robot")
+    ax.set_xticks(range(len(groups)))
+    ax.set_xticklabels([f"{n} robots" for n in groups])
+    ax.set_ylabel("successful trials (%)")
+    ax.set_ylim(0, 105)
+    n_trials = results[0].trials
+    ax.set_title(title or f"transport success, {n_trials} trials per condition (95 % Wilson intervals)")
+    ax.grid(axis="y", alpha=0.3)
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=min(4, len(kinds)))
+    _save(fig, path)
+    plt.close(fig)
+
+
+def scalability(results, path: str, radius: float = 0.037, title: str = "") -> None:
+    """Success rate against group size, one line per object length (mean over
+    masses), with the size at which the object length equals the summed robot
+    diameters marked (beyond it, robots push robots)."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    lengths = sorted({r.condition.length for r in results})
+    for j, L in enumerate(lengths):
+        groups = sorted({r.condition.n_robots for r in results if r.condition.length == L})
+        rate, lo, hi = [], [], []
+        for n in groups:
+            rs = [r for r in results if r.condition.n_robots == n and r.condition.length == L]
+            k, t = sum(r.successes for r in rs), sum(r.trials for r in rs)
+            from jaxtransport.evaluation import wilson_interval
+
+            a, b = wilson_interval(k, t)
+            rate.append(100 * k / t)
+            lo.append(100 * a)
+            hi.append(100 * b)
+        ax.plot(groups, rate, "o-", color=f"C{j}", label=f"{100 * L:.0f} cm object")
+        ax.fill_between(groups, lo, hi, color=f"C{j}", alpha=0.15)
+        n_eq = L / (2 * radius)
+        ax.axvline(n_eq, color=f"C{j}", ls=":", lw=1)
+        ax.text(n_eq, 102, f"L = N x diameter\n(N = {n_eq:.1f})", color=f"C{j}", fontsize=7, ha="center",
+                va="bottom")
+    ax.set_xlabel("group size N (robots)")
+    ax.set_ylabel("successful trials (%), both masses")
+    ax.set_ylim(0, 118)
+    ax.set_title(title or "scalability: object length / summed robot diameters marked", fontsize=10)
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower left")
+    _save(fig, path)
+    plt.close(fig)
+
+
+def fig2b(tests: dict, path: str, title: str = "") -> None:
+    """Box plot of repositioning events per trial (Fig. 2b): single-robot tests
+    L, H, R, plus the static / non-static counts of Table 1 (first long side)."""
+    plt = _plt()
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(8.0, 3.8), gridspec_kw={"width_ratios": [3, 2]})
+    names = [n for n in ("L", "H", "R") if n in tests]
+    data = [tests[n]["repositioning"] for n in names]
+    labels = [f"{n}\n{100 * tests[n]['length']:.0f} cm / {1000 * tests[n]['mass']:.0f} g" for n in names]
+    ax.boxplot(data, tick_labels=labels, showmeans=True)
+    for i, d in enumerate(data):
+        ax.plot(np.full(len(d), i + 1) + np.linspace(-0.12, 0.12, len(d)), d, ".", color="0.4", alpha=0.6)
+    ax.set_ylabel("repositioning events per trial")
+    ax.set_title("single robot, 60 s (Fig. 2b)", fontsize=10)
+    ax.grid(axis="y", alpha=0.3)
+    names = [n for n in ("static", "non-static") if n in tests]
+    data = [tests[n]["first_long_side"] for n in names]
+    bx.boxplot(data, tick_labels=names, showmeans=True)
+    for i, d in enumerate(data):
+        bx.plot(np.full(len(d), i + 1) + np.linspace(-0.12, 0.12, len(d)), d, ".", color="0.4", alpha=0.6)
+    bx.set_ylabel("events on the first long side")
+    bx.set_title("30 cm / 600 g (Table 1)", fontsize=10)
+    bx.grid(axis="y", alpha=0.3)
+    if title:
+        fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    _save(fig, path)
+    plt.close(fig)
+
+
+def detachments(results, path: str, title: str = "") -> None:
+    """Mean detachment events per trial in every Fig. 2a condition."""
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(max(6.4, 0.45 * len(results) + 1.5), 4.0))
+    x = np.arange(len(results))
+    ax.bar(x, [r.detachments for r in results], color=[f"C{(i // 4) % 10}" for i in range(len(results))], ec="0.2",
+           lw=0.5)
+    ax.set_xticks(x)
+    ax.set_xticklabels([f"{r.condition.n_robots}: {100 * r.condition.length:.0f} cm\n{1000 * r.condition.mass:.0f} g"
+                        for r in results], fontsize=6)
+    ax.set_ylabel("detachment events per trial (mean)")
+    ax.set_xlabel("condition (robots: object length, mass)")
+    ax.set_title(title or f"detachments, {results[0].trials} trials per condition", fontsize=10)
+    ax.grid(axis="y", alpha=0.3)
+    _save(fig, path)
+    plt.close(fig)

@@ -1,0 +1,111 @@
+"""Behavioural tests of one genotype (MODEL.md section 5): the single-robot
+tests L, H, R (Fig. 2b), static vs non-static (Table 1), and detachment
+events per Fig. 2a condition.
+
+All single-robot trials (L, H, R, static, non-static) run as one batch with
+per-trial parameters: one robot 0.2 m from the middle of a long face, facing
+it, 60 s, on the unbounded plane (C: no walls, so a robot that transports the
+L object is not stopped by a wall) and with no termination (the whole 60 s
+are observed). In the non-static trials a hand pushes the object against the
+robot's heading while the robot touches it (``SimConfig.counter_push``):
+with ``COUNTER_FACTOR`` times the force that just moves robot and object
+(``F_r + mu_o m g``), while the object moves slower than 5 cm/s that way.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from jaxtransport import events, policies, scenarios
+from jaxtransport.config import SimConfig, default_params
+from jaxtransport.evaluation import check_genotype, evaluate_grid
+
+STEPS_60S = 462
+#: Fig. 2b objects (S): (length m, mass kg)
+SINGLE_TESTS = {"L": (0.30, 0.150), "H": (0.30, 0.600), "R": (0.40, 0.400)}
+#: Table 1 object (S)
+TABLE1_OBJECT = (0.30, 0.600)
+COUNTER_FACTOR = 1.1  # (C)
+
+
+def _conditions():
+    out = [(name, L, m, False) for name, (L, m) in SINGLE_TESTS.items()]
+    out += [("static", *TABLE1_OBJECT, False), ("non-static", *TABLE1_OBJECT, True)]
+    return out
+
+
+def single_robot_tests(genotype, trials: int = 10, seed: int = 0, steps: int = STEPS_60S,
+                       sim: SimConfig | None = None, policy=policies.CTRNN) -> dict:
+    """Run L, H, R, static and non-static (``trials`` each). Returns, per test,
+    per-trial lists: repositioning events (all faces), the Table 1 count
+    (first long face, until the other long face is touched), the step at which
+    the robot first touched the other long face (-1: never), object
+    displacement (m) and rotation (deg)."""
+    theta = jnp.asarray(check_genotype(genotype) if policy is policies.CTRNN else genotype)
+    sim = (sim or SimConfig()).replace(n_robots=1, walls=False, counter_push=True)
+    conds = _conditions()
+    root = jax.random.key(seed)
+    keys, params, bodies = [], [], []
+    for ci, (_, L, m, push) in enumerate(conds):
+        p = default_params(obj_length=L, obj_mass=m, success_distance=100.0)
+        if push:
+            p = p.replace(counter_force=jnp.float32(COUNTER_FACTOR * float(p.push_force + p.mu_object * m * p.gravity)))
+        b = scenarios.single_start(p, sim)
+        for t in range(trials):
+            keys.append(jax.random.fold_in(jax.random.fold_in(root, ci), t))
+            params.append(p)
+            bodies.append(b)
+    stack = lambda trees: jax.tree_util.tree_map(lambda *x: jnp.stack(x), *trees)  # noqa: E731
+    from jaxtransport.rollout import run_batch
+
+    final, tr = run_batch(jnp.stack(keys), stack(bodies), theta, stack(params), sim, policy, steps,
+                          record="events", params_batched=True)
+    tr = jax.tree_util.tree_map(np.asarray, tr)
+    dt = float(default_params().dt)
+    out = {}
+    for ci, (name, L, m, push) in enumerate(conds):
+        rows = {"repositioning": [], "first_long_side": [], "other_side_step": [], "displacement": [],
+                "rotation_deg": []}
+        for t in range(trials):
+            i = ci * trials + t
+            touch = tr.touch_object[i, :, 0]
+            face, along = events.faces(tr.robot_pos[i, :, 0], tr.obj_pos[i], tr.obj_theta[i], L, 0.06)
+            rows["repositioning"].append(len(events.repositioning_events(touch, face, along, dt)))
+            c = events.first_long_side_count(touch, face, along, dt)
+            rows["first_long_side"].append(c["events"])
+            rows["other_side_step"].append(c["other_side"])
+            rows["displacement"].append(float(np.linalg.norm(tr.obj_pos[i, -1] - np.asarray(bodies[i].obj_pos))))
+            rows["rotation_deg"].append(float(np.degrees(abs(tr.obj_theta[i, -1] - float(bodies[i].obj_theta)))))
+        out[name] = {"length": L, "mass": m, "counter_push": push, **rows}
+    return out
+
+
+def summarize(tests: dict, dt: float = 0.13) -> list[dict]:
+    """One row per test: means and counts of the per-trial lists."""
+    rows = []
+    for name, d in tests.items():
+        rep = np.asarray(d["repositioning"])
+        first = np.asarray(d["first_long_side"])
+        other = np.asarray(d["other_side_step"])
+        reached = other >= 0
+        rows.append({
+            "test": name,
+            "object": f"{100 * d['length']:.0f} cm / {1000 * d['mass']:.0f} g",
+            "trials": len(rep),
+            "repositioning_mean": float(rep.mean()),
+            "repositioning_median": float(np.median(rep)),
+            "first_long_side_mean": float(first.mean()),
+            "trials_without_repositioning": int((first == 0).sum()),
+            "reached_other_side": int(reached.sum()),
+            "time_to_other_side_s": float(other[reached].mean() * dt) if reached.any() else None,
+            "displacement_mean": float(np.mean(d["displacement"])),
+        })
+    return rows
+
+
+def detachments_per_condition(genotype, groups=(3, 4, 5, 6), trials: int = 10, seed: int = 0, **kw):
+    """Detachment events per trial in every Fig. 2a condition (evaluate_grid
+    with events recorded)."""
+    return evaluate_grid(genotype, groups=groups, trials=trials, seed=seed, record_events=True, **kw)

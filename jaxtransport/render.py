@@ -1,0 +1,220 @@
+"""One recorded trial, drawn: a top-down PNG with the chosen robot's sensor
+readings over time, and a GIF animation (``jaxtransport render``).
+
+The trial follows the Fig. 2a protocol (walled 2.2 m arena, success at 1 m)
+unless told otherwise; the full trace is saved as ``trial.npz`` so it can be
+re-plotted or analysed without re-running.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from jaxtransport import policies, scenarios
+from jaxtransport.config import ConfigError, SimConfig, default_params
+from jaxtransport.evaluation import FIG2A_STEPS, SUCCESS_DISTANCE, check_genotype
+from jaxtransport.rollout import run_batch
+from jaxtransport.sensors import INPUT_NAMES
+
+
+@dataclasses.dataclass(frozen=True)
+class RenderConfig:
+    n_robots: int = 4
+    length: float = 0.30  # m
+    mass: float | None = None  # kg; default 150 g per robot
+    side: str = "long"  # start: long, short, or evolution (the circle)
+    seed: int = 0
+    steps: int = FIG2A_STEPS
+    robot: int = 0  # whose sensors are plotted
+    walls: bool = True
+
+    def validate(self) -> RenderConfig:
+        if not 1 <= self.n_robots <= 16:
+            raise ConfigError(f"--groups must be in 1..16, got {self.n_robots}")
+        if self.side not in ("long", "short", "evolution"):
+            raise ConfigError(f"--side must be long, short or evolution, got {self.side!r}")
+        if not 0 <= self.robot < self.n_robots:
+            raise ConfigError(f"--robot must be in 0..{self.n_robots - 1}, got {self.robot}")
+        if self.steps < 1:
+            raise ConfigError("--steps must be >= 1")
+        return self
+
+    @property
+    def obj_mass(self) -> float:
+        return self.mass if self.mass is not None else 0.150 * self.n_robots
+
+
+def record_trial(genotype, rc: RenderConfig, sim: SimConfig | None = None, policy=policies.CTRNN):
+    """Run one trial with the full trace. Returns ``(params, final, trace)``
+    with the batch axis removed."""
+    rc.validate()
+    theta = jnp.asarray(check_genotype(genotype) if policy is policies.CTRNN else genotype)
+    cfg = (sim or SimConfig()).replace(n_robots=rc.n_robots, walls=rc.walls)
+    p = default_params(obj_length=rc.length, obj_mass=rc.obj_mass, success_distance=SUCCESS_DISTANCE)
+    k_trial, k_pose = jax.random.split(jax.random.key(rc.seed))
+    if rc.side == "evolution":
+        b = scenarios.evolution_start(k_pose, p, cfg)
+    else:
+        b = scenarios.side_start(k_pose, p, cfg, rc.side)
+    scenarios.validate_scene(b, p, cfg)
+    one = lambda x: x[None]  # noqa: E731
+    final, trace = run_batch(k_trial[None], jax.tree_util.tree_map(one, b), theta, p, cfg, policy, rc.steps,
+                             record=True)
+    first = lambda x: np.asarray(x[0])  # noqa: E731
+    return p, jax.tree_util.tree_map(first, final), jax.tree_util.tree_map(first, trace)
+
+
+def _valid_steps(trace) -> int:
+    """Steps until (and including) the one at which the trial succeeded."""
+    done = np.asarray(trace.done)
+    return int(np.argmax(done)) + 1 if done.any() else len(done)
+
+
+def _box(pos, theta, L, W):
+    corners = np.array([[L, W], [-L, W], [-L, -W], [L, -W]]) / 2
+    c, s = np.cos(theta), np.sin(theta)
+    return corners @ np.array([[c, s], [-s, c]]) + pos
+
+
+def save_png(trace, params, rc: RenderConfig, path: str, title: str = "") -> None:
+    """Top-down trajectory (object outlines over time, robot paths, headings,
+    contact points) next to the chosen robot's IR and optic-flow readings."""
+    from jaxtransport.plots import _plt, _save
+
+    plt = _plt()
+    from matplotlib.patches import Circle, Polygon, Rectangle
+
+    T = _valid_steps(trace)
+    dt = float(params.dt)
+    L, W, r = float(params.obj_length), float(params.obj_width), float(params.robot_radius)
+    op, ot = trace.obj_pos[:T], trace.obj_theta[:T]
+    rp, rt = trace.robot_pos[:T], trace.robot_theta[:T]
+    fig = plt.figure(figsize=(11, 5.2))
+    ax = fig.add_axes([0.05, 0.1, 0.45, 0.8])
+    a = float(params.arena_half)
+    if rc.walls:
+        ax.add_patch(Rectangle((-a, -a), 2 * a, 2 * a, fill=False, ec="k", lw=1.5))
+    every = max(1, T // 12)
+    for k in [*range(0, T, every), T - 1]:
+        ax.add_patch(Polygon(_box(op[k], ot[k], L, W), closed=True, fill=False, ec="0.3",
+                             alpha=0.2 + 0.8 * k / max(1, T - 1)))
+    for i in range(rp.shape[1]):
+        col = f"C{i % 10}"
+        ax.plot(rp[:, i, 0], rp[:, i, 1], lw=0.8, color=col, label=f"robot {i}")
+        touch = trace.touch_object[:T, i]
+        ax.plot(rp[touch, i, 0], rp[touch, i, 1], ".", ms=2, color=col)
+        for k, alpha in ((0, 0.4), (T - 1, 1.0)):
+            ax.add_patch(Circle(rp[k, i], r, fill=False, ec=col, alpha=alpha))
+            ax.plot([rp[k, i, 0], rp[k, i, 0] + r * np.cos(rt[k, i])],
+                    [rp[k, i, 1], rp[k, i, 1] + r * np.sin(rt[k, i])], color=col, alpha=alpha)
+    ax.plot(op[:, 0], op[:, 1], "k--", lw=1, label="object centre")
+    ax.set_aspect("equal")
+    lim = max(0.7, float(np.abs(np.concatenate([rp.reshape(-1, 2), op])).max()) + 0.1)
+    lim = min(lim, a + 0.05) if rc.walls else lim
+    ax.set_xlim(-lim, lim)
+    ax.set_ylim(-lim, lim)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    disp = float(np.linalg.norm(op[-1] - op[0]))
+    ax.set_title(title or f"{rc.n_robots} robots, {100 * L:.0f} cm / {1000 * float(params.obj_mass):.0f} g, "
+                 f"seed {rc.seed}: {disp:.2f} m in {T * dt:.0f} s", fontsize=9)
+    ax.legend(fontsize=6, loc="upper right")
+    ax.grid(alpha=0.3)
+    t = np.arange(T) * dt
+    x = trace.inputs[:T, rc.robot]
+    b1 = fig.add_axes([0.57, 0.55, 0.4, 0.35])
+    im = b1.imshow(x[:, :8].T, aspect="auto", origin="lower", extent=(0, T * dt, -0.5, 7.5), vmin=0, vmax=1,
+                   cmap="viridis", interpolation="nearest")
+    b1.set_yticks(range(8))
+    b1.set_yticklabels(INPUT_NAMES[:8], fontsize=6)
+    b1.set_title(f"robot {rc.robot}: IR readings (0 = nothing within range)", fontsize=9)
+    fig.colorbar(im, ax=b1, pad=0.01)
+    b2 = fig.add_axes([0.57, 0.1, 0.34, 0.33])
+    for j in range(11, 15):
+        b2.plot(t, x[:, j], label=INPUT_NAMES[j], lw=0.8)
+    touching = trace.touch_object[:T, rc.robot]
+    b2.fill_between(t, 0, 1, where=touching, color="0.85", step="mid", label="touching the object")
+    b2.set_ylim(0, 1)
+    b2.set_xlim(0, T * dt)
+    b2.set_xlabel("time (s)")
+    b2.set_ylabel("optic-flow input")
+    b2.legend(fontsize=6, loc="upper right")
+    b2.set_title(f"robot {rc.robot}: optic flow (forward/backward/left/right, 1 = full speed)", fontsize=9)
+    _save(fig, path)
+    plt.close(fig)
+
+
+def save_gif(trace, params, rc: RenderConfig, path: str, frames: int = 90, fps: int = 12) -> None:
+    """Animation of the trial: arena, object, robots (headings, red rim while
+    touching the object), and the chosen robot's 15 inputs as bars."""
+    from jaxtransport.plots import _plt
+
+    plt = _plt()
+    from matplotlib import animation
+    from matplotlib.patches import Circle, Polygon, Rectangle
+
+    T = _valid_steps(trace)
+    dt = float(params.dt)
+    L, W, r = float(params.obj_length), float(params.obj_width), float(params.robot_radius)
+    a = float(params.arena_half)
+    idx = np.unique(np.linspace(0, T - 1, min(frames, T)).astype(int))
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(8.4, 4.2), gridspec_kw={"width_ratios": [1.15, 1]})
+    lim = a + 0.05 if rc.walls else max(0.8, float(np.abs(trace.robot_pos[:T]).max()) + 0.1)
+    ax.set_xlim(-lim, lim)
+    ax.set_ylim(-lim, lim)
+    ax.set_aspect("equal")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    if rc.walls:
+        ax.add_patch(Rectangle((-a, -a), 2 * a, 2 * a, fill=False, ec="k", lw=1.5))
+    box = Polygon(_box(trace.obj_pos[0], trace.obj_theta[0], L, W), closed=True, fc="0.75", ec="k")
+    ax.add_patch(box)
+    path_line, = ax.plot([], [], "k--", lw=0.8)
+    discs, heads = [], []
+    for i in range(rc.n_robots):
+        c = Circle(trace.robot_pos[0, i], r, fc=f"C{i % 10}", ec="k", alpha=0.8)
+        ax.add_patch(c)
+        discs.append(c)
+        heads.append(ax.plot([], [], "k-", lw=1.2)[0])
+    title = ax.set_title("", fontsize=9)
+    bars = bx.bar(range(15), trace.inputs[0, rc.robot], color=["C0"] * 8 + ["C2"] * 3 + ["C3"] * 4)
+    bx.set_ylim(0, 1)
+    bx.set_xticks(range(15))
+    bx.set_xticklabels(INPUT_NAMES, rotation=90, fontsize=6)
+    bx.set_ylabel("input value")
+    bx.set_title(f"robot {rc.robot}: IR (blue), camera (green), optic flow (red)", fontsize=8)
+    fig.tight_layout()
+
+    def draw(k):
+        box.set_xy(_box(trace.obj_pos[k], trace.obj_theta[k], L, W))
+        path_line.set_data(trace.obj_pos[: k + 1, 0], trace.obj_pos[: k + 1, 1])
+        for i in range(rc.n_robots):
+            p, th = trace.robot_pos[k, i], trace.robot_theta[k, i]
+            discs[i].center = p
+            discs[i].set_edgecolor("red" if trace.touch_object[k, i] else "k")
+            discs[i].set_linewidth(2.0 if trace.touch_object[k, i] else 0.8)
+            heads[i].set_data([p[0], p[0] + r * np.cos(th)], [p[1], p[1] + r * np.sin(th)])
+        for bar, v in zip(bars, trace.inputs[k, rc.robot]):
+            bar.set_height(v)
+        disp = float(np.linalg.norm(trace.obj_pos[k] - trace.obj_pos[0]))
+        title.set_text(f"t = {(k + 1) * dt:5.1f} s, object moved {disp:.2f} m")
+        return [box, path_line, title, *discs, *heads, *bars]
+
+    anim = animation.FuncAnimation(fig, draw, frames=idx, blit=False)
+    tmp = f"{path}.tmp-{os.getpid()}.gif"
+    anim.save(tmp, writer=animation.PillowWriter(fps=fps))
+    os.replace(tmp, path)
+    plt.close(fig)
+
+
+def save_trace(trace, path: str) -> None:
+    from jaxtransport.files import atomic_write, npz_bytes
+
+    fields = {f.name: np.asarray(getattr(trace, f.name)) for f in dataclasses.fields(trace)
+              if getattr(trace, f.name) is not None}
+    atomic_write(path, npz_bytes(**fields))

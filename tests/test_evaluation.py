@@ -1,0 +1,188 @@
+"""The Fig. 2a grid, champion selection, genotype loading, behaviour tests."""
+
+import os
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from jaxtransport import behaviour, ctrnn, evaluation, policies
+from jaxtransport.config import ConfigError
+from jaxtransport.evolution.run import EvoConfig, RunState, prepare_run_dir, write_outputs
+
+PUSH = jnp.ones(2)  # scripted pushers: both wheels at full speed
+
+
+def test_fig2a_conditions_are_the_papers_grid():
+    conds = evaluation.fig2a_conditions()
+    assert len(conds) == 16
+    assert {c.n_robots for c in conds} == {3, 4, 5, 6}
+    six = [c for c in conds if c.n_robots == 6]
+    assert sorted({round(c.mass, 4) for c in six}) == [0.9, 0.98]
+    assert sorted({c.length for c in six}) == [0.3, 0.4]
+    with pytest.raises(ConfigError):
+        evaluation.fig2a_conditions((0, 3))
+    with pytest.raises(ConfigError):
+        evaluation.fig2a_conditions((17,))
+
+
+def test_wilson_interval_known_values():
+    lo, hi = evaluation.wilson_interval(5, 10)
+    assert lo == pytest.approx(0.2366, abs=1e-4) and hi == pytest.approx(0.7634, abs=1e-4)
+    lo, hi = evaluation.wilson_interval(0, 10)
+    assert lo == 0.0 and hi == pytest.approx(0.2775, abs=1e-4)
+    lo, hi = evaluation.wilson_interval(10, 10)
+    assert hi == 1.0 and lo == pytest.approx(0.7225, abs=1e-4)
+
+
+def _grid(**kw):
+    kw.setdefault("steps", 150)
+    return evaluation.evaluate_grid(PUSH, policy=policies.CONSTANT, **kw)
+
+
+def test_grid_counts_successes_of_scripted_pushers():
+    """3 pushers, 2 on one side and 1 on the other: from the long sides the
+    pair wins against a 10 g object (both long-side trials succeed), but not
+    against the paper's 450 g (one robot's net force cannot move it). From the
+    short sides the rows (12 cm apart) mostly miss the 6 cm face."""
+    light = _grid(groups=(3,), trials=4, mass_per_robot=(0.01 / 3,), lengths=(0.30,))
+    (r,) = light
+    assert (r.successes_long, r.trials_long, r.trials) == (2, 2, 4)
+    assert r.mean_time_s is not None and r.mean_time_s < 150 * 0.13
+    assert r.detachments is not None and r.detachments >= 0
+    heavy = _grid(groups=(3,), trials=4, mass_per_robot=(0.150,), lengths=(0.30,))
+    assert heavy[0].successes == 0 and heavy[0].mean_time_s is None
+    assert heavy[0].mean_displacement < 0.05
+
+
+def test_grid_is_reproducible_and_chunks_are_the_same_trials(monkeypatch):
+    a = _grid(groups=(3,), trials=5, steps=60, mass_per_robot=(0.01,))
+    b = _grid(groups=(3,), trials=5, steps=60, mass_per_robot=(0.01,))
+    assert [r.as_dict() for r in a] == [r.as_dict() for r in b]
+    # conditions of one group size do not depend on the other sizes evaluated
+    both = _grid(groups=(3, 4), trials=5, steps=60, mass_per_robot=(0.01,))
+    assert [r.as_dict() for r in both[:2]] == [r.as_dict() for r in a]
+    # chunks of 2 (the last one padded by wrapping) are exactly the trials the
+    # same compiled program gives pair by pair (other batch sizes are other
+    # programs: contact dynamics amplify their float rounding differences)
+    from jaxtransport.config import SimConfig
+    from jaxtransport.rollout import run_batch
+
+    cs = evaluation.fig2a_conditions((3,), mass_per_robot=(0.01,))
+    cfg, keys, bodies, params, _ = evaluation.grid_batch(cs, 5, 0, SimConfig())
+    monkeypatch.setattr(evaluation, "MAX_CHUNK", 2)
+    seen = []
+    got = evaluation.run_chunked(keys, bodies, PUSH, params, cfg, 60, "events", policy=policies.CONSTANT,
+                                 on_chunk=lambda start, f, tr: seen.append((start, f.steps.shape[0], tr.done.shape)))
+    assert seen == [(0, 2, (2, 60)), (2, 2, (2, 60)), (4, 2, (2, 60)), (6, 2, (2, 60)), (8, 2, (2, 60))]
+    for start in range(0, 10, 2):
+        idx = np.arange(start, start + 2)
+        take = lambda t: jax.tree_util.tree_map(lambda x: x[idx], t)  # noqa: E731
+        want, _ = run_batch(keys[idx], take(bodies), PUSH, take(params), cfg, policies.CONSTANT, 60,
+                            record="events", params_batched=True)
+        np.testing.assert_array_equal(got.bodies.robot_pos[idx], np.asarray(want.bodies.robot_pos))
+
+
+def test_results_load_back(tmp_path):
+    res = _grid(groups=(3, 4), trials=2, steps=20, record_events=False)
+    names = evaluation.write_evaluation(str(tmp_path), res, {"seed": 0})
+    assert set(names) == {"evaluation.json", "evaluation.csv", "fig2a.png", "scalability.png"}
+    meta, back = evaluation.load_evaluation(str(tmp_path))
+    assert meta["seed"] == 0
+    assert [r.as_dict() for r in back] == [r.as_dict() for r in res]
+    csv = (tmp_path / "evaluation.csv").read_text().splitlines()
+    assert len(csv) == 1 + 8 and csv[0].startswith("n_robots,length,mass")
+    (tmp_path / "evaluation.json").write_text("{not json")
+    with pytest.raises(ConfigError, match="corrupt"):
+        evaluation.load_evaluation(str(tmp_path))
+
+
+def test_genotype_checks(tmp_path):
+    g = np.full(ctrnn.N_GENES, 0.5, np.float32)
+    np.testing.assert_array_equal(evaluation.check_genotype(g[None]), g)
+    with pytest.raises(ConfigError, match="165 genes"):
+        evaluation.check_genotype(np.zeros(10))
+    with pytest.raises(ConfigError, match=r"\[0, 1\]"):
+        evaluation.check_genotype(np.full(ctrnn.N_GENES, 2.0))
+    np.save(tmp_path / "g.npy", g)
+    got, _ = evaluation.load_genotype(str(tmp_path / "g.npy"))
+    np.testing.assert_array_equal(got, g)
+    (tmp_path / "bad.npy").write_bytes(b"garbage")
+    with pytest.raises(ConfigError, match="corrupt"):
+        evaluation.load_genotype(str(tmp_path / "bad.npy"))
+    with pytest.raises(ConfigError, match="does not exist"):
+        evaluation.load_genotype(str(tmp_path / "missing.npy"))
+    (tmp_path / "x.txt").write_text("1")
+    with pytest.raises(ConfigError, match="expected"):
+        evaluation.load_genotype(str(tmp_path / "x.txt"))
+
+
+def _fake_run(path, runs=2, gens=3):
+    """A run directory whose best genotype per generation is known."""
+    cfg = EvoConfig(runs=runs, generations=gens, population=4, trials=2, steps=10)
+    prepare_run_dir(path, cfg)
+    rng = np.random.default_rng(0)
+    best = rng.uniform(size=(runs, gens, ctrnn.N_GENES)).astype(np.float32)
+    stats = np.zeros((runs, gens, 3), np.float32)
+    stats[:, :, 0] = np.arange(gens)[None] + np.arange(runs)[:, None] * 10  # run 1's last gen is fittest
+    st = RunState(np.zeros((runs, 4, ctrnn.N_GENES), np.float32), gens, stats, best)
+    write_outputs(path, cfg, st, plot=False)
+    return best
+
+
+def test_champion_selection_writes_and_refuses_to_overwrite(tmp_path):
+    run = str(tmp_path / "run")
+    best = _fake_run(run)
+    got, desc = evaluation.load_genotype(run)  # no champion yet: run 1, last generation
+    np.testing.assert_array_equal(got, best[1, 2])
+    assert "no champion" in desc
+    cc = evaluation.ChampionConfig(first=1000, last=3000, groups=(3,), trials=2, steps=20)
+    notes = []
+    champ = evaluation.select_champion(run, cc, log=notes.append)
+    assert notes and "none in 1000-3000" in notes[0]  # short run: every generation is a candidate
+    assert champ["candidates"] == 6 and champ["trials"] == 2
+    np.testing.assert_allclose(champ["genotype"], best[champ["run"], champ["generation"]], atol=1e-7)
+    rows = (tmp_path / "run" / "champion_ranking.csv").read_text().splitlines()
+    assert len(rows) == 7
+    first = rows[1].split(",")
+    assert (int(first[0]), int(first[1])) == (champ["run"], champ["generation"])
+    got, desc = evaluation.load_genotype(run)
+    np.testing.assert_allclose(got, champ["genotype"])
+    assert "champion" in desc
+    with pytest.raises(ConfigError, match="already has a champion"):
+        evaluation.select_champion(run, cc)
+    assert evaluation.select_champion(run, cc, overwrite=True)["genotype"] == champ["genotype"]
+    with pytest.raises(ConfigError):
+        evaluation.ChampionConfig(first=5, last=5).validate()
+
+
+def test_single_robot_tests_with_a_scripted_pusher():
+    t = behaviour.single_robot_tests(PUSH, trials=2, policy=policies.CONSTANT)
+    assert set(t) == {"L", "H", "R", "static", "non-static"}
+    assert min(t["L"]["displacement"]) > 1.0  # one robot transports L
+    assert max(t["H"]["displacement"]) < 0.01  # ... but not H
+    assert max(t["static"]["displacement"]) < 0.01
+    # a pusher that never lets go never repositions
+    assert all(sum(t[k]["repositioning"]) == 0 for k in t)
+    # the hand moves the non-static object against the robot (which faces +y)
+    assert min(t["non-static"]["displacement"]) > 0.1
+    rows = behaviour.summarize(t)
+    assert [r["test"] for r in rows] == ["L", "H", "R", "static", "non-static"]
+    assert rows[0]["trials"] == 2 and rows[0]["trials_without_repositioning"] == 2
+
+
+def test_counter_push_moves_the_object_towards_the_robot():
+    from jaxtransport import scenarios
+    from jaxtransport.config import SimConfig, default_params
+    from jaxtransport.rollout import run_batch
+
+    cfg = SimConfig(n_robots=1, counter_push=True)
+    p = default_params(obj_mass=0.6, motor_noise=0.0, counter_force=4.2)
+    b = jax.tree_util.tree_map(lambda x: x[None], scenarios.single_start(p, cfg))
+    keys = jax.random.split(jax.random.key(0), 1)
+    final, tr = run_batch(keys, b, PUSH, p, cfg, policies.CONSTANT, 200, record="events")
+    y = np.asarray(tr.obj_pos[0, :, 1])
+    assert y[-1] < -0.1  # pushed along -y, against the robot's +y heading
+    assert np.asarray(final.bodies.robot_pos)[0, 0, 1] < -0.2 - 0.03  # the robot was pushed back
+    assert tr.inputs is None and tr.touch_object.shape == (1, 200, 1)

@@ -1,0 +1,124 @@
+"""Behavioural events on hand-built trajectories where the right count is known."""
+
+import numpy as np
+
+from jaxtransport import events
+
+L, W = 0.30, 0.06
+
+
+def _touch(T, *runs):
+    t = np.zeros(T, bool)
+    for a, b in runs:
+        t[a : b + 1] = True
+    return t
+
+
+def test_episodes_are_maximal_runs():
+    assert events.episodes([0, 1, 1, 0, 1]) == [(1, 2), (4, 4)]
+    assert events.episodes([1, 1, 1]) == [(0, 2)]
+    assert events.episodes([0, 0]) == []
+
+
+def test_faces_and_contact_points():
+    origin, zero = np.zeros((1, 2)), np.zeros(1)
+    face, along = events.faces(np.array([[0.05, -0.1]]), origin, zero, L, W)
+    assert face[0] == 0 and np.isclose(along[0], 0.05)
+    face, along = events.faces(np.array([[0.2, 0.01]]), origin, zero, L, W)
+    assert face[0] == 1 and np.isclose(along[0], 0.01)
+    face, _ = events.faces(np.array([[-0.05, 0.08]]), origin, zero, L, W)
+    assert face[0] == 2
+    face, _ = events.faces(np.array([[-0.19, 0.0]]), origin, zero, L, W)
+    assert face[0] == 3
+    # the object turned by 90 deg: world +x is its -y side
+    face, along = events.faces(np.array([[0.1, 0.02]]), origin, np.array([np.pi / 2]), L, W)
+    assert face[0] == 0 and np.isclose(along[0], 0.02)
+    # contact points are clipped to the face
+    _, along = events.faces(np.array([[0.4, -0.1]]), origin, zero, L, W)  # beyond the corner, on face 1
+    assert np.isclose(along[0], -0.03)
+
+
+def _episode_pair(gap_steps, shift, face2=0, T=80):
+    """Two contact episodes: steps 5-10 at x = 0 on face 0, then a second one
+    starting gap_steps after step 10 at x = shift on face ``face2``."""
+    s = 10 + gap_steps
+    touch = _touch(T, (5, 10), (s, s + 5))
+    face = np.zeros(T, int)
+    face[s:] = face2
+    along = np.zeros(T)
+    along[s:] = shift
+    return touch, face, along
+
+
+def test_repositioning_event_rules():
+    n = lambda *a: len(events.repositioning_events(*_episode_pair(*a)))  # noqa: E731
+    assert n(5, 0.02) == 1
+    assert n(5, -0.02) == 1  # either direction along the face
+    assert n(5, 0.005) == 0  # moved less than 1 cm: the same contact
+    assert n(23, 0.02) == 1  # 23 steps = 2.99 s: within 3 s
+    assert n(24, 0.02) == 0  # 3.12 s: too late
+    assert n(5, 0.02, 2) == 0  # a new episode on another face is not a repositioning
+    ev = events.repositioning_events(*_episode_pair(5, 0.02))[0]
+    assert ev == {"end": 10, "start": 15, "face": 0, "shift": 0.02}
+
+
+def test_first_long_side_count_stops_at_the_other_side():
+    T = 120
+    # a short-face touch first (ignored), then face 0 with three repositionings,
+    # then the opposite long face at step 60, then one more on face 0 (not counted)
+    touch = _touch(T, (2, 3), (10, 14), (17, 20), (23, 26), (29, 32), (60, 65), (80, 84), (86, 90))
+    face = np.zeros(T, int)
+    face[2:4] = 1
+    face[60:66] = 2
+    along = np.zeros(T)
+    for k, (a, b) in enumerate([(10, 14), (17, 20), (23, 26), (29, 32)]):
+        along[a : b + 1] = 0.02 * k
+    along[86:91] = 0.1
+    c = events.first_long_side_count(touch, face, along)
+    assert c == {"events": 3, "first_face": 0, "first_touch": 10, "other_side": 60}
+    # never reaching the other side: events up to the end count
+    face2 = face.copy()
+    face2[60:66] = 0
+    along2 = along.copy()
+    along2[60:66] = along[32]
+    c2 = events.first_long_side_count(touch, face2, along2)
+    # 29-32 -> 60-65 is 3.6 s apart (no event); 60-65 -> 80-84 and 80-84 -> 86-90 are events
+    assert c2["other_side"] == -1 and c2["events"] == 5
+    assert events.first_long_side_count(np.zeros(T, bool), face, along)["first_face"] == -1
+
+
+def test_engaged_follows_chains_of_robots():
+    to = np.array([True, False, False, False])
+    rr = np.zeros((4, 4), bool)
+    for i, j in [(0, 1), (1, 2)]:
+        rr[i, j] = rr[j, i] = True
+    np.testing.assert_array_equal(events.engaged(to, rr), [True, True, True, False])
+    np.testing.assert_array_equal(events.engaged(np.zeros(4, bool), rr), [False] * 4)
+
+
+def test_detachments_count_losses_while_the_object_moves():
+    T, N = 10, 2
+    to = np.zeros((T, N), bool)
+    to[:5, 0] = True  # robot 0 leaves at step 5
+    to[:8, 1] = True  # robot 1 leaves at step 8
+    rr = np.zeros((T, N, N), bool)
+    moving = np.cumsum(np.full((T, 2), 0.01), 0)
+    still = np.zeros((T, 2))
+    assert events.detachment_events(to, rr, moving) == 2
+    assert events.detachment_events(to, rr, still) == 0
+    # only robot 1's loss happens while the object moves
+    half = moving.copy()
+    half[4:6] = half[4]  # no motion from step 4 to 5
+    assert events.detachment_events(to, rr, half) == 1
+    valid = np.arange(T) < 6  # the trial was frozen after step 5
+    assert events.detachment_events(to, rr, moving, valid) == 1
+    # a robot that leaves the object but keeps touching a pusher stays engaged
+    to3 = to.copy()
+    to3[:, 1] = True
+    rr2 = rr.copy()
+    rr2[:, 0, 1] = rr2[:, 1, 0] = True
+    assert events.detachment_events(to3, rr, moving) == 1
+    assert events.detachment_events(to3, rr2, moving) == 0
+    # batched over trials
+    batch = events.detachment_events(np.stack([to, to3, to3]), np.stack([rr, rr, rr2]), np.stack([moving] * 3))
+    np.testing.assert_array_equal(batch, [2, 1, 0])
