@@ -79,3 +79,37 @@ def run_bench(runs=20, robots=4, genotypes=100, trials=12, steps=900, seed=0, si
         "iterations": sim.iterations,
         "friction_grid": [sim.friction_nx, sim.friction_ny],
     }
+
+
+def run_eval_bench(trials=10, groups=(3, 4, 5, 6), steps=1384, seed=0, record_events=True) -> dict:
+    """The evaluation workload (``jaxtransport bench --workload evaluate``):
+    one random genotype on the Fig. 2a grid (``groups`` x 2 lengths x 2
+    masses, ``trials`` each), timed on a second call, after the first has
+    compiled every group size's program."""
+    from jaxtransport.evaluation import evaluate_grid, fig2a_conditions
+
+    g = jax.random.uniform(jax.random.key(seed), (ctrnn.N_GENES,))
+    kw = dict(groups=groups, trials=trials, seed=seed, steps=steps, record_events=record_events)
+    t0 = time.time()
+    evaluate_grid(g, **kw)
+    first = time.time() - t0
+    t0 = time.time()
+    evaluate_grid(g, **kw)
+    run_s = time.time() - t0
+    n_trials = len(fig2a_conditions(groups)) * trials
+    dev = jax.devices()[0]
+    return {
+        "workload": "evaluate",
+        "groups": list(groups),
+        "conditions": len(fig2a_conditions(groups)),
+        "trials_per_condition": trials,
+        "steps": steps,
+        "events_recorded": record_events,
+        "env_steps": n_trials * steps,
+        "seconds": round(run_s, 3),
+        "env_steps_per_second": round(n_trials * steps / run_s, 1),
+        "compile_seconds": round(max(first - run_s, 0.0), 3),
+        "backend": jax.default_backend(),
+        "device": getattr(dev, "device_kind", str(dev)),
+        "peak_host_rss_bytes": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024,
+    }

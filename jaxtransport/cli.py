@@ -301,8 +301,8 @@ def _cmd_render(a) -> int:
     genotype, desc = load_genotype(a.source)
     rc = render.RenderConfig(n_robots=a.groups, length=a.length, mass=a.mass, side=a.side, seed=a.seed,
                              steps=a.steps, robot=a.robot, walls=not a.no_walls).validate()
-    out = _out_dir(a, a.source, "render", "trial.json")
     params, final, trace = render.record_trial(genotype, rc)
+    out = _out_dir(a, a.source, "render", "trial.json")
     render.save_trace(trace, os.path.join(out, "trial.npz"))
     render.save_png(trace, params, rc, os.path.join(out, "render.png"))
     names = ["trial.json", "trial.npz", "render.png"]
@@ -432,15 +432,28 @@ def _cmd_calibrate(a) -> int:
 
 
 def _cmd_bench(a) -> int:
-    from jaxtransport.bench import run_bench
+    from jaxtransport.bench import run_bench, run_eval_bench
 
     for name in ("runs", "robots", "genotypes", "trials", "steps"):
-        if getattr(a, name) < 1:
+        if getattr(a, name) is not None and getattr(a, name) < 1:
             raise ConfigError(f"--{name} must be >= 1")
-    r = run_bench(runs=a.runs, robots=a.robots, genotypes=a.genotypes, trials=a.trials, steps=a.steps)
+    if a.workload == "evaluate":
+        trials = a.trials or 10
+        r = run_eval_bench(trials=trials, groups=a.groups, steps=a.steps or 1384)
+        if not a.json:
+            print(f"workload: one genotype on the Fig. 2a grid, {r['conditions']} conditions x {trials} trials of "
+                  f"{r['steps']} steps (detachment events recorded)")
+            print(f"seconds after compilation: {r['seconds']:.2f}")
+            print(f"env-steps/s:               {r['env_steps_per_second']:,.0f}")
+            print(f"compile seconds:           {r['compile_seconds']:.1f}")
+            print(f"backend / device:          {r['backend']} / {r['device']}")
+        print(json.dumps(r))
+        return 0
+    trials, steps = a.trials or 12, a.steps or 900
+    r = run_bench(runs=a.runs, robots=a.robots, genotypes=a.genotypes, trials=trials, steps=steps)
     if not a.json:
-        print(f"workload: {a.runs} runs x {a.genotypes} genotypes x {a.trials} trials = {r['trials_per_call']:,} "
-              f"trials of {a.steps} steps, {a.robots} robots")
+        print(f"workload: {a.runs} runs x {a.genotypes} genotypes x {trials} trials = {r['trials_per_call']:,} "
+              f"trials of {steps} steps, {a.robots} robots")
         print(f"env-steps/s:            {r['env_steps_per_second']:,.0f}")
         print(f"seconds per generation: {r['seconds_per_generation']:.2f}")
         print(f"compile seconds:        {r['compile_seconds']:.1f}")
@@ -465,13 +478,16 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--groups", type=_int_list, default=(3, 4, 5, 6), help="group sizes for the force checks (2-16)")
     c.add_argument("--json", action="store_true", help="print one JSON object")
     c.set_defaults(func=_cmd_calibrate)
-    b = sub.add_parser("bench", help="time the evolution workload after compilation (prints a JSON line)",
-                       description="Default: one generation of the paper's experiment, 24,000 trials in one call.")
+    b = sub.add_parser("bench", help="time a workload after compilation (prints a JSON line)",
+                       description="Default: one generation of the paper's experiment, 24,000 trials in one call. "
+                       "--workload evaluate: one genotype on the Fig. 2a grid.")
+    b.add_argument("--workload", choices=["evolution", "evaluate"], default="evolution")
     b.add_argument("--runs", type=int, default=20)
     b.add_argument("--robots", type=int, default=4)
     b.add_argument("--genotypes", type=int, default=100)
-    b.add_argument("--trials", type=int, default=12)
-    b.add_argument("--steps", type=int, default=900)
+    b.add_argument("--trials", type=int, default=None, help="trials per genotype (12) or per condition (10)")
+    b.add_argument("--steps", type=int, default=None, help="steps per trial (900; evaluate: 1384)")
+    b.add_argument("--groups", type=_int_list, default=(3, 4, 5, 6), help="evaluate: group sizes")
     b.add_argument("--json", action="store_true", help="print only the JSON line")
     b.set_defaults(func=_cmd_bench)
     return p

@@ -366,7 +366,7 @@ def rank_candidates(genotypes: np.ndarray, cc: ChampionConfig, sim: SimConfig | 
     disp = np.zeros(g)
     for n in cc.groups:
         cfg, keys, bodies, params = _champion_trials(n, cc, sim)
-        per_call = max(1, MAX_CHUNK // cc.trials)
+        per_call = min(g, max(1, MAX_CHUNK // cc.trials))
         for start in range(0, g, per_call):
             idx = np.arange(start, start + per_call) % g
             final = run_population(keys, bodies, jnp.asarray(genotypes[idx]), params, cfg, policies.CTRNN,

@@ -12,7 +12,7 @@ def test_help_lists_commands(capsys):
         main(["--help"])
     assert e.value.code == 0
     out = capsys.readouterr().out
-    for cmd in ("evolve", "calibrate", "bench"):
+    for cmd in ("evolve", "champion", "evaluate", "behaviour", "render", "calibrate", "bench"):
         assert cmd in out
 
 
@@ -28,6 +28,13 @@ def test_bench_prints_a_json_line(capsys):
     assert r["env_steps"] == 12 and r["env_steps_per_second"] > 0 and r["backend"] == "cpu"
     for key in ("seconds_per_generation", "compile_seconds", "device", "xla_flops_per_env_step", "peak_host_rss_bytes"):
         assert key in r
+
+
+def test_bench_evaluate_workload(capsys):
+    assert main(["bench", "--workload", "evaluate", "--groups", "2", "--trials", "2", "--steps", "5", "--json"]) == 0
+    r = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert r["workload"] == "evaluate" and r["conditions"] == 4 and r["env_steps"] == 4 * 2 * 5
+    assert r["seconds"] > 0 and r["compile_seconds"] >= 0
 
 
 def test_bad_input_exit_code_2(capsys):

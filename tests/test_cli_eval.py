@@ -1,0 +1,89 @@
+"""The evaluation commands end to end on a tiny run: champion, evaluate,
+behaviour, render; JSON outputs; refusals with exit code 2."""
+
+import json
+import os
+
+import numpy as np
+
+from jaxtransport.cli import main
+
+
+def _out(capsys):
+    return capsys.readouterr().out.strip().splitlines()[-1]
+
+
+def test_evaluation_commands_on_a_tiny_run(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    args = ["--runs", "1", "--generations", "2", "--population", "8", "--elite", "2", "--parents", "6",
+            "--trials", "2", "--steps", "10", "--robots", "2", "--no-progress", "--out", "run"]
+    assert main(["evolve", *args]) == 0
+    capsys.readouterr()
+
+    # champion: a short run re-evaluates all of its generations
+    assert main(["champion", "run", "--groups", "3", "--trials", "2", "--steps", "20", "--json"]) == 0
+    champ = json.loads(_out(capsys))
+    assert champ["candidates"] == 2 and "genotype" not in champ
+    assert main(["champion", "run", "--groups", "3", "--trials", "2", "--steps", "20"]) == 2
+    assert "already has a champion" in capsys.readouterr().err
+
+    # evaluate: default output next to the run, never overwritten
+    ev = ["evaluate", "run", "--groups", "3,4", "--trials", "2", "--steps", "20", "--no-progress"]
+    assert main([*ev, "--json"]) == 0
+    r = json.loads(_out(capsys))
+    assert r["out"] == os.path.join("run", "evaluation") and len(r["conditions"]) == 8
+    assert "champion of run" in r["genotype"] and r["seed"] == 0
+    for name in ("evaluation.json", "evaluation.csv", "fig2a.png", "scalability.png"):
+        assert os.path.getsize(os.path.join("run", "evaluation", name)) > 0
+    assert main(ev) == 0
+    assert "run/evaluation-1/" in capsys.readouterr().out.replace(os.sep, "/")
+    before = open(os.path.join("run", "evaluation", "evaluation.json")).read()
+    assert main([*ev, "--out", os.path.join("run", "evaluation")]) == 2
+    assert "already holds a result" in capsys.readouterr().err
+    assert open(os.path.join("run", "evaluation", "evaluation.json")).read() == before
+
+    # behaviour and render from a genotype file
+    np.save("g.npy", np.asarray(champ_genotype("run")))
+    assert main(["behaviour", "g.npy", "--trials", "2", "--grid-trials", "1", "--groups", "3", "--no-progress",
+                 "--json"]) == 0
+    b = json.loads(_out(capsys))
+    assert [row["test"] for row in b["summary"]] == ["L", "H", "R", "static", "non-static"]
+    assert len(b["detachments"]) == 4
+    for name in ("behaviour.json", "table1.csv", "fig2b.png", "detachments.png"):
+        assert os.path.getsize(os.path.join("behaviours", "g", name)) > 0
+    assert main(["render", "g.npy", "--groups", "3", "--steps", "15", "--frames", "4", "--robot", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "object moved" in out
+    for name in ("trial.json", "trial.npz", "render.png", "render.gif"):
+        assert os.path.getsize(os.path.join("renders", "g", name)) > 0
+    with np.load(os.path.join("renders", "g", "trial.npz")) as z:
+        assert z["robot_pos"].shape == (15, 3, 2) and z["inputs"].shape == (15, 3, 15)
+
+
+def champ_genotype(run):
+    with open(os.path.join(run, "champion.json")) as f:
+        return json.load(f)["genotype"]
+
+
+def test_evaluation_commands_refuse_bad_input(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    np.save("short.npy", np.zeros(10))
+    np.save("ok.npy", np.full(165, 0.5))
+    cases = [
+        (["evaluate", "short.npy"], "165 genes"),
+        (["evaluate", "missing.npy"], "does not exist"),
+        (["evaluate", "ok.npy", "--groups", "0,3"], "group sizes"),
+        (["evaluate", "ok.npy", "--trials", "0"], "trials"),
+        (["behaviour", "ok.npy", "--trials", "0"], "trials"),
+        (["render", "ok.npy", "--groups", "17"], "--groups"),
+        (["render", "ok.npy", "--groups", "3", "--robot", "3"], "--robot"),
+        (["render", "ok.npy", "--groups", "2", "--length", "-1"], "obj_length"),
+        (["champion", "nowhere"], "not a directory"),
+        (["champion", ".", "--generations", "5-5"], "empty generation range"),
+    ]
+    for argv, msg in cases:
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err
+        assert msg in err and err.startswith("jaxtransport: error:"), (argv, err)
+    assert not os.path.exists("evaluations") or not any(
+        os.path.exists(os.path.join(d, "evaluation.json")) for d in os.listdir("evaluations"))
