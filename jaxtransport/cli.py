@@ -1,4 +1,4 @@
-"""The ``jaxtransport`` command: evolve, champion, evaluate, behaviour, render, calibrate, bench.
+"""The ``jaxtransport`` command: evolve, champion, evaluate, behaviour, render, figures, calibrate, bench.
 
 Errors in the input (bad flags, impossible configs, corrupt or mismatched run
 directories) print one line ``jaxtransport: error: ...`` and exit with code 2.
@@ -327,6 +327,48 @@ def _cmd_render(a) -> int:
     return 0
 
 
+def _cmd_figures(a) -> int:
+    from jaxtransport import plots
+    from jaxtransport.evaluation import ConditionResult, load_evaluation
+    from jaxtransport.evolution.run import load_stats
+    from jaxtransport.files import read_json
+
+    if not os.path.isdir(a.dir):
+        raise ConfigError(f"{a.dir} is not a directory")
+    written = []
+    for root, _, files in sorted(os.walk(a.dir)):
+        if "stats.csv" in files:
+            try:
+                stats = load_stats(root)
+            except ValueError as e:
+                raise ConfigError(f"{root}/stats.csv is corrupt: {e}") from None
+            plots.fitness_curves(stats, os.path.join(root, "fitness.png"))
+            written.append(os.path.join(root, "fitness.png"))
+        if "evaluation.json" in files:
+            meta, results = load_evaluation(root)
+            plots.fig2a(results, os.path.join(root, "fig2a.png"))
+            written.append(os.path.join(root, "fig2a.png"))
+            if len({r.condition.n_robots for r in results}) > 1:
+                plots.scalability(results, os.path.join(root, "scalability.png"))
+                written.append(os.path.join(root, "scalability.png"))
+        if "behaviour.json" in files:
+            d = read_json(os.path.join(root, "behaviour.json"))
+            try:
+                plots.fig2b(d["tests"], os.path.join(root, "fig2b.png"))
+                written.append(os.path.join(root, "fig2b.png"))
+                if d.get("detachments"):
+                    grid = [ConditionResult.from_dict(c) for c in d["detachments"]]
+                    plots.detachments(grid, os.path.join(root, "detachments.png"))
+                    written.append(os.path.join(root, "detachments.png"))
+            except (KeyError, TypeError, ValueError) as e:
+                raise ConfigError(f"{root}/behaviour.json is not a behaviour result: {e}") from None
+    if not written:
+        raise ConfigError(f"{a.dir} holds no stats.csv, evaluation.json or behaviour.json")
+    for w in written:
+        print(f"wrote {w}")
+    return 0
+
+
 def _gen_range(text: str) -> tuple[int, int]:
     try:
         a, b = text.split("-")
@@ -404,6 +446,12 @@ def _add_evaluation(sub) -> None:
     r.add_argument("--overwrite", action="store_true", help="replace a result in --out")
     r.add_argument("--json", action="store_true", help="print the outcome as one JSON line")
     r.set_defaults(func=_cmd_render)
+
+    f = sub.add_parser("figures", help="redraw every figure from saved results (stats, evaluation, behaviour)",
+                       description="Walk DIR and redraw fitness.png from stats.csv, fig2a.png / scalability.png "
+                       "from evaluation.json, fig2b.png / detachments.png from behaviour.json.")
+    f.add_argument("dir")
+    f.set_defaults(func=_cmd_figures)
 
 
 # --- calibrate -----------------------------------------------------------------

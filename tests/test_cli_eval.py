@@ -59,6 +59,15 @@ def test_evaluation_commands_on_a_tiny_run(tmp_path, capsys, monkeypatch):
     with np.load(os.path.join("renders", "g", "trial.npz")) as z:
         assert z["robot_pos"].shape == (15, 3, 2) and z["inputs"].shape == (15, 3, 15)
 
+    # every figure redrawn from the saved results
+    os.remove(os.path.join("run", "evaluation", "fig2a.png"))
+    assert main(["figures", "."]) == 0
+    out = capsys.readouterr().out
+    for name in ("fitness.png", "fig2a.png", "scalability.png", "fig2b.png", "detachments.png"):
+        assert name in out
+    assert os.path.getsize(os.path.join("run", "evaluation", "fig2a.png")) > 0
+    assert main(["figures", "renders"]) == 2
+
 
 def champ_genotype(run):
     with open(os.path.join(run, "champion.json")) as f:

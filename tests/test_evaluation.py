@@ -1,7 +1,5 @@
 """The Fig. 2a grid, champion selection, genotype loading, behaviour tests."""
 
-import os
-
 import jax
 import jax.numpy as jnp
 import numpy as np
