@@ -41,8 +41,8 @@ def single_robot_tests(genotype, trials: int = 10, seed: int = 0, steps: int = S
     """Run L, H, R, static and non-static (``trials`` each). Returns, per test,
     per-trial lists: repositioning events (all faces), the Table 1 count
     (first long face, until the other long face is touched), the step at which
-    the robot first touched the other long face (-1: never), object
-    displacement (m) and rotation (deg)."""
+    the robot first touched the other long face (-1: never), time in contact
+    with the object (s), object displacement (m) and rotation (deg)."""
     theta = jnp.asarray(check_genotype(genotype) if policy is policies.CTRNN else genotype)
     sim = (sim or SimConfig()).replace(n_robots=1, walls=False, counter_push=True)
     conds = _conditions()
@@ -66,8 +66,8 @@ def single_robot_tests(genotype, trials: int = 10, seed: int = 0, steps: int = S
     dt = float(default_params().dt)
     out = {}
     for ci, (name, L, m, push) in enumerate(conds):
-        rows = {"repositioning": [], "first_long_side": [], "other_side_step": [], "displacement": [],
-                "rotation_deg": []}
+        rows = {"repositioning": [], "first_long_side": [], "other_side_step": [], "contact_s": [],
+                "displacement": [], "rotation_deg": []}
         for t in range(trials):
             i = ci * trials + t
             touch = tr.touch_object[i, :, 0]
@@ -76,6 +76,7 @@ def single_robot_tests(genotype, trials: int = 10, seed: int = 0, steps: int = S
             c = events.first_long_side_count(touch, face, along, dt)
             rows["first_long_side"].append(c["events"])
             rows["other_side_step"].append(c["other_side"])
+            rows["contact_s"].append(float(touch.sum() * dt))
             rows["displacement"].append(float(np.linalg.norm(tr.obj_pos[i, -1] - np.asarray(bodies[i].obj_pos))))
             rows["rotation_deg"].append(float(np.degrees(abs(tr.obj_theta[i, -1] - float(bodies[i].obj_theta)))))
         out[name] = {"length": L, "mass": m, "counter_push": push, **rows}
@@ -94,6 +95,7 @@ def summarize(tests: dict, dt: float = 0.13) -> list[dict]:
             "test": name,
             "object": f"{100 * d['length']:.0f} cm / {1000 * d['mass']:.0f} g",
             "trials": len(rep),
+            "contact_s_mean": float(np.mean(d["contact_s"])),
             "repositioning_mean": float(rep.mean()),
             "repositioning_median": float(np.median(rep)),
             "first_long_side_mean": float(first.mean()),

@@ -275,16 +275,20 @@ def _cmd_behaviour(a) -> int:
     if grid:
         plots.detachments(grid, os.path.join(out, "detachments.png"))
         names.append("detachments.png")
+    elif os.path.exists(os.path.join(out, "detachments.png")):  # --overwrite without a grid: drop the stale plot
+        os.remove(os.path.join(out, "detachments.png"))
     if a.json:
         print(json.dumps({**meta, "out": out, "summary": rows, "detachments": result["detachments"]}))
         return 0
-    print(f"{'test':<11} {'object':<14} {'repositioning':>13} {'first long side':>16} {'none':>5} "
-          f"{'other side':>10} {'time s':>7}")
+    print(f"{'test':<11} {'object':<14} {'contact s':>9} {'repositioning':>13} {'first long side':>16} "
+          f"{'none':>5} {'other side':>10} {'after s':>7} {'disp m':>7}")
     for r in rows:
         t = f"{r['time_to_other_side_s']:.1f}" if r["time_to_other_side_s"] is not None else "-"
-        print(f"{r['test']:<11} {r['object']:<14} {r['repositioning_mean']:>13.2f} {r['first_long_side_mean']:>16.2f} "
-              f"{r['trials_without_repositioning']:>2}/{r['trials']:<2} {r['reached_other_side']:>7}/{r['trials']:<2} "
-              f"{t:>7}")
+        print(f"{r['test']:<11} {r['object']:<14} {r['contact_s_mean']:>9.1f} {r['repositioning_mean']:>13.2f} "
+              f"{r['first_long_side_mean']:>16.2f} {r['trials_without_repositioning']:>2}/{r['trials']:<2} "
+              f"{r['reached_other_side']:>7}/{r['trials']:<2} {t:>7} {r['displacement_mean']:>7.3f}")
+    print("(means per trial; 'none': trials without a repositioning on the first long side; 'other side': trials "
+          "in which the robot reached the opposite long face, 'after s' seconds in)")
     if grid:
         print("detachment events per trial:")
         for r in grid:
