@@ -164,6 +164,7 @@ def fig2b(tests: dict, path: str, title: str = "") -> None:
     ax.boxplot(data, tick_labels=labels, showmeans=True)
     for i, d in enumerate(data):
         ax.plot(np.full(len(d), i + 1) + np.linspace(-0.12, 0.12, len(d)), d, ".", color="0.4", alpha=0.6)
+    ax.set_ylim(-0.3, max([1.0] + [1.1 * max(d) + 0.3 for d in data if len(d)]))
     ax.set_ylabel("repositioning events per trial")
     ax.set_title("single robot, 60 s (Fig. 2b)", fontsize=10)
     ax.grid(axis="y", alpha=0.3)
@@ -172,6 +173,7 @@ def fig2b(tests: dict, path: str, title: str = "") -> None:
     bx.boxplot(data, tick_labels=names, showmeans=True)
     for i, d in enumerate(data):
         bx.plot(np.full(len(d), i + 1) + np.linspace(-0.12, 0.12, len(d)), d, ".", color="0.4", alpha=0.6)
+    bx.set_ylim(-0.3, max([1.0] + [1.1 * max(d) + 0.3 for d in data if len(d)]))
     bx.set_ylabel("events on the first long side")
     bx.set_title("30 cm / 600 g (Table 1)", fontsize=10)
     bx.grid(axis="y", alpha=0.3)
