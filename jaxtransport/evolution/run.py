@@ -125,9 +125,9 @@ class EvoConfig:
 
 #: Named starting points; flags override any field.
 PRESETS = {
-    # a few minutes on a 2-core laptop CPU; fitness already rises. 100 x 20 =
-    # 2000 trials per generation fills the CPU batch that runs fast anyway
-    # (rollout.MIN_CPU_BATCH), with short 28.6 s trials.
+    # a few minutes on a 2-core laptop CPU (measured 263 s); fitness already
+    # rises. 100 genotypes x 20 trials = 2000 trials per generation, short
+    # 28.6 s trials.
     "quick": EvoConfig(),
     # MODEL.md section 4: 20 runs x 3000 generations x 100 genotypes x 12 trials x 900 steps
     "paper": EvoConfig(
