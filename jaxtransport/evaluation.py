@@ -448,7 +448,8 @@ def write_evaluation(out_dir: str, results: list[ConditionResult], meta: dict) -
     names = ["evaluation.json", "evaluation.csv", "fig2a.png"]
     plots.fig2a(results, os.path.join(out_dir, "fig2a.png"), title=meta.get("title", ""))
     if len({r.condition.n_robots for r in results}) > 1:
-        plots.scalability(results, os.path.join(out_dir, "scalability.png"), radius=0.037)
+        radius = float(default_params().robot_radius)
+        plots.scalability(results, os.path.join(out_dir, "scalability.png"), radius=radius)
         names.append("scalability.png")
     return names
 
