@@ -21,6 +21,8 @@ import numpy as np
 from jaxtransport import events, policies, scenarios
 from jaxtransport.config import SimConfig, default_params
 from jaxtransport.evaluation import check_genotype, evaluate_grid
+from jaxtransport.rollout import run_batch
+from jaxtransport.struct import stack_trees
 
 STEPS_60S = 462
 #: Fig. 2b objects (S): (length m, mass kg)
@@ -57,10 +59,7 @@ def single_robot_tests(genotype, trials: int = 10, seed: int = 0, steps: int = S
             keys.append(jax.random.fold_in(jax.random.fold_in(root, ci), t))
             params.append(p)
             bodies.append(b)
-    stack = lambda trees: jax.tree_util.tree_map(lambda *x: jnp.stack(x), *trees)  # noqa: E731
-    from jaxtransport.rollout import run_batch
-
-    final, tr = run_batch(jnp.stack(keys), stack(bodies), theta, stack(params), sim, policy, steps,
+    final, tr = run_batch(jnp.stack(keys), stack_trees(bodies), theta, stack_trees(params), sim, policy, steps,
                           record="events", params_batched=True)
     tr = jax.tree_util.tree_map(np.asarray, tr)
     dt = float(default_params().dt)
@@ -71,7 +70,7 @@ def single_robot_tests(genotype, trials: int = 10, seed: int = 0, steps: int = S
         for t in range(trials):
             i = ci * trials + t
             touch = tr.touch_object[i, :, 0]
-            face, along = events.faces(tr.robot_pos[i, :, 0], tr.obj_pos[i], tr.obj_theta[i], L, 0.06)
+            face, along = events.faces(tr.robot_pos[i, :, 0], tr.obj_pos[i], tr.obj_theta[i], L, float(params[i].obj_width))
             rows["repositioning"].append(len(events.repositioning_events(touch, face, along, dt)))
             c = events.first_long_side_count(touch, face, along, dt)
             rows["first_long_side"].append(c["events"])

@@ -16,6 +16,7 @@ import numpy as np
 from jaxtransport.config import MASS_PER_ROBOT, SimConfig, default_params, noiseless
 from jaxtransport import policies, scenarios
 from jaxtransport.rollout import run_batch
+from jaxtransport.struct import stack_trees
 
 STEPS_60S = 462  # 60 s of 0.13 s control steps
 PIVOT = math.sqrt(2.0) - 1.0  # least end-push force of a thin bar / (mu m g)
@@ -31,10 +32,6 @@ class Check(NamedTuple):
         return {"name": self.name, "measured": float(self.measured), "required": self.required, "pass": bool(self.passed)}
 
 
-def _stack(*trees):
-    return jax.tree_util.tree_map(lambda *x: jnp.stack(x), *trees)
-
-
 def _push_many(jobs, base: SimConfig, steps: int = STEPS_60S):
     """Scripted pushers (both wheels at full speed) for many scenes at once.
 
@@ -48,8 +45,8 @@ def _push_many(jobs, base: SimConfig, steps: int = STEPS_60S):
         by_n.setdefault(int(b.robot_pos.shape[0]), []).append(i)
     for n, idx in by_n.items():
         cfg = base.replace(n_robots=n, walls=False)
-        params = _stack(*[jobs[i][0] for i in idx])
-        bodies = _stack(*[jobs[i][1] for i in idx])
+        params = stack_trees([jobs[i][0] for i in idx])
+        bodies = stack_trees([jobs[i][1] for i in idx])
         keys = jax.random.split(jax.random.key(0), len(idx))
         final, _ = run_batch(keys, bodies, jnp.ones(2), params, cfg, policies.CONSTANT, steps, params_batched=True)
         disp = np.linalg.norm(np.asarray(final.bodies.obj_pos - final.obj_start), axis=-1)
@@ -134,7 +131,7 @@ def least_moving_force(base: SimConfig, length: float, mass: float, at_end: bool
         ext_force=jnp.stack([jnp.zeros(k), f * mg], -1), ext_point=jnp.broadcast_to(point, (k, 2))
     )
     far = scenarios.make_bodies([[50.0, 50.0]], [0.0], jnp.zeros(2), 0.0, cfg)  # robot out of the way
-    bodies = _stack(*([far] * k))
+    bodies = stack_trees([far] * k)
     keys = jax.random.split(jax.random.key(0), k)
     final, _ = run_batch(keys, bodies, jnp.zeros(2), params, cfg, policies.CONSTANT, steps, params_batched=True)
     d = jnp.linalg.norm(final.bodies.obj_pos, axis=-1)
@@ -159,7 +156,7 @@ def check_optic_flow(base: SimConfig) -> list[Check]:
     params = noiseless(default_params(obj_mass=0.600))
     free = scenarios.make_bodies([[0.0, -1.0]], [-np.pi / 2], jnp.zeros(2), 0.0, cfg)  # driving away
     stall = scenarios.face_start(params, cfg, [0.0])
-    bodies = _stack(free, stall)
+    bodies = stack_trees([free, stall])
     keys = jax.random.split(jax.random.key(0), 2)
     _, tr = run_batch(keys, bodies, jnp.ones(2), params, cfg, policies.CONSTANT, 100, record=True)
     plus_x = np.asarray(tr.inputs[:, 10:, 0, 11])  # skip the first steps (acceleration)

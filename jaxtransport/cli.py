@@ -164,20 +164,16 @@ def _meta(a, source: str, desc: str, **extra) -> dict:
 
 
 def _cmd_champion(a) -> int:
-    from jaxtransport.evaluation import ChampionConfig, candidate_generations, select_champion
-    from jaxtransport.evolution.run import load_stats
+    from jaxtransport.evaluation import ChampionConfig, candidate_generations, load_run_history, select_champion
 
     first, last = a.generations
     cc = ChampionConfig(first=first, last=last, stride=a.stride, groups=a.groups, trials=a.trials, steps=a.steps,
                         seed=a.seed).validate()
     if not os.path.isdir(a.run_dir):
         raise ConfigError(f"{a.run_dir} is not a directory")
-    try:
-        n_gen = load_stats(a.run_dir).shape
-    except (OSError, ValueError) as e:
-        raise ConfigError(f"{a.run_dir}: cannot read stats.csv ({e})") from None
-    gens, _ = candidate_generations(n_gen[1], cc)
-    total = n_gen[0] * len(gens) * len(cc.groups)
+    runs, n_gen = load_run_history(a.run_dir)[1].shape[:2]
+    gens, _ = candidate_generations(n_gen, cc)
+    total = runs * len(gens) * len(cc.groups)
     bar = _bar(total, "genotype x group", not a.no_progress and not a.json)
     log = (lambda m: None) if a.json else print
     champ = select_champion(a.run_dir, cc, overwrite=a.overwrite, progress=bar.update if bar else None, log=log)

@@ -21,6 +21,7 @@ import numpy as np
 from jaxtransport import ctrnn, events, policies, scenarios
 from jaxtransport.config import MASS_PER_ROBOT, ConfigError, SimConfig, default_params
 from jaxtransport.rollout import run_batch, run_population
+from jaxtransport.struct import concat_trees, stack_trees
 
 FIG2A_STEPS = 1384  # 180 s of 0.13 s control steps (S)
 SUCCESS_DISTANCE = 1.0  # m (S)
@@ -120,10 +121,6 @@ def chunk_size(n: int, steps: int, n_trials: int, record: bool) -> int:
     return min(n_trials, limit)
 
 
-def _stack(trees):
-    return jax.tree_util.tree_map(lambda *x: jnp.stack(x), *trees)
-
-
 def _take(tree, idx):
     return jax.tree_util.tree_map(lambda x: x[idx], tree)
 
@@ -155,8 +152,7 @@ def grid_batch(conditions: list[Condition], trials: int, seed: int, sim: SimConf
         keys.append(k_trial)
         params.append(jax.tree_util.tree_map(lambda x, p=p: jnp.broadcast_to(x, (trials,) + x.shape), p))
         is_long.append(np.arange(trials) < n_long)
-    cat = lambda trees: jax.tree_util.tree_map(lambda *x: jnp.concatenate(x), *trees)  # noqa: E731
-    return cfg, jnp.concatenate(keys), cat(bodies), cat(params), np.concatenate(is_long)
+    return cfg, jnp.concatenate(keys), concat_trees(bodies), concat_trees(params), np.concatenate(is_long)
 
 
 def run_chunked(keys, bodies, theta, params, cfg: SimConfig, steps: int, record, mask=None, on_chunk=None,
@@ -270,15 +266,7 @@ def load_genotype(source: str) -> tuple[np.ndarray, str]:
             d = read_json(champ)
             return check_genotype(d["genotype"]), (f"champion of {source} (run {d['run']}, generation "
                                                    f"{d['generation']}, score {d['score']:.3f})")
-        path = os.path.join(source, "best_genotypes.npy")
-        if not os.path.exists(path):
-            raise ConfigError(f"{source} is not a run directory (no best_genotypes.npy)")
-        best = _load_npy(path)
-        from jaxtransport.evolution.run import load_stats
-
-        stats = load_stats(source)
-        if best.ndim != 3 or best.shape[:2] != stats.shape[:2]:
-            raise ConfigError(f"{path} does not match stats.csv ({best.shape} vs {stats.shape})")
+        best, stats = load_run_history(source)
         r = int(np.argmax(stats[:, -1, 0]))
         g = best.shape[1] - 1
         return check_genotype(best[r, g]), (f"best genotype of {source} run {r}, generation {g} "
@@ -293,6 +281,23 @@ def load_genotype(source: str) -> tuple[np.ndarray, str]:
     if source.endswith(".npy"):
         return check_genotype(_load_npy(source)), source
     raise ConfigError(f"{source}: expected a run directory, a .npy or a .json genotype file")
+
+
+def load_run_history(run_dir: str) -> tuple[np.ndarray, np.ndarray]:
+    """``(best genotypes (R, G, 165), stats (R, G, 3))`` of a run directory, checked against each other."""
+    from jaxtransport.evolution.run import load_stats
+
+    path = os.path.join(run_dir, "best_genotypes.npy")
+    if not os.path.exists(path):
+        raise ConfigError(f"{run_dir} is not a run directory (no best_genotypes.npy)")
+    best = _load_npy(path)
+    try:
+        stats = load_stats(run_dir)
+    except (OSError, ValueError) as e:
+        raise ConfigError(f"{run_dir}: cannot read stats.csv ({e})") from None
+    if best.ndim != 3 or best.shape[:2] != stats.shape[:2] or best.shape[2] != ctrnn.N_GENES:
+        raise ConfigError(f"{path} does not match stats.csv ({best.shape} vs {stats.shape})")
+    return best, stats
 
 
 def _load_npy(path: str) -> np.ndarray:
@@ -354,7 +359,7 @@ def _champion_trials(n: int, cc: ChampionConfig, sim: SimConfig):
         keys.append(k_trial)
         bodies.append(b)
         params.append(p)
-    return cfg, jnp.stack(keys), _stack(bodies), _stack(params)
+    return cfg, jnp.stack(keys), stack_trees(bodies), stack_trees(params)
 
 
 def rank_candidates(genotypes: np.ndarray, cc: ChampionConfig, sim: SimConfig | None = None, progress=None):
@@ -387,19 +392,12 @@ def select_champion(run_dir: str, cc: ChampionConfig, sim: SimConfig | None = No
     run in ``run_dir``; write champion.json (genotype, run, generation,
     score), champion.npy and champion_ranking.csv there. Score = success rate
     over the varied trial set, ties broken by mean displacement."""
-    from jaxtransport.evolution.run import load_stats
     from jaxtransport.files import atomic_write, npy_bytes, write_csv, write_json
 
     cc.validate()
-    path = os.path.join(run_dir, "best_genotypes.npy")
-    if not os.path.exists(path):
-        raise ConfigError(f"{run_dir} is not a run directory (no best_genotypes.npy)")
+    best, stats = load_run_history(run_dir)
     if os.path.exists(os.path.join(run_dir, "champion.json")) and not overwrite:
         raise ConfigError(f"{run_dir} already has a champion.json; pass --overwrite to select again")
-    best = _load_npy(path)
-    stats = load_stats(run_dir)
-    if best.ndim != 3 or best.shape[:2] != stats.shape[:2] or best.shape[2] != ctrnn.N_GENES:
-        raise ConfigError(f"{path} does not match stats.csv ({best.shape} vs {stats.shape})")
     gens, note = candidate_generations(best.shape[1], cc)
     if note:
         log(note)

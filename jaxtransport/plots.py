@@ -153,30 +153,29 @@ def scalability(results, path: str, radius: float = 0.037, title: str = "") -> N
     plt.close(fig)
 
 
+def _box_panel(ax, data, labels, ylabel: str, title: str) -> None:
+    """Box plot with the individual trials as jittered dots, y from zero."""
+    ax.boxplot(data, tick_labels=labels, showmeans=True)
+    for i, d in enumerate(data):
+        ax.plot(np.full(len(d), i + 1) + np.linspace(-0.12, 0.12, len(d)), d, ".", color="0.4", alpha=0.6)
+    ax.set_ylim(-0.3, max([1.0] + [1.1 * max(d) + 0.3 for d in data if len(d)]))
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=10)
+    ax.grid(axis="y", alpha=0.3)
+
+
 def fig2b(tests: dict, path: str, title: str = "") -> None:
     """Box plot of repositioning events per trial (Fig. 2b): single-robot tests
     L, H, R, plus the static / non-static counts of Table 1 (first long side)."""
     plt = _plt()
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(8.0, 3.8), gridspec_kw={"width_ratios": [3, 2]})
     names = [n for n in ("L", "H", "R") if n in tests]
-    data = [tests[n]["repositioning"] for n in names]
     labels = [f"{n}\n{100 * tests[n]['length']:.0f} cm / {1000 * tests[n]['mass']:.0f} g" for n in names]
-    ax.boxplot(data, tick_labels=labels, showmeans=True)
-    for i, d in enumerate(data):
-        ax.plot(np.full(len(d), i + 1) + np.linspace(-0.12, 0.12, len(d)), d, ".", color="0.4", alpha=0.6)
-    ax.set_ylim(-0.3, max([1.0] + [1.1 * max(d) + 0.3 for d in data if len(d)]))
-    ax.set_ylabel("repositioning events per trial")
-    ax.set_title("single robot, 60 s (Fig. 2b)", fontsize=10)
-    ax.grid(axis="y", alpha=0.3)
+    _box_panel(ax, [tests[n]["repositioning"] for n in names], labels, "repositioning events per trial",
+               "single robot, 60 s (Fig. 2b)")
     names = [n for n in ("static", "non-static") if n in tests]
-    data = [tests[n]["first_long_side"] for n in names]
-    bx.boxplot(data, tick_labels=names, showmeans=True)
-    for i, d in enumerate(data):
-        bx.plot(np.full(len(d), i + 1) + np.linspace(-0.12, 0.12, len(d)), d, ".", color="0.4", alpha=0.6)
-    bx.set_ylim(-0.3, max([1.0] + [1.1 * max(d) + 0.3 for d in data if len(d)]))
-    bx.set_ylabel("events on the first long side")
-    bx.set_title("30 cm / 600 g (Table 1)", fontsize=10)
-    bx.grid(axis="y", alpha=0.3)
+    _box_panel(bx, [tests[n]["first_long_side"] for n in names], names, "events on the first long side",
+               "30 cm / 600 g (Table 1)")
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()

@@ -26,3 +26,13 @@ def pytree_dataclass(cls: type[T]) -> type[T]:
 
     cls.replace = replace
     return cls
+
+
+def stack_trees(trees):
+    """Stack a sequence of same-shaped pytrees along a new leading axis."""
+    return jax.tree_util.tree_map(lambda *x: jax.numpy.stack(x), *trees)
+
+
+def concat_trees(trees):
+    """Concatenate a sequence of pytrees along their leading axis."""
+    return jax.tree_util.tree_map(lambda *x: jax.numpy.concatenate(x), *trees)
