@@ -1,23 +1,61 @@
 """jaxtransport: cooperative transport by e-puck groups with evolved CTRNNs
 (Alkilabi, Narayan, Tuci, ANTS 2016) as batched JAX programs.
 
-Importing the package sets one XLA:CPU option unless the user already chose
-it: ``--xla_cpu_use_fusion_emitters=false``. Measured on a 2-core CPU with jax
-0.10 (``jaxtransport bench``-style workloads, 4 robots): with XLA's new fusion
-emitters, batches below ~2048 trials ran ~6x slower (4.3k vs 26.8k env-steps/s
-at 160 trials) and compiled ~2x slower; at 24,000 trials both run at the same
-speed. The option must be set before JAX starts its CPU backend, so import
-jaxtransport before running any JAX computation. Set
-``JAXTRANSPORT_XLA_DEFAULTS=0`` to leave XLA_FLAGS untouched.
+Importing the package sets two XLA:CPU options unless the user already chose
+them (both must be set before JAX starts its CPU backend, so import
+jaxtransport before running any JAX computation; ``JAXTRANSPORT_XLA_DEFAULTS=0``
+leaves XLA_FLAGS untouched):
+
+* ``--xla_cpu_use_fusion_emitters=false``. Measured on a 2-core CPU with jax
+  0.10 (``jaxtransport bench``-style workloads, 4 robots): with XLA's new
+  fusion emitters, batches below ~2048 trials ran ~6x slower (4.3k vs 26.8k
+  env-steps/s at 160 trials) and compiled ~2x slower; at 24,000 trials both
+  run at about the same speed.
+* ``--xla_force_host_platform_device_count=K``: the CPU shows up as K JAX
+  devices, K = ``JAXTRANSPORT_CPU_DEVICES`` or else the number of cores this
+  process may use (at most 16). Batches of trials are then split across them
+  (``jaxtransport.parallel``), one compiled program per core. Measured on a
+  2-core CPU: XLA's own multi-threading inside one program gains little on
+  these small kernels (one process pinned to one core: 32k env-steps/s; the
+  same program on both cores: 37k), while two devices gave 1.75x on one
+  evolutionary run's generation (2,000 trials: 17k -> 30k env-steps/s).
+  A different K splits batches differently, which changes float rounding
+  (not the model): set ``JAXTRANSPORT_CPU_DEVICES`` to reproduce a run made
+  on another machine bit for bit (runs record the device count).
 """
 
 import os as _os
 
 CPU_FLAG = "--xla_cpu_use_fusion_emitters=false"
+MAX_CPU_DEVICES = 16
+
+
+def _usable_cores() -> int:
+    try:
+        return len(_os.sched_getaffinity(0))
+    except (AttributeError, OSError):
+        return _os.cpu_count() or 1
+
+
+def _cpu_devices() -> int:
+    raw = _os.environ.get("JAXTRANSPORT_CPU_DEVICES", "")
+    if raw.strip():
+        try:
+            k = int(raw)
+        except ValueError:
+            k = 0
+        if k < 1:
+            raise ValueError(f"JAXTRANSPORT_CPU_DEVICES must be a positive integer, got {raw!r}")
+        return k
+    return max(1, min(_usable_cores(), MAX_CPU_DEVICES))
+
 
 if _os.environ.get("JAXTRANSPORT_XLA_DEFAULTS", "1") != "0":
     _flags = _os.environ.get("XLA_FLAGS", "")
     if "xla_cpu_use_fusion_emitters" not in _flags:
-        _os.environ["XLA_FLAGS"] = f"{_flags} {CPU_FLAG}".strip()
+        _flags = f"{_flags} {CPU_FLAG}".strip()
+    if "xla_force_host_platform_device_count" not in _flags:
+        _flags = f"{_flags} --xla_force_host_platform_device_count={_cpu_devices()}"
+    _os.environ["XLA_FLAGS"] = _flags
 
-__version__ = "0.2.0"
+__version__ = "0.3.0"

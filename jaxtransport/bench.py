@@ -14,7 +14,7 @@ import time
 import jax
 import jax.numpy as jnp
 
-from jaxtransport import ctrnn, policies, scenarios
+from jaxtransport import ctrnn, parallel, policies, scenarios
 from jaxtransport.config import SimConfig, default_params
 from jaxtransport.rollout import run_population
 
@@ -27,6 +27,13 @@ def run_bench(runs=20, robots=4, genotypes=100, trials=12, steps=900, seed=0, si
     tkeys = jax.random.split(k_t, runs * trials).reshape(runs, trials)
     bodies = jax.vmap(jax.vmap(lambda k: scenarios.evolution_start(k, params, sim)))(tkeys)
     genos = jax.random.uniform(k_g, (runs, genotypes, ctrnn.N_GENES))
+    # across the devices (one per CPU core by default): by runs when they
+    # divide evenly, else by genotypes, as the evolution does
+    if parallel.splits(runs):
+        tkeys, bodies, genos = parallel.shard((tkeys, bodies, genos))
+    else:
+        genos = parallel.shard(genos, 1)
+    unrolled = parallel.resolve_unroll(sim, runs * genotypes * trials).unroll
 
     def workload(tkeys, bodies, genos, params):
         one_run = lambda k, b, g: run_population(k, b, g, params, sim, policies.CTRNN, steps, share=runs)  # noqa: E731
@@ -47,8 +54,9 @@ def run_bench(runs=20, robots=4, genotypes=100, trials=12, steps=900, seed=0, si
         ca = compiled.cost_analysis()
         ca = ca[0] if isinstance(ca, (list, tuple)) else ca
         if ca and "flops" in ca:
-            # XLA counts a while-loop body once; scale by the control steps
-            flops = float(ca["flops"]) / n_trials
+            # XLA counts a while-loop body once; scale by the control steps.
+            # A split batch is costed per device program (its shard of trials).
+            flops = float(ca["flops"]) / parallel.trials_per_device(n_trials)
     except Exception:  # cost analysis is optional per backend
         flops = None
     peak_device = None
@@ -72,6 +80,8 @@ def run_bench(runs=20, robots=4, genotypes=100, trials=12, steps=900, seed=0, si
         "backend": jax.default_backend(),
         "device": getattr(dev, "device_kind", str(dev)),
         "n_devices": len(jax.devices()),
+        "trials_per_device": parallel.trials_per_device(n_trials),
+        "unrolled": unrolled,
         "xla_flops_per_env_step": flops,
         "peak_device_bytes": peak_device,
         "peak_host_rss_bytes": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024,
@@ -111,5 +121,6 @@ def run_eval_bench(trials=10, groups=(3, 4, 5, 6), steps=1384, seed=0, record_ev
         "compile_seconds": round(max(first - run_s, 0.0), 3),
         "backend": jax.default_backend(),
         "device": getattr(dev, "device_kind", str(dev)),
+        "n_devices": len(jax.devices()),
         "peak_host_rss_bytes": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024,
     }

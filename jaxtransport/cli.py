@@ -160,7 +160,8 @@ def _meta(a, source: str, desc: str, **extra) -> dict:
     import jax
 
     return {"command": " ".join(["jaxtransport", *sys.argv[1:]]) if sys.argv else "", "source": source,
-            "genotype": desc, "seed": a.seed, "jax": jax.__version__, "backend": jax.default_backend(), **extra}
+            "genotype": desc, "seed": a.seed, "jax": jax.__version__, "backend": jax.default_backend(),
+            "devices": len(jax.devices()), **extra}
 
 
 def _cmd_champion(a) -> int:
@@ -494,7 +495,7 @@ def _cmd_bench(a) -> int:
             print(f"seconds after compilation: {r['seconds']:.2f}")
             print(f"env-steps/s:               {r['env_steps_per_second']:,.0f}")
             print(f"compile seconds:           {r['compile_seconds']:.1f}")
-            print(f"backend / device:          {r['backend']} / {r['device']}")
+            print(f"backend / device:          {r['backend']} / {r['device']} (x{r['n_devices']})")
         print(json.dumps(r))
         return 0
     trials, steps = a.trials or 12, a.steps or 900
@@ -505,7 +506,8 @@ def _cmd_bench(a) -> int:
         print(f"env-steps/s:            {r['env_steps_per_second']:,.0f}")
         print(f"seconds per generation: {r['seconds_per_generation']:.2f}")
         print(f"compile seconds:        {r['compile_seconds']:.1f}")
-        print(f"backend / device:       {r['backend']} / {r['device']} (x{r['n_devices']})")
+        print(f"backend / device:       {r['backend']} / {r['device']} (x{r['n_devices']}, "
+              f"{r['trials_per_device']:,} trials each, solver loop {'unrolled' if r['unrolled'] else 'rolled'})")
         print(f"XLA flops per env-step: {r['xla_flops_per_env_step']}")
         print(f"peak host RSS:          {r['peak_host_rss_bytes'] / 2**20:.0f} MiB")
     print(json.dumps(r))

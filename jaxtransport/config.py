@@ -56,12 +56,13 @@ class SimConfig:
     #: walled square arena (evaluation) or boundless plane (evolution).
     walls: bool = False
     #: unroll the solver passes inside a substep (a Python loop) instead of a
-    #: ``fori_loop`` (C). Measured on a 2-core CPU (jax 0.10, fusion emitters
-    #: off): rolled compiles 4-5x faster (6.5 s vs 29 s at 1,200 trials) and
-    #: runs faster up to a few thousand trials (13.2k vs 11.2k env-steps/s at
-    #: 1,200; 26.8k vs 16.9k at 160); unrolled is faster only at the paper's
-    #: 24,000 trials (44.8k vs 38.3k).
-    unroll: bool = False
+    #: ``fori_loop`` (C). None (default): decided per compiled call, unrolled
+    #: when one device runs at least ``parallel.UNROLL_MIN_TRIALS`` (4,096)
+    #: trials. Measured on a 2-core CPU (jax 0.10, fusion emitters off):
+    #: rolled compiles 1.5-5x faster and runs faster up to ~3,600 trials per
+    #: device (37.2k vs 32.5k env-steps/s at 2,400); unrolled is faster from
+    #: ~4,000 on (42.0k vs 35.0k at 4,800; 41.9k vs 30.9k at 24,000).
+    unroll: bool | None = None
     #: the non-static test of Table 1: a hand pushes the object against the
     #: heading of the robots touching it (``SimParams.counter_force``).
     counter_push: bool = False
@@ -74,6 +75,7 @@ class SimConfig:
             (self.iterations >= 1, f"iterations must be >= 1, got {self.iterations}"),
             (self.friction_nx >= 1 and self.friction_ny >= 1, "friction grid must be at least 1 x 1"),
             (self.friction_passes >= 1, "friction_passes must be >= 1"),
+            (self.unroll in (None, True, False), f"unroll must be None, True or False, got {self.unroll!r}"),
         ]
         for ok, msg in checks:
             if not ok:

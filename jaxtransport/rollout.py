@@ -16,6 +16,7 @@ from typing import Any
 import jax
 import jax.numpy as jnp
 
+from jaxtransport import parallel
 from jaxtransport.config import SimConfig, SimParams
 from jaxtransport.policies import Policy
 from jaxtransport.sensors import observe
@@ -263,6 +264,11 @@ def run_batch(
     keys_p, bodies_p = (_pad(keys, m), _pad(bodies, m)) if m != n else (keys, bodies)
     if params_batched and m != n:
         params = _pad(params, m)
+    # independent trials: split the batch across the devices when it divides
+    keys_p, bodies_p = parallel.shard((keys_p, bodies_p))
+    if params_batched:
+        params = parallel.shard(params)
+    cfg = parallel.resolve_unroll(cfg, m)
     final, trace = _run_batch(keys_p, bodies_p, theta, params, cfg, policy, steps, record, mask, params_batched)
     if m != n:
         final = _unpad(final, n)
@@ -286,10 +292,15 @@ def run_population(
     (``keys`` (E,), ``bodies`` with leading axis E, and ``params`` too when
     ``params_batched``): final states (G, E). Usable inside jit (padding is
     decided from static shapes); ``share`` is the number of vmapped copies of
-    this call (independent runs) that share the batch."""
+    this call (independent runs) that share the batch. Placing the inputs
+    across devices is the caller's part (``parallel.shard``); with
+    ``cfg.unroll`` None the solver loop is chosen for the whole batch
+    (``parallel.resolve_unroll``)."""
     g, e = jax.tree_util.tree_leaves(thetas)[0].shape[0], keys.shape[0]
     m = _padded_size(g * e, share)
     g_pad = -(-m // e) if m != g * e else g
     th = _pad(thetas, g_pad) if g_pad != g else thetas
+    th = parallel.shard(th)  # genotypes across devices (a no-op inside jit)
+    cfg = parallel.resolve_unroll(cfg, g_pad * e * share)
     final = _run_population(keys, bodies, th, params, cfg, policy, steps, mask, params_batched)
     return _unpad(final, g) if g_pad != g else final

@@ -27,7 +27,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxtransport import ctrnn, policies, scenarios
+from jaxtransport import ctrnn, parallel, policies, scenarios
 from jaxtransport.config import ConfigError, SimConfig, default_params
 from jaxtransport.evolution.ga import GAParams, next_generation
 from jaxtransport.files import atomic_write, npy_bytes, npz_bytes
@@ -189,17 +189,18 @@ def initial_population(cfg: EvoConfig) -> jnp.ndarray:
     return jax.vmap(lambda k: jax.random.uniform(k, (cfg.population, ctrnn.N_GENES)))(keys)
 
 
-def shard_runs(x: jnp.ndarray) -> jnp.ndarray:
-    """Place the runs axis across all visible devices when it divides evenly.
+def shard_population(x: jnp.ndarray) -> jnp.ndarray:
+    """Place the populations (R, P, 165) across all visible devices: the runs
+    axis when it divides evenly by the device count, else the genotypes axis
+    (one run on a 2-core CPU: half the population per core), else unchanged.
 
-    Runs are independent, so the result does not depend on the device count.
-    """
-    devs = jax.devices()
-    if len(devs) < 2 or x.shape[0] % len(devs):
-        return x
-    mesh = jax.sharding.Mesh(np.array(devs), ("runs",))
-    spec = jax.sharding.PartitionSpec("runs", *([None] * (x.ndim - 1)))
-    return jax.device_put(x, jax.sharding.NamedSharding(mesh, spec))
+    Runs and genotypes are independent; the GA's selection gathers one
+    run's fitness values (P floats) across devices each generation. A
+    different device count splits the batch differently, which can change
+    float rounding (not the model), so runs record their device count."""
+    if parallel.splits(x.shape[0]):
+        return parallel.shard(x, 0)
+    return parallel.shard(x, 1)
 
 
 # --- run directories ---------------------------------------------------------
@@ -268,6 +269,13 @@ def write_outputs(run_dir: str, cfg: EvoConfig, st: RunState, plot: bool = True)
         fitness_curves(st.stats, os.path.join(run_dir, "fitness.png"), title=f"{cfg.runs} run(s), seed {cfg.seed}")
 
 
+def run_meta(cfg: EvoConfig) -> dict:
+    """What config.json holds: the full config, and the JAX version, backend
+    and device count the run was made with (the split of its batches)."""
+    return {"format": FORMAT_VERSION, "config": cfg.to_json(), "jax": jax.__version__,
+            "backend": jax.default_backend(), "devices": parallel.n_devices()}
+
+
 def prepare_run_dir(run_dir: str, cfg: EvoConfig, overwrite: bool = False) -> None:
     """Create a fresh run directory; refuse to replace an existing run."""
     if os.path.exists(os.path.join(run_dir, "config.json")) and not overwrite:
@@ -276,7 +284,7 @@ def prepare_run_dir(run_dir: str, cfg: EvoConfig, overwrite: bool = False) -> No
     for name in ("checkpoint.npz", "summary.json", "stats.csv", "best_genotypes.npy", "fitness.png"):
         if overwrite and os.path.exists(os.path.join(run_dir, name)):
             os.remove(os.path.join(run_dir, name))
-    meta = {"format": FORMAT_VERSION, "config": cfg.to_json(), "jax": jax.__version__}
+    meta = run_meta(cfg)
     atomic_write(os.path.join(run_dir, "config.json"), (json.dumps(meta, indent=2) + "\n").encode())
 
 
@@ -299,7 +307,7 @@ def evolve(
             raise ConfigError(f"cannot resume {run_dir}: config differs in {', '.join(diff)}")
         st = load_checkpoint(run_dir, saved)
         if cfg.generations != saved.generations or cfg.checkpoint_every != saved.checkpoint_every:
-            meta = {"format": FORMAT_VERSION, "config": cfg.to_json(), "jax": jax.__version__}
+            meta = run_meta(cfg)
             atomic_write(os.path.join(run_dir, "config.json"), (json.dumps(meta, indent=2) + "\n").encode())
     else:
         prepare_run_dir(run_dir, cfg, overwrite)
@@ -311,7 +319,7 @@ def evolve(
         )
     rkeys = jnp.stack([run_key(cfg.seed, r) for r in range(cfg.runs)])
     params = cfg.sim_params()
-    pops = shard_runs(jnp.asarray(st.pops))
+    pops = shard_population(jnp.asarray(st.pops))
     env_per_gen = cfg.runs * cfg.population * cfg.trials * cfg.steps
     total = cfg.generations
     bar = None

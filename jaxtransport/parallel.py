@@ -1,0 +1,69 @@
+"""Splitting batches of independent trials across the visible devices.
+
+On a CPU, importing jaxtransport exposes one JAX device per core (see
+``jaxtransport/__init__``); on a GPU machine, each GPU is a device. A batch
+axis whose length divides evenly by the device count is placed across all
+devices, and ``jax.jit`` then runs one shard of the (independent) trials on
+each, with no communication inside the rollout. Anything that does not
+divide evenly stays on one device: results never depend on the split being
+possible, only the speed does.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import jax
+import numpy as np
+
+#: Trials per device from which the solver passes are unrolled when
+#: ``SimConfig.unroll`` is None (auto). Measured on a 2-core CPU (jax 0.10, 4
+#: robots, one device): unrolled vs rolled 32.5k vs 37.2k env-steps/s at 2,400
+#: trials, 34.1k vs 33.2k at 3,600, 42.0k vs 35.0k at 4,800, 41.9k vs 30.9k at
+#: 24,000; unrolled programs also compile 1.5-4x slower.
+UNROLL_MIN_TRIALS = 4096
+
+
+def n_devices() -> int:
+    return len(jax.devices())
+
+
+def splits(length: int) -> bool:
+    """Whether an axis of ``length`` is split across the devices."""
+    n = n_devices()
+    return n > 1 and length % n == 0
+
+
+def shard(tree: Any, axis: int = 0) -> Any:
+    """Place ``axis`` of every leaf of ``tree`` across all devices when that
+    axis divides evenly by the device count; otherwise return ``tree`` as is.
+    Traced values (inside ``jit``) are returned as is: there the caller
+    places the inputs of the outer program."""
+    leaves = jax.tree_util.tree_leaves(tree)
+    if not leaves or not all(np.ndim(x) > axis for x in leaves):
+        return tree
+    if any(isinstance(x, jax.core.Tracer) for x in leaves):
+        return tree
+    length = leaves[0].shape[axis]
+    if any(x.shape[axis] != length for x in leaves) or not splits(length):
+        return tree
+    mesh = jax.sharding.Mesh(np.array(jax.devices()), ("batch",))
+
+    def place(x):
+        spec = jax.sharding.PartitionSpec(*([None] * axis), "batch")
+        return jax.device_put(x, jax.sharding.NamedSharding(mesh, spec))
+
+    return jax.tree_util.tree_map(place, tree)
+
+
+def trials_per_device(total: int) -> int:
+    """Trials one device runs when a batch of ``total`` is split (if it can be)."""
+    return total // n_devices() if splits(total) else total
+
+
+def resolve_unroll(cfg, trials: int):
+    """``cfg`` with ``unroll`` decided when it is None (auto), for a compiled
+    call of ``trials`` trials in all (split across devices when possible)."""
+    if cfg.unroll is not None:
+        return cfg
+    return cfg.replace(unroll=trials_per_device(trials) >= UNROLL_MIN_TRIALS)

@@ -1,0 +1,94 @@
+"""Batches split across devices: the XLA option jaxtransport sets, the split
+itself, and the solver-loop choice that depends on the per-device batch."""
+
+import json
+import os
+import subprocess
+import sys
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from jaxtransport import parallel, policies, scenarios
+from jaxtransport.config import SimConfig, default_params
+from jaxtransport.evolution import run as R
+from jaxtransport.rollout import run_batch
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def _python(code: str, **env_changes) -> subprocess.CompletedProcess:
+    env = {k: v for k, v in os.environ.items() if k not in ("XLA_FLAGS", "JAXTRANSPORT_CPU_DEVICES")}
+    env.update(env_changes)
+    env["PYTHONPATH"] = ROOT + os.pathsep + env.get("PYTHONPATH", "")
+    return subprocess.run([sys.executable, "-c", code], env=env, cwd=ROOT, capture_output=True, text=True)
+
+
+DEVICES = "import jaxtransport, jax, json; print(json.dumps([len(jax.devices()), jaxtransport._usable_cores()]))"
+
+
+def test_import_sets_one_cpu_device_per_core_unless_told():
+    n, cores = json.loads(_python(DEVICES).stdout)
+    assert n == min(cores, 16)
+    assert json.loads(_python(DEVICES, JAXTRANSPORT_CPU_DEVICES="3").stdout)[0] == 3
+    # the user's own XLA_FLAGS and the opt-out win
+    assert json.loads(_python(DEVICES, XLA_FLAGS="--xla_force_host_platform_device_count=1",
+                              JAXTRANSPORT_CPU_DEVICES="3").stdout)[0] == 1
+    assert json.loads(_python(DEVICES, JAXTRANSPORT_XLA_DEFAULTS="0", JAXTRANSPORT_CPU_DEVICES="3").stdout)[0] == 1
+    bad = _python(DEVICES, JAXTRANSPORT_CPU_DEVICES="zero")
+    assert bad.returncode != 0 and "JAXTRANSPORT_CPU_DEVICES must be a positive integer" in bad.stderr
+
+
+def test_resolve_unroll_by_trials_per_device(monkeypatch):
+    cfg = SimConfig()
+    assert cfg.unroll is None
+    monkeypatch.setattr(parallel, "n_devices", lambda: 2)
+    assert parallel.resolve_unroll(cfg, 2 * parallel.UNROLL_MIN_TRIALS).unroll is True
+    assert parallel.resolve_unroll(cfg, 2 * parallel.UNROLL_MIN_TRIALS - 2).unroll is False
+    # an odd batch is not split: all of it runs on one device
+    assert parallel.resolve_unroll(cfg, parallel.UNROLL_MIN_TRIALS + 1).unroll is True
+    assert parallel.trials_per_device(4097) == 4097 and parallel.trials_per_device(4096) == 2048
+    # an explicit choice is kept
+    assert parallel.resolve_unroll(cfg.replace(unroll=False), 10**6).unroll is False
+    assert parallel.resolve_unroll(cfg.replace(unroll=True), 2).unroll is True
+    with pytest.raises(ValueError, match="unroll"):
+        SimConfig(unroll="yes").validate()
+
+
+@pytest.mark.skipif(len(jax.devices()) < 2, reason="needs two devices (two CPU cores)")
+def test_split_batch_gives_the_same_trials():
+    """Robots driving freely (no contacts: nothing chaotic) give the same
+    final poses whether the batch runs on one device or across all."""
+    p = default_params()
+    cfg = SimConfig(n_robots=2)
+    n = 2 * len(jax.devices())
+    keys = jax.random.split(jax.random.key(3), n)
+    far = [scenarios.explicit_start([[2.0 + 0.01 * i, 0.0], [-2.0, 0.1 * i]], [0.3 * i, -0.2 * i], p, cfg)
+           for i in range(n)]
+    bodies = jax.tree_util.tree_map(lambda *x: jnp.stack(x), *far)
+    cmd = jnp.array([0.7, 0.4])
+    split = parallel.shard(bodies)
+    assert len(jax.tree_util.tree_leaves(split)[0].sharding.device_set) == len(jax.devices())
+    a, _ = run_batch(keys, bodies, cmd, p, cfg, policies.CONSTANT, 40)  # split inside run_batch
+    assert len(a.bodies.robot_pos.sharding.device_set) == len(jax.devices())
+    one = jax.devices()[0]
+    b, _ = run_batch(keys[:1], jax.tree_util.tree_map(lambda x: x[:1], bodies), cmd, p, cfg, policies.CONSTANT, 40)
+    np.testing.assert_allclose(np.asarray(a.bodies.robot_pos[:1]), np.asarray(b.bodies.robot_pos), atol=1e-5)
+    assert one in b.bodies.robot_pos.sharding.device_set
+    # the same call twice: the same bits
+    c, _ = run_batch(keys, bodies, cmd, p, cfg, policies.CONSTANT, 40)
+    assert np.array_equal(np.asarray(a.bodies.robot_pos), np.asarray(c.bodies.robot_pos))
+
+
+@pytest.mark.skipif(len(jax.devices()) < 2, reason="needs two devices (two CPU cores)")
+def test_one_run_splits_its_population():
+    pops = jnp.zeros((1, 8, 165))
+    placed = R.shard_population(pops)
+    spec = placed.sharding.spec
+    assert tuple(spec)[:2] == (None, "batch")
+    runs = R.shard_population(jnp.zeros((2 * len(jax.devices()), 8, 165)))
+    assert tuple(runs.sharding.spec)[0] == "batch"
+    odd = R.shard_population(jnp.zeros((1, 7, 165))) if len(jax.devices()) == 2 else pops
+    assert len(odd.sharding.device_set) == 1
