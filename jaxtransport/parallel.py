@@ -23,6 +23,15 @@ import numpy as np
 #: 24,000; unrolled programs also compile 1.5-4x slower.
 UNROLL_MIN_TRIALS = 4096
 
+#: Most trials one device runs at once in ``rollout.run_population``; a
+#: larger population runs as a sequence of chunks of genotypes, each small
+#: enough for its state to stay in the CPU caches. Measured on a 2-core CPU
+#: (two devices, 4 robots, the bench's 20 runs x 100 genotypes x 12 trials,
+#: 50 steps): no chunks (12,000 trials per device, unrolled) 48.9k
+#: env-steps/s; chunks of 3,000 per device 59.9k-63.6k; 2,400: 61.5k; 1,200:
+#: 36.6k-36.9k.
+CHUNK_TRIALS = 3000
+
 
 def n_devices() -> int:
     return len(jax.devices())
@@ -59,6 +68,19 @@ def shard(tree: Any, axis: int = 0) -> Any:
 def trials_per_device(total: int) -> int:
     """Trials one device runs when a batch of ``total`` is split (if it can be)."""
     return total // n_devices() if splits(total) else total
+
+
+def chunks(genotypes: int, trials_per_genotype: int) -> int:
+    """How many sequential chunks ``genotypes`` (each with
+    ``trials_per_genotype`` trials, all vmapped copies included) run in: the
+    fewest that divide ``genotypes`` evenly and keep one device's share of a
+    chunk at most ``CHUNK_TRIALS`` trials, or one genotype per chunk when
+    even that is more (1: no chunking)."""
+    per_device = trials_per_device(genotypes * trials_per_genotype)
+    need = -(-per_device // CHUNK_TRIALS)
+    if need <= 1:
+        return 1
+    return next(d for d in range(min(need, genotypes), genotypes + 1) if genotypes % d == 0)
 
 
 def resolve_unroll(cfg, trials: int):

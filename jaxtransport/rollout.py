@@ -293,14 +293,35 @@ def run_population(
     ``params_batched``): final states (G, E). Usable inside jit (padding is
     decided from static shapes); ``share`` is the number of vmapped copies of
     this call (independent runs) that share the batch. Placing the inputs
-    across devices is the caller's part (``parallel.shard``); with
-    ``cfg.unroll`` None the solver loop is chosen for the whole batch
+    across devices is the caller's part (``parallel.shard``).
+
+    A batch larger than ``parallel.CHUNK_TRIALS`` trials per device runs as
+    a sequence of chunks of genotypes (``parallel.chunks``), so that one
+    chunk's state stays in the CPU caches; with ``cfg.unroll`` None the
+    solver loop is chosen for the trials of one chunk
     (``parallel.resolve_unroll``)."""
     g, e = jax.tree_util.tree_leaves(thetas)[0].shape[0], keys.shape[0]
     m = _padded_size(g * e, share)
     g_pad = -(-m // e) if m != g * e else g
     th = _pad(thetas, g_pad) if g_pad != g else thetas
     th = parallel.shard(th)  # genotypes across devices (a no-op inside jit)
-    cfg = parallel.resolve_unroll(cfg, g_pad * e * share)
-    final = _run_population(keys, bodies, th, params, cfg, policy, steps, mask, params_batched)
+    n_chunks = parallel.chunks(g_pad, e * share)
+    cfg = parallel.resolve_unroll(cfg, g_pad // n_chunks * e * share)
+    if n_chunks == 1:
+        final = _run_population(keys, bodies, th, params, cfg, policy, steps, mask, params_batched)
+    else:
+        # interleaved chunks: chunk c holds genotypes c, c + n_chunks, ...; a
+        # genotype axis split across devices stays split within every chunk
+        def split(x):
+            x = x.reshape((g_pad // n_chunks, n_chunks) + x.shape[1:])
+            return jnp.swapaxes(x, 0, 1)
+
+        def merge(x):
+            return jnp.swapaxes(x, 0, 1).reshape((g_pad,) + x.shape[2:])
+
+        def one_chunk(th_c):
+            return _run_population(keys, bodies, th_c, params, cfg, policy, steps, mask, params_batched)
+
+        final = jax.lax.map(one_chunk, jax.tree_util.tree_map(split, th))
+        final = jax.tree_util.tree_map(merge, final)
     return _unpad(final, g) if g_pad != g else final

@@ -92,3 +92,33 @@ def test_one_run_splits_its_population():
     assert tuple(runs.sharding.spec)[0] == "batch"
     odd = R.shard_population(jnp.zeros((1, 7, 165))) if len(jax.devices()) == 2 else pops
     assert len(odd.sharding.device_set) == 1
+
+
+def test_chunk_count_divides_the_population(monkeypatch):
+    monkeypatch.setattr(parallel, "n_devices", lambda: 2)
+    monkeypatch.setattr(parallel, "CHUNK_TRIALS", 3000)
+    assert parallel.chunks(100, 20) == 1  # one run of the quick preset: 1,000 per device
+    assert parallel.chunks(100, 12 * 20) == 4  # the paper's generation: 4 x 3,000 per device
+    assert parallel.chunks(100, 12 * 30) == 10  # 18,000 per device: 6 chunks needed, 10 divides 100
+    assert parallel.chunks(7, 12 * 1000) == 7  # a prime population: one genotype per chunk
+
+
+def test_chunked_population_gives_the_same_trials(monkeypatch):
+    """Genotypes run chunk by chunk (interleaved) give the same final states,
+    in the same order, as one batch (free driving: nothing chaotic)."""
+    from jaxtransport import rollout
+
+    p = default_params()
+    cfg = SimConfig(n_robots=2)
+    keys = jax.random.split(jax.random.key(5), 3)
+    far = [scenarios.explicit_start([[2.0, 0.1 * i], [-2.0, 0.0]], [0.2 * i, 1.0], p, cfg) for i in range(3)]
+    bodies = jax.tree_util.tree_map(lambda *x: jnp.stack(x), *far)
+    cmds = jnp.stack([jnp.array([0.2 + 0.1 * g, 0.9 - 0.1 * g]) for g in range(6)])  # (G=6, 2) constant commands
+    whole = rollout.run_population(keys, bodies, cmds, p, cfg, policies.CONSTANT, 30)
+    monkeypatch.setattr(parallel, "CHUNK_TRIALS", 3)
+    assert parallel.chunks(6, 3) > 1
+    chunked = rollout.run_population(keys, bodies, cmds, p, cfg, policies.CONSTANT, 30)
+    assert chunked.bodies.robot_pos.shape == whole.bodies.robot_pos.shape == (6, 3, 2, 2)
+    np.testing.assert_allclose(np.asarray(chunked.bodies.robot_pos), np.asarray(whole.bodies.robot_pos), atol=1e-5)
+    # genotype g really drove with its own command: different paths per genotype
+    assert np.abs(np.diff(np.asarray(whole.bodies.robot_pos[:, 0, 0, 1]))).min() > 1e-3
