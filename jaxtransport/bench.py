@@ -33,7 +33,10 @@ def run_bench(runs=20, robots=4, genotypes=100, trials=12, steps=900, seed=0, si
         tkeys, bodies, genos = parallel.shard((tkeys, bodies, genos))
     else:
         genos = parallel.shard(genos, 1)
-    unrolled = parallel.resolve_unroll(sim, runs * genotypes * trials).unroll
+    # what run_population will do: chunks of genotypes, the loop per chunk
+    n_chunks = parallel.chunks(genotypes, trials * runs)
+    chunk_trials = runs * genotypes * trials // n_chunks
+    unrolled = parallel.resolve_unroll(sim, chunk_trials).unroll
 
     def workload(tkeys, bodies, genos, params):
         one_run = lambda k, b, g: run_population(k, b, g, params, sim, policies.CTRNN, steps, share=runs)  # noqa: E731
@@ -55,8 +58,9 @@ def run_bench(runs=20, robots=4, genotypes=100, trials=12, steps=900, seed=0, si
         ca = ca[0] if isinstance(ca, (list, tuple)) else ca
         if ca and "flops" in ca:
             # XLA counts a while-loop body once; scale by the control steps.
-            # A split batch is costed per device program (its shard of trials).
-            flops = float(ca["flops"]) / parallel.trials_per_device(n_trials)
+            # A split batch is costed per device program (its shard of trials),
+            # and a chunked one once per chunk (a loop body).
+            flops = float(ca["flops"]) / parallel.trials_per_device(chunk_trials)
     except Exception:  # cost analysis is optional per backend
         flops = None
     peak_device = None
@@ -81,6 +85,7 @@ def run_bench(runs=20, robots=4, genotypes=100, trials=12, steps=900, seed=0, si
         "device": getattr(dev, "device_kind", str(dev)),
         "n_devices": len(jax.devices()),
         "trials_per_device": parallel.trials_per_device(n_trials),
+        "chunks": n_chunks,
         "unrolled": unrolled,
         "xla_flops_per_env_step": flops,
         "peak_device_bytes": peak_device,

@@ -507,7 +507,8 @@ def _cmd_bench(a) -> int:
         print(f"seconds per generation: {r['seconds_per_generation']:.2f}")
         print(f"compile seconds:        {r['compile_seconds']:.1f}")
         print(f"backend / device:       {r['backend']} / {r['device']} (x{r['n_devices']}, "
-              f"{r['trials_per_device']:,} trials each, solver loop {'unrolled' if r['unrolled'] else 'rolled'})")
+              f"{r['trials_per_device']:,} trials each in {r['chunks']} chunk(s), "
+              f"solver loop {'unrolled' if r['unrolled'] else 'rolled'})")
         print(f"XLA flops per env-step: {r['xla_flops_per_env_step']}")
         print(f"peak host RSS:          {r['peak_host_rss_bytes'] / 2**20:.0f} MiB")
     print(json.dumps(r))
