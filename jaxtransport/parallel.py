@@ -5,8 +5,10 @@ On a CPU, importing jaxtransport exposes one JAX device per core (see
 axis whose length divides evenly by the device count is placed across all
 devices, and ``jax.jit`` then runs one shard of the (independent) trials on
 each, with no communication inside the rollout. Anything that does not
-divide evenly stays on one device: results never depend on the split being
-possible, only the speed does.
+divide evenly stays on one device. The model never depends on the split; the
+float rounding of a trial can (a different per-device batch is a different
+compiled program), and contacts can amplify it, so runs record the device
+count (see ``jaxtransport/__init__``).
 """
 
 from __future__ import annotations
