@@ -16,6 +16,7 @@ import jax.numpy as jnp
 
 from jaxtransport import ctrnn, parallel, policies, scenarios
 from jaxtransport.config import SimConfig, default_params
+from jaxtransport.evolution.run import shard_population
 from jaxtransport.rollout import run_population
 
 
@@ -27,16 +28,14 @@ def run_bench(runs=20, robots=4, genotypes=100, trials=12, steps=900, seed=0, si
     tkeys = jax.random.split(k_t, runs * trials).reshape(runs, trials)
     bodies = jax.vmap(jax.vmap(lambda k: scenarios.evolution_start(k, params, sim)))(tkeys)
     genos = jax.random.uniform(k_g, (runs, genotypes, ctrnn.N_GENES))
-    # across the devices (one per CPU core by default): by runs when they
-    # divide evenly, else by genotypes, as the evolution does
+    # across the devices (one per CPU core by default), as the evolution does
+    genos = shard_population(genos)
     if parallel.splits(runs):
-        tkeys, bodies, genos = parallel.shard((tkeys, bodies, genos))
-    else:
-        genos = parallel.shard(genos, 1)
+        tkeys, bodies = parallel.shard((tkeys, bodies))
     # what run_population will do: chunks of genotypes, the loop per chunk
-    n_chunks = parallel.chunks(genotypes, trials * runs)
+    n_chunks, chunk_sim = parallel.population_plan(sim, genotypes, trials * runs)
     chunk_trials = runs * genotypes * trials // n_chunks
-    unrolled = parallel.resolve_unroll(sim, chunk_trials).unroll
+    unrolled = chunk_sim.unroll
 
     def workload(tkeys, bodies, genos, params):
         one_run = lambda k, b, g: run_population(k, b, g, params, sim, policies.CTRNN, steps, share=runs)  # noqa: E731

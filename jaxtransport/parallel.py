@@ -85,6 +85,14 @@ def chunks(genotypes: int, trials_per_genotype: int) -> int:
     return next(d for d in range(min(need, genotypes), genotypes + 1) if genotypes % d == 0)
 
 
+def population_plan(cfg, genotypes: int, trials_per_genotype: int):
+    """What ``rollout.run_population`` does with ``genotypes`` x
+    ``trials_per_genotype`` trials (all vmapped copies included): the number
+    of sequential chunks and ``cfg`` with the solver loop chosen for one chunk."""
+    n = chunks(genotypes, trials_per_genotype)
+    return n, resolve_unroll(cfg, genotypes // n * trials_per_genotype)
+
+
 def resolve_unroll(cfg, trials: int):
     """``cfg`` with ``unroll`` decided when it is None (auto), for a compiled
     call of ``trials`` trials in all (split across devices when possible)."""

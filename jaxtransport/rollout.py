@@ -305,8 +305,7 @@ def run_population(
     g_pad = -(-m // e) if m != g * e else g
     th = _pad(thetas, g_pad) if g_pad != g else thetas
     th = parallel.shard(th)  # genotypes across devices (a no-op inside jit)
-    n_chunks = parallel.chunks(g_pad, e * share)
-    cfg = parallel.resolve_unroll(cfg, g_pad // n_chunks * e * share)
+    n_chunks, cfg = parallel.population_plan(cfg, g_pad, e * share)
     if n_chunks == 1:
         final = _run_population(keys, bodies, th, params, cfg, policy, steps, mask, params_batched)
     else:

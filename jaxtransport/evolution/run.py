@@ -125,7 +125,7 @@ class EvoConfig:
 
 #: Named starting points; flags override any field.
 PRESETS = {
-    # a few minutes on a 2-core laptop CPU (measured 263 s); fitness already
+    # a few minutes on a 2-core laptop CPU (measured 145 s); fitness already
     # rises. 100 genotypes x 20 trials = 2000 trials per generation, short
     # 28.6 s trials.
     "quick": EvoConfig(),
