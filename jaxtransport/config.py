@@ -31,6 +31,15 @@ PUSH_FORCE_RATIO = 0.175
 MASS_PER_ROBOT = (0.150, 0.980 / 6.0)
 
 
+#: Ground-friction models of the object (``SimConfig.ground``).
+GROUND_MODELS = ("ellipse", "points")
+#: Torque cap of the ellipsoidal limit surface / (mu_o m g * half length) (C):
+#: 1 / sqrt(2 + 2 sqrt 2) makes the end-push threshold of a thin bar exactly
+#: (sqrt 2 - 1) mu_o m g, as distributed friction gives (the exact torque
+#: cap of a thin bar, 1/2, would overestimate it by 8 %: MODEL.md section 7).
+GROUND_TORQUE = 1.0 / math.sqrt(2.0 + 2.0 * math.sqrt(2.0))
+
+
 class ConfigError(ValueError):
     """An invalid configuration or an impossible scene (exit code 2 in the CLI)."""
 
@@ -40,28 +49,36 @@ class SimConfig:
     """Static simulator configuration (hashable; fixes shapes and loop counts)."""
 
     n_robots: int = 4
-    #: physics substeps per 0.13 s control step (C). 5 (26 ms) keeps robot
-    #: motion per substep (3.3 mm) well below the robot radius; with warm
-    #: starting every calibration check of MODEL.md section 6 passes.
-    substeps: int = 5
-    #: sequential-impulse iterations per substep (C).
-    iterations: int = 4
-    #: ground-friction points along the object's length and width (C). The
-    #: object is a thin bar (6 x 30 cm): 16 x 1 points give the pivot threshold
-    #: 0.415 mu m g (theory for a thin bar 0.414); 16 x 2 gives 0.420.
+    #: physics substeps per 0.13 s control step (C), and sequential-impulse
+    #: passes per substep (C). Chosen from the calibration margins of
+    #: ``jaxtransport calibrate`` (docs/MODEL.md, "Solver budget"): 4 x 3
+    #: passes every check of MODEL.md section 6 with the ellipsoidal ground
+    #: friction and warm starting.
+    substeps: int = 4
+    iterations: int = 3
+    #: ground friction of the object (C): "ellipse" (default), an ellipsoidal
+    #: limit surface solved exactly per pass (a stick test plus a few Newton
+    #: steps on one scalar, no sweep over points), its torque cap set so that
+    #: a thin bar's end-push threshold is exactly (sqrt 2 - 1) mu m g; or
+    #: "points", the reference model: Coulomb friction distributed over a
+    #: ``friction_nx x friction_ny`` grid of footprint points, projected
+    #: Gauss-Seidel over the points (exact thresholds at every push point,
+    #: ~3x slower per pass). See docs/MODEL.md, "Ground friction".
+    ground: str = "ellipse"
+    #: the "points" model's grid along the object's length and width (C):
+    #: 16 x 1 gives the pivot threshold 0.415 mu m g (thin bar: 0.414).
     friction_nx: int = 16
     friction_ny: int = 1
-    #: projected Gauss-Seidel passes over the friction points per iteration (C).
+    #: the "points" model's Gauss-Seidel sweeps over the points per pass (C).
     friction_passes: int = 1
+    #: Newton steps of the "ellipse" model's prox per pass (C): converged to
+    #: float32 rounding in 2-3 (tests/test_ground.py).
+    newton_steps: int = 3
     #: walled square arena (evaluation) or boundless plane (evolution).
     walls: bool = False
     #: unroll the solver passes inside a substep (a Python loop) instead of a
-    #: ``fori_loop`` (C). None (default): decided per compiled call, unrolled
-    #: when one device runs at least ``parallel.UNROLL_MIN_TRIALS`` (4,096)
-    #: trials. Measured on a 2-core CPU (jax 0.10, fusion emitters off):
-    #: rolled compiles 1.5-5x faster and runs faster up to ~3,600 trials per
-    #: device (37.2k vs 32.5k env-steps/s at 2,400); unrolled is faster from
-    #: ~4,000 on (42.0k vs 35.0k at 4,800; 41.9k vs 30.9k at 24,000).
+    #: ``fori_loop`` (C). None (default): decided per compiled call from the
+    #: trials per device (``parallel.UNROLL_MIN_TRIALS``).
     unroll: bool | None = None
     #: the non-static test of Table 1: a hand pushes the object against the
     #: heading of the robots touching it (``SimParams.counter_force``).
@@ -75,6 +92,8 @@ class SimConfig:
             (self.iterations >= 1, f"iterations must be >= 1, got {self.iterations}"),
             (self.friction_nx >= 1 and self.friction_ny >= 1, "friction grid must be at least 1 x 1"),
             (self.friction_passes >= 1, "friction_passes must be >= 1"),
+            (self.newton_steps >= 1, "newton_steps must be >= 1"),
+            (self.ground in GROUND_MODELS, f"ground must be one of {', '.join(GROUND_MODELS)}, got {self.ground!r}"),
             (self.unroll in (None, True, False), f"unroll must be None, True or False, got {self.unroll!r}"),
         ]
         for ok, msg in checks:
@@ -100,6 +119,7 @@ class SimParams:
     lateral_force: jnp.ndarray  # N, sideways wheel-grip limit (C: = F_r)
     mu_object: jnp.ndarray  # object-floor Coulomb coefficient (C: 0.5)
     mu_contact: jnp.ndarray  # body-body contact friction (C: 0.7)
+    ground_torque: jnp.ndarray  # ellipse model: torque cap / (mu_o m g * obj_length / 2) (C: GROUND_TORQUE)
     obj_length: jnp.ndarray  # m (S: 0.30 evolution; 0.30 / 0.40 evaluation)
     obj_width: jnp.ndarray  # m (S: 0.06)
     obj_mass: jnp.ndarray  # kg (S: 0.600 evolution)
@@ -142,6 +162,7 @@ def default_params(**overrides) -> SimParams:
         lateral_force=push,
         mu_object=mu_o,
         mu_contact=0.7,
+        ground_torque=GROUND_TORQUE,
         obj_length=0.30,
         obj_width=0.06,
         obj_mass=0.600,
@@ -190,6 +211,7 @@ def validate_params(params: SimParams) -> None:
         "ir_range",
         "camera_fov",
         "success_distance",
+        "ground_torque",
     ]
     nonneg = [
         "gravity",

@@ -20,6 +20,8 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
+from jaxtransport.world.fastmath import lead_sum
+
 N_SENSORS = 15
 N_HIDDEN = 6
 N_MOTORS = 4
@@ -44,8 +46,10 @@ class CTRNNParams(NamedTuple):
 
 
 def decode(genotype: jnp.ndarray) -> CTRNNParams:
-    """Map a genotype (165,) of genes in [0, 1] to network parameters."""
+    """Map a genotype (165, *B) of genes in [0, 1] to network parameters
+    (``w_in`` (15, 6, *B), ...; any trailing batch shape is kept)."""
     g = jnp.asarray(genotype, jnp.float32)
+    rest = g.shape[1:]
     i = 0
 
     def take(k):
@@ -57,9 +61,9 @@ def decode(genotype: jnp.ndarray) -> CTRNNParams:
     def lin(x, lo, hi):
         return lo + (hi - lo) * x
 
-    w_in = lin(take(N_SENSORS * N_HIDDEN), -WEIGHT_RANGE, WEIGHT_RANGE).reshape(N_SENSORS, N_HIDDEN)
-    w_rec = lin(take(N_HIDDEN * N_HIDDEN), -WEIGHT_RANGE, WEIGHT_RANGE).reshape(N_HIDDEN, N_HIDDEN)
-    w_out = lin(take(N_HIDDEN * N_MOTORS), -WEIGHT_RANGE, WEIGHT_RANGE).reshape(N_HIDDEN, N_MOTORS)
+    w_in = lin(take(N_SENSORS * N_HIDDEN), -WEIGHT_RANGE, WEIGHT_RANGE).reshape((N_SENSORS, N_HIDDEN) + rest)
+    w_rec = lin(take(N_HIDDEN * N_HIDDEN), -WEIGHT_RANGE, WEIGHT_RANGE).reshape((N_HIDDEN, N_HIDDEN) + rest)
+    w_out = lin(take(N_HIDDEN * N_MOTORS), -WEIGHT_RANGE, WEIGHT_RANGE).reshape((N_HIDDEN, N_MOTORS) + rest)
     lo, hi = jnp.log(TAU_RANGE[0]), jnp.log(TAU_RANGE[1])
     tau = jnp.exp(lin(take(N_HIDDEN), lo, hi))
     bias = lin(take(N_HIDDEN), -WEIGHT_RANGE, WEIGHT_RANGE)
@@ -89,3 +93,32 @@ def step(p: CTRNNParams, y: jnp.ndarray, inputs: jnp.ndarray, dt: float | jnp.nd
     f_out = jax.nn.sigmoid(jax.nn.sigmoid(y + p.bias) @ p.w_out + p.bias_out)
     wheels = jnp.stack([f_out[..., 0] - f_out[..., 1], f_out[..., 2] - f_out[..., 3]], -1)
     return y, wheels
+
+
+def expand(p: CTRNNParams, batched: bool) -> CTRNNParams:
+    """Parameters laid out for :func:`step_minor`: each leaf gains a robot
+    axis after its own axes, and a trial axis last: from a single genotype's
+    decode (``batched=False``: the trial axis has length 1 and broadcasts) or
+    from a decode of genotypes (165, T) (``batched=True``)."""
+    if batched:
+        return CTRNNParams(*(jnp.expand_dims(x, -2) for x in p))
+    return CTRNNParams(*(x[..., None, None] for x in p))
+
+
+def step_minor(p: CTRNNParams, y: jnp.ndarray, inputs: jnp.ndarray, dt):
+    """:func:`step` with neurons first and the trial batch last (no dot
+    products over tiny axes: multiply-adds vectorised over the trials).
+
+    ``p`` from :func:`expand` (leaves (..., 1, T) or (..., 1, 1));
+    ``y``: (6, N, T) internal potentials; ``inputs``: (15, N, T). Returns
+    ``(y_next, wheels)`` with wheels (2, N, T) = (M_L, M_R) in [-1, 1]."""
+    # sums over the presynaptic neurons written out: XLA:CPU runs a reduce
+    # over a short leading axis ~10x slower than the same adds fused (1,187
+    # vs 116 ns per env-step, 4 robots, 3,000 trials)
+    f_in = jax.nn.sigmoid(p.gain * inputs + p.bias_in)  # (15, N, T)
+    f_hid = jax.nn.sigmoid(y + p.bias)  # (6, N, T)
+    net = lead_sum(p.w_in * f_in[:, None]) + lead_sum(p.w_rec * f_hid[:, None])
+    y = y + (dt / p.tau) * (net - y)
+    f_hid = jax.nn.sigmoid(y + p.bias)
+    f_out = jax.nn.sigmoid(lead_sum(p.w_out * f_hid[:, None]) + p.bias_out)  # (4, N, T)
+    return y, jnp.stack([f_out[0] - f_out[1], f_out[2] - f_out[3]])

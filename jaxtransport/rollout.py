@@ -1,10 +1,18 @@
-"""Trials: one trial is a ``lax.scan`` over control steps; batches are vmapped.
+"""Trials: batches of trials run as one ``lax`` loop over control steps.
 
 Each control step: read the 15 inputs from the current state (optic flow is
 the displacement over the previous step), run the policy, add motor noise,
 advance the physics ``substeps`` times, update the optic flow. A trial whose
 object has moved ``success_distance`` from its start is frozen from then on
 (its state, step count and trace stop changing).
+
+The loop runs on the batch-minor :class:`~jaxtransport.world.bodies.World`
+(trials as the last axis of every array: sensors, controller, noise and
+physics alike); the callers' layout (a leading trial axis, :class:`Bodies`
+per trial) is converted once on the way in and once on the way out, never
+per step. A population (genotypes x shared trials) is flattened into one
+trial axis. Random numbers come from :mod:`jaxtransport.noise`: a trial's
+noise depends only on its key and the step.
 """
 
 from __future__ import annotations
@@ -16,13 +24,15 @@ from typing import Any
 import jax
 import jax.numpy as jnp
 
-from jaxtransport import parallel
+from jaxtransport import noise, parallel
 from jaxtransport.config import SimConfig, SimParams
 from jaxtransport.policies import Policy
-from jaxtransport.sensors import observe
+from jaxtransport.sensors import N_NOISE, observe
 from jaxtransport.struct import pytree_dataclass
-from jaxtransport.world.geometry import box_disc_contact, to_local
-from jaxtransport.world.physics import Bodies, control_step, penetration
+from jaxtransport.world.bodies import Bodies, World, from_world, to_world
+from jaxtransport.world.contacts import robot_object_contact, robot_robot_distance
+from jaxtransport.world.fastmath import fold, lead_sum, sincos
+from jaxtransport.world.step import control_step, penetration
 
 CONTACT_DISTANCE = 0.005  # m (C): a robot "touches" a body within 5 mm of it
 
@@ -66,6 +76,8 @@ def _unpad(tree: Any, n: int, axis: int = 0) -> Any:
 
 @pytree_dataclass
 class TrialState:
+    """Final state of a trial (leading batch axes as the caller's)."""
+
     bodies: Bodies
     flow: jnp.ndarray  # (N, 2) m, last step's displacement in the robot frame
     obj_start: jnp.ndarray  # (2,) m
@@ -96,42 +108,134 @@ class Trace:
 RECORD_MODES = (False, True, "events")
 
 
-def init_trial(bodies: Bodies) -> TrialState:
-    n = bodies.robot_pos.shape[0]
-    return TrialState(
-        bodies=bodies,
-        flow=jnp.zeros((n, 2), jnp.float32),
-        obj_start=bodies.obj_pos,
-        steps=jnp.zeros((), jnp.int32),
-        done=jnp.zeros((), bool),
-    )
-
-
-def contacts(b: Bodies, params: SimParams, cfg: SimConfig):
-    """(touch_object (N,), touch_robot (N, N)) within CONTACT_DISTANCE."""
-    half = jnp.stack([params.obj_length, params.obj_width]) / 2
-    _, pen, _ = box_disc_contact(to_local(b.robot_pos, b.obj_pos, b.obj_theta), half, params.robot_radius)
+def contacts(w: World, params: SimParams, cfg: SimConfig):
+    """(touch_object (N, *B), touch_robot (N, N, *B)) within CONTACT_DISTANCE."""
+    so, co = sincos(w.oth)
+    _, _, pen = robot_object_contact(w.rx, w.ry, w.ox, w.oy, co, so, params)
     touch_obj = pen > -CONTACT_DISTANCE
-    d = b.robot_pos[None] - b.robot_pos[:, None]
-    dist = jnp.sqrt(jnp.sum(d * d, -1) + 1e-12)
-    touch_rr = (dist - 2 * params.robot_radius < CONTACT_DISTANCE) & ~jnp.eye(cfg.n_robots, dtype=bool)
+    n = cfg.n_robots
+    _, _, dist = robot_robot_distance(w.rx, w.ry)
+    eye = jnp.eye(n, dtype=bool).reshape((n, n) + (1,) * (w.rx.ndim - 1))
+    touch_rr = (dist - 2 * params.robot_radius < CONTACT_DISTANCE) & ~eye
     return touch_obj, touch_rr
 
 
-def _counter_push(b: Bodies, params: SimParams, cfg: SimConfig) -> SimParams:
+def _counter_push(w: World, params: SimParams, cfg: SimConfig) -> SimParams:
     """The non-static test (Table 1): while robots touch the object, a hand
     pushes the object against their mean heading with ``counter_force`` N, as
     long as the object moves slower than ``counter_speed`` m/s that way."""
     if not cfg.counter_push:
         return params
-    touch, _ = contacts(b, params, cfg)
-    heading = jnp.stack([jnp.cos(b.robot_theta), jnp.sin(b.robot_theta)], -1)
-    d = -jnp.sum(jnp.where(touch[:, None], heading, 0.0), 0)
-    norm = jnp.sqrt(jnp.sum(d * d) + 1e-12)
-    d = d / norm
-    active = touch.any() & (norm > 1e-3) & (jnp.dot(b.obj_vel, d) < params.counter_speed)
-    force = jnp.where(active, params.counter_force * d, 0.0)
-    return params.replace(ext_force=params.ext_force + force)
+    touch, _ = contacts(w, params, cfg)
+    hs, hc = sincos(w.rth)
+    dx = -lead_sum(jnp.where(touch, hc, 0.0))
+    dy = -lead_sum(jnp.where(touch, hs, 0.0))
+    norm = jnp.sqrt(dx * dx + dy * dy + 1e-12)
+    dx, dy = dx / norm, dy / norm
+    active = fold(touch, jnp.logical_or) & (norm > 1e-3) & (w.ovx * dx + w.ovy * dy < params.counter_speed)
+    f = jnp.where(active, params.counter_force, 0.0)
+    return params.replace(ext_force=params.ext_force + jnp.stack([f * dx, f * dy]))
+
+
+def _freeze(done, new, old):
+    """Keep ``old`` where a trial was already done (``done`` (*B,), leaves (..., *B))."""
+    return jax.tree_util.tree_map(lambda a, o: jnp.where(done, o, a), new, old)
+
+
+def simulate(seeds, world: World, th, params: SimParams, cfg: SimConfig, policy: Policy, steps: int,
+             record: bool | str = False, mask=None):
+    """Run a batch of trials for ``steps`` control steps, batch-minor.
+
+    ``seeds`` (2, *B) uint32 (:func:`noise.trial_seeds`); ``th`` from
+    ``policy.prepare``; ``params`` leaves scalars or (*B,). Returns
+    ``(world, (fx, fy), steps_used, done, trace)`` with ``trace`` a dict of
+    per-step arrays (steps, ..., *B), or None."""
+    if record not in RECORD_MODES:
+        raise ValueError(f"record must be one of {RECORD_MODES}, got {record!r}")
+    n = cfg.n_robots
+    bshape = world.ox.shape
+    k_noise = N_NOISE + 2 + policy.n_random
+    sx, sy = world.ox, world.oy
+    zeros = jnp.zeros((n,) + bshape, jnp.float32)
+    carry0 = (world, zeros, zeros, jnp.zeros(bshape, jnp.int32), jnp.zeros(bshape, bool),
+              policy.init(th, n, bshape))
+
+    def step(t, carry):
+        w, fx, fy, used, done, ps = carry
+        u = noise.uniform(seeds, t, (k_noise, n))
+        x = observe(w, fx, fy, u[:N_NOISE], params, cfg, mask)
+        rand = u[N_NOISE + 2:] if policy.n_random else None
+        ps_new, cmd = policy.act(th, ps, x, rand, params.dt)
+        cmd = jnp.clip(cmd, -1.0, 1.0)
+        speed = cmd * (1.0 + params.motor_noise * u[N_NOISE:N_NOISE + 2]) * params.v_max
+        nw = control_step(w, speed[0], speed[1], _counter_push(w, params, cfg), cfg)
+        s, c = sincos(w.rth)
+        dx, dy = nw.rx - w.rx, nw.ry - w.ry
+        nfx, nfy = c * dx + s * dy, -s * dx + c * dy
+        ex, ey = nw.ox - sx, nw.oy - sy
+        new_done = ex * ex + ey * ey >= params.success_distance**2
+        new = (nw, nfx, nfy, used + 1, new_done, ps_new)
+        new = _freeze(done, new, carry)
+        return new, (x, cmd)
+
+    if not record:
+        final = jax.lax.fori_loop(0, steps, lambda t, c: step(t, c)[0], carry0)
+        trace = None
+    else:
+        def body(carry, t):
+            new, (x, cmd) = step(t, carry)
+            w, done = new[0], new[4]
+            to, tr = contacts(w, params, cfg)
+            rec = dict(ox=w.ox, oy=w.oy, oth=w.oth, rx=w.rx, ry=w.ry, rth=w.rth, touch_object=to,
+                       touch_robot=tr, done=done)
+            if record is True:
+                rec.update(inputs=x, wheels=cmd, penetration=penetration(w, params, cfg))
+            return new, rec
+
+        final, trace = jax.lax.scan(body, carry0, jnp.arange(steps))
+    w, fx, fy, used, done, _ = final
+    return w, (fx, fy), used, done, trace
+
+
+def _trace_to_major(tr: dict | None) -> Trace | None:
+    """Per-step batch-minor records (S, ..., T) -> a :class:`Trace` (T, S, ...)."""
+    if tr is None:
+        return None
+    last = lambda x: jnp.moveaxis(x, -1, 0)  # noqa: E731  (S, ..., T) -> (T, S, ...)
+    robot_pos = jnp.moveaxis(jnp.stack([tr["rx"], tr["ry"]], -1), -2, 0)  # (S, N, T, 2) -> (T, S, N, 2)
+    out = Trace(
+        obj_pos=jnp.moveaxis(jnp.stack([tr["ox"], tr["oy"]], -1), -2, 0),
+        obj_theta=last(tr["oth"]),
+        robot_pos=robot_pos,
+        robot_theta=last(tr["rth"]),
+        touch_object=last(tr["touch_object"]),
+        touch_robot=last(tr["touch_robot"]),
+        done=last(tr["done"]),
+    )
+    if "inputs" in tr:
+        out = out.replace(
+            inputs=jnp.moveaxis(tr["inputs"], (1, 3), (3, 0)),  # (S, 15, N, T) -> (T, S, N, 15)
+            wheels=jnp.moveaxis(tr["wheels"], (1, 3), (3, 0)),
+            penetration=last(tr["penetration"]),
+        )
+    return out
+
+
+def params_minor(params: SimParams) -> SimParams:
+    """Per-trial parameters (every leaf with a leading trial axis) with that
+    axis moved last, as the batch-minor step reads them."""
+    return jax.tree_util.tree_map(lambda x: jnp.moveaxis(x, 0, -1), params)
+
+
+def _final_state(w: World, flow, used, done, obj_start) -> TrialState:
+    fx, fy = flow
+    return TrialState(
+        bodies=from_world(w),
+        flow=jnp.moveaxis(jnp.stack([fx, fy], -1), -2, 0),
+        obj_start=obj_start,
+        steps=used,
+        done=done,
+    )
 
 
 def run_trial(
@@ -145,54 +249,24 @@ def run_trial(
     record: bool | str = False,
     mask: jnp.ndarray | None = None,
 ):
-    """Run one trial of ``steps`` control steps.
+    """One trial of ``steps`` control steps (a batch of one).
 
     Returns ``(final TrialState, Trace or None)``. ``key`` drives all noise of
     the trial; ``mask`` (15,) zeroes ablated inputs; ``record`` is one of
-    ``RECORD_MODES`` (False: final state only).
-    """
-    if record not in RECORD_MODES:
-        raise ValueError(f"record must be one of {RECORD_MODES}, got {record!r}")
-    state = init_trial(bodies)
-    pstate = policy.init(theta, cfg.n_robots)
+    ``RECORD_MODES`` (False: final state only)."""
+    one = jax.tree_util.tree_map(lambda x: x[None], (key, bodies))
+    final, trace = _batch(one[0], one[1], theta, params, cfg, policy, steps, record, mask, False)
+    strip = lambda t: None if t is None else jax.tree_util.tree_map(lambda x: x[0], t)  # noqa: E731
+    return strip(final), strip(trace)
 
-    def body(carry, t):
-        s, ps = carry
-        k_obs, k_act, k_mot = jax.random.split(jax.random.fold_in(key, t), 3)
-        b = s.bodies
-        x = observe(k_obs, b, s.flow, params, cfg, mask)
-        ps_new, cmd = policy.act(theta, ps, x, k_act)
-        cmd = jnp.clip(cmd, -1.0, 1.0)
-        noise = 1.0 + params.motor_noise * jax.random.uniform(k_mot, cmd.shape, minval=-1.0, maxval=1.0)
-        nb = control_step(b, cmd * noise * params.v_max, _counter_push(b, params, cfg), cfg)
-        flow = to_local(nb.robot_pos, b.robot_pos, b.robot_theta)
-        disp = jnp.linalg.norm(nb.obj_pos - s.obj_start)
-        new = s.replace(bodies=nb, flow=flow, steps=s.steps + 1, done=disp >= params.success_distance)
-        # a finished trial is frozen: keep its old state
-        new = jax.tree_util.tree_map(lambda a, o: jnp.where(s.done, o, a), new, s)
-        ps_new = jax.tree_util.tree_map(lambda a, o: jnp.where(s.done, o, a), ps_new, ps)
-        if record:
-            tb = new.bodies
-            to, tr = contacts(tb, params, cfg)
-            full = record is True
-            rec = Trace(
-                obj_pos=tb.obj_pos,
-                obj_theta=tb.obj_theta,
-                robot_pos=tb.robot_pos,
-                robot_theta=tb.robot_theta,
-                touch_object=to,
-                touch_robot=tr,
-                done=new.done,
-                inputs=x if full else None,
-                wheels=cmd if full else None,
-                penetration=penetration(tb, params, cfg) if full else None,
-            )
-        else:
-            rec = None
-        return (new, ps_new), rec
 
-    (final, _), trace = jax.lax.scan(body, (state, pstate), jnp.arange(steps))
-    return final, trace
+def _batch(keys, bodies, theta, params, cfg, policy, steps, record, mask, params_batched):
+    seeds = noise.trial_seeds(keys)
+    world = to_world(bodies, cfg)
+    pm = params_minor(params) if params_batched else params
+    th = policy.prepare(theta, False)
+    w, flow, used, done, tr = simulate(seeds, world, th, pm, cfg, policy, steps, record, mask)
+    return _final_state(w, flow, used, done, bodies.obj_pos), _trace_to_major(tr)
 
 
 @partial(jax.jit, static_argnames=("cfg", "policy", "steps", "record", "params_batched"))
@@ -209,11 +283,7 @@ def _run_batch(
     params_batched: bool = False,
 ):
     """Trials batched along the leading axis of ``keys`` and ``bodies``."""
-
-    def fn(k, b, th, p, m):
-        return run_trial(k, b, th, p, cfg, policy, steps, record, m)
-
-    return jax.vmap(fn, in_axes=(0, 0, None, 0 if params_batched else None, None))(keys, bodies, theta, params, mask)
+    return _batch(keys, bodies, theta, params, cfg, policy, steps, record, mask, params_batched)
 
 
 @partial(jax.jit, static_argnames=("cfg", "policy", "steps", "params_batched"))
@@ -230,15 +300,19 @@ def _run_population(
 ) -> TrialState:
     """Every genotype of ``thetas`` (leading axis G) on the same E trials
     (``keys`` (E,), ``bodies`` and, if ``params_batched``, ``params`` with
-    leading axis E): final states (G, E)."""
-
-    def fn(k, b, th, p, m):
-        return run_trial(k, b, th, p, cfg, policy, steps, False, m)
-
-    per_trial = jax.vmap(fn, in_axes=(0, 0, None, 0 if params_batched else None, None))
-    per_geno = jax.vmap(per_trial, in_axes=(None, None, 0, None, None))
-    final, _ = per_geno(keys, bodies, thetas, params, mask)
-    return final
+    leading axis E): final states (G, E). The G x E trials run as one
+    batch-minor batch, trial ``g * E + e``."""
+    g = jax.tree_util.tree_leaves(thetas)[0].shape[0]
+    e = keys.shape[0]
+    tile = lambda x: jnp.tile(x, (1,) * (x.ndim - 1) + (g,))  # noqa: E731  (..., E) -> (..., G*E)
+    seeds = tile(noise.trial_seeds(keys))
+    world = jax.tree_util.tree_map(tile, to_world(bodies, cfg))
+    pm = jax.tree_util.tree_map(tile, params_minor(params)) if params_batched else params
+    th = policy.prepare(jax.tree_util.tree_map(lambda x: jnp.repeat(x, e, 0), thetas), True)
+    w, flow, used, done, _ = simulate(seeds, world, th, pm, cfg, policy, steps, False, mask)
+    start = jnp.broadcast_to(bodies.obj_pos[None], (g,) + bodies.obj_pos.shape)
+    final = _final_state(w, flow, used, done, start.reshape((g * e, 2)))
+    return jax.tree_util.tree_map(lambda x: x.reshape((g, e) + x.shape[1:]), final)
 
 
 def run_batch(

@@ -15,7 +15,7 @@ import numpy as np
 
 from jaxtransport.config import ConfigError, SimConfig, SimParams
 from jaxtransport.world.geometry import box_disc_contact, to_local
-from jaxtransport.world.physics import Bodies, make_bodies
+from jaxtransport.world.bodies import Bodies, make_bodies
 
 START_RADIUS = 0.5  # m (S): robots on a circle around the object centre
 HEADING_SPREAD = math.radians(60.0)  # (S): heading within +-60 deg of facing the centre

@@ -10,7 +10,10 @@ import pytest
 from jaxtransport import policies, scenarios
 from jaxtransport.config import SimConfig, default_params, noiseless
 from jaxtransport.rollout import run_batch
-from jaxtransport.world import physics
+from jaxtransport.world import step as world_step
+from jaxtransport.world.bodies import from_world, to_world
+
+from . import reference_physics as ref
 
 R = 0.037
 
@@ -81,12 +84,59 @@ def test_random_scenes_stay_finite_and_separated():
     assert np.all(ke[:, -1] <= ke[:, 0] + 1e-12)
 
 
+def _minor(bodies_list, cfg):
+    return to_world(jax.tree_util.tree_map(lambda *x: jnp.stack(x), *bodies_list), cfg)
+
+
 def test_substep_jit_equals_eager():
-    cfg = SimConfig(n_robots=2, substeps=1, iterations=2, friction_nx=4, friction_ny=1, walls=True)
+    cfg = SimConfig(n_robots=2, substeps=1, iterations=2, walls=True, unroll=True)
     p = default_params()
     b = scenarios.make_bodies([[0.0, -0.03 - R - 0.0005], [0.2, 0.2]], [math.pi / 2, 0.3], jnp.zeros(2), 0.1, cfg)
-    ws = jnp.array([[0.128, 0.128], [0.05, -0.1]])
-    eager = physics.substep(b, ws, p, cfg)
-    jitted = jax.jit(physics.substep, static_argnums=3)(b, ws, p, cfg)
+    w = _minor([b, b], cfg)
+    cl, cr = jnp.array([[0.128] * 2, [0.05] * 2]), jnp.array([[0.128] * 2, [-0.1] * 2])
+    with jax.disable_jit():
+        eager = world_step.substep(w, cl, cr, p, cfg)
+    jitted = jax.jit(world_step.substep, static_argnums=4)(w, cl, cr, p, cfg)
     for a, c in zip(jax.tree_util.tree_leaves(eager), jax.tree_util.tree_leaves(jitted)):
         np.testing.assert_allclose(np.asarray(a), np.asarray(c), rtol=1e-5, atol=1e-6)
+
+
+def _reference_bodies(b, cfg):
+    return ref.make_bodies(b.robot_pos, b.robot_theta, b.obj_pos, b.obj_theta, cfg)
+
+
+@pytest.mark.parametrize("ground", ["ellipse", "points"])
+def test_drive_and_contacts_agree_with_the_previous_step(ground):
+    """Where the model did not change (wheels, robot-robot and robot-wall
+    contacts, a robot pushing an object that stays stuck), the batch-minor
+    step follows the per-trial step of jaxtransport 0.3 (tests/reference_physics.py)
+    to float32 rounding over 40 control steps; with ground="points" also
+    while the object slides."""
+    cfg = SimConfig(n_robots=3, substeps=4, iterations=3, walls=True, unroll=False, ground=ground)
+    rcfg = cfg.replace(ground="points")
+    heavy = noiseless(default_params(obj_mass=2.0))
+    light = noiseless(default_params(obj_mass=0.2))
+    y0 = -(0.03 + R + 0.001)
+    scenes = [
+        # two robots colliding head-on beside a third driving into a wall
+        (heavy, scenarios.make_bodies([[0.5, 0.5], [0.7, 0.5], [0.0, -1.1 + R + 0.02]], [0.0, math.pi, -math.pi / 2],
+                                      [0.0, 0.3], 0.2, cfg), [[1, 1], [1, 0.8], [0.9, 1]]),
+        # three robots pushing a stuck object, one of them through another
+        (heavy, scenarios.make_bodies([[0.0, y0], [0.1, y0], [0.1, y0 - 2 * R - 0.001]], [math.pi / 2] * 3,
+                                      [0.0, 0.0], 0.0, cfg), [[1, 1], [1, 0.9], [1, 1]]),
+    ]
+    if ground == "points":
+        scenes.append((light, scenes[1][1], [[1, 1], [1, 0.9], [1, 1]]))
+    for p, b, cmd in scenes:
+        speed = jnp.asarray(cmd, jnp.float32) * p.v_max  # (N, 2)
+        w = _minor([b], cfg)
+        rb = _reference_bodies(b, rcfg)
+        for _ in range(40):
+            w = world_step.control_step(w, speed[:, 0:1], speed[:, 1:2], p, cfg)
+            rb = ref.control_step(rb, speed, p, rcfg)
+        got = jax.tree_util.tree_map(lambda x: x[0], from_world(w))
+        np.testing.assert_allclose(np.asarray(got.robot_pos), np.asarray(rb.robot_pos), atol=2e-5)
+        np.testing.assert_allclose(np.asarray(got.robot_theta), np.asarray(rb.robot_theta), atol=1e-4)
+        np.testing.assert_allclose(np.asarray(got.obj_pos), np.asarray(rb.obj_pos), atol=2e-5)
+        np.testing.assert_allclose(float(got.obj_theta), float(rb.obj_theta), atol=1e-4)
+        assert float(jnp.max(jnp.abs(got.robot_pos - b.robot_pos))) > 0.02  # they did move

@@ -119,3 +119,32 @@ def ray_walls(origin: jnp.ndarray, direction: jnp.ndarray, half: jnp.ndarray) ->
     t = jnp.where(direction > 0, (half - origin) / safe, (-half - origin) / safe)
     t = jnp.where(jnp.abs(direction) > EPS, t, jnp.inf)
     return jnp.maximum(jnp.min(t, -1), 0.0)
+
+
+# --- batch-minor forms: components as separate arrays, any shapes that broadcast ---
+
+
+def rotate_xy(x, y, c, s):
+    """(x, y) rotated by the angle with cosine ``c`` and sine ``s``."""
+    return c * x - s * y, s * x + c * y
+
+
+def box_disc_contact_xy(lx, ly, hx, hy, radius):
+    """:func:`box_disc_contact` on components: a disc at (lx, ly) in the frame
+    of a box with half extents (hx, hy). Returns ``(nx, ny, pen)``: the unit
+    normal from the box to the disc (box frame) and the penetration depth (m,
+    negative = gap); a centre inside the box leaves through the nearest face."""
+    qx = jnp.clip(lx, -hx, hx)
+    qy = jnp.clip(ly, -hy, hy)
+    dx, dy = lx - qx, ly - qy
+    dist = jnp.sqrt(dx * dx + dy * dy)
+    outside = dist > EPS
+    inv = 1.0 / jnp.maximum(dist, EPS)
+    depth_x, depth_y = hx - jnp.abs(lx), hy - jnp.abs(ly)
+    use_x = depth_x < depth_y
+    sx = jnp.where(lx >= 0, 1.0, -1.0)
+    sy = jnp.where(ly >= 0, 1.0, -1.0)
+    nx = jnp.where(outside, dx * inv, jnp.where(use_x, sx, 0.0))
+    ny = jnp.where(outside, dy * inv, jnp.where(use_x, 0.0, sy))
+    pen = jnp.where(outside, radius - dist, radius + jnp.minimum(depth_x, depth_y))
+    return nx, ny, pen

@@ -1,4 +1,10 @@
-"""One control step of the transport world: N disc robots and one cuboid.
+"""Test oracle: the per-trial world step as it was before the batch-minor
+rewrite (jaxtransport 0.3), kept verbatim apart from this paragraph so the
+tests can check the new step against it where the model did not change
+(wheel drive, contacts, walls). Its ground friction is the 16-point
+projected Gauss-Seidel that ``SimConfig(ground="points")`` keeps.
+
+One control step of the transport world: N disc robots and one cuboid.
 
 The solver is a sequential-impulse (velocity-level) scheme, run for
 ``SimConfig.iterations`` passes per substep:
