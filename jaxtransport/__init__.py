@@ -52,8 +52,6 @@ def _cpu_devices() -> int:
 
 if _os.environ.get("JAXTRANSPORT_XLA_DEFAULTS", "1") != "0":
     _flags = _os.environ.get("XLA_FLAGS", "")
-    if "xla_cpu_use_fusion_emitters" not in _flags:
-        _flags = f"{_flags} {CPU_FLAG}".strip()
     if "xla_force_host_platform_device_count" not in _flags:
         _flags = f"{_flags} --xla_force_host_platform_device_count={_cpu_devices()}"
     _os.environ["XLA_FLAGS"] = _flags

@@ -3,7 +3,8 @@
 By default one generation of the paper's whole experiment: 20 runs x 100
 random genotypes x 12 trials of 900 steps = 24,000 trials in one call. One
 env-step is one 0.13 s control step of one whole trial (all its robots,
-sensors, controllers and physics substeps).
+sensors, controllers and physics substeps). :func:`stage_profile` splits an
+env-step into its stages (physics, sensors, random numbers, CTRNN, GA).
 """
 
 from __future__ import annotations
@@ -128,3 +129,86 @@ def run_eval_bench(trials=10, groups=(3, 4, 5, 6), steps=1384, seed=0, record_ev
         "n_devices": len(jax.devices()),
         "peak_host_rss_bytes": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024,
     }
+
+
+def stage_profile(robots: int = 4, trials: int = 3000, steps: int = 20, sim: SimConfig | None = None,
+                  seed: int = 0) -> dict:
+    """Where the time of one env-step goes: each stage of the control step
+    timed alone on ``trials`` trials on one device (batch-minor, as in the
+    rollout), in ns per env-step, plus the GA's breeding step per genotype.
+
+    Stages: ``physics`` (the substeps of one control step), ``sensors`` (the
+    15 inputs), ``random`` (the step's noise), ``ctrnn`` (one network step),
+    ``rollout_total`` (the whole control step as the rollout runs it; the
+    difference to the sum is the loop's own work: freezing finished trials,
+    optic flow, motor noise). ``ga_ns_per_genotype``: one breeding step of a
+    100-genotype population, per genotype."""
+    from jaxtransport import noise, sensors
+    from jaxtransport.ctrnn import step_minor
+    from jaxtransport.evolution.ga import GAParams, next_generation
+    from jaxtransport.rollout import simulate
+    from jaxtransport.world.bodies import to_world
+    from jaxtransport.world.step import control_step
+
+    sim = (sim or SimConfig()).replace(n_robots=robots, walls=False)
+    sim = parallel.resolve_unroll(sim, trials)
+    params = default_params()
+    dev = jax.devices()[0]
+    key = jax.random.key(seed)
+    keys = jax.random.split(key, trials)
+    bodies = jax.vmap(lambda k: scenarios.evolution_start(k, params, sim))(keys)
+    w0 = jax.device_put(to_world(bodies, sim), dev)
+    seeds = jax.device_put(noise.trial_seeds(keys), dev)
+    th = policies.CTRNN.prepare(jax.random.uniform(jax.random.key(seed + 1), (trials, ctrnn.N_GENES)), True)
+    th = jax.device_put(th, dev)
+    n = robots
+
+    def timed(fn, *args):
+        f = jax.jit(fn)
+        jax.block_until_ready(f(*args))
+        t0 = time.perf_counter()
+        jax.block_until_ready(f(*args))
+        return (time.perf_counter() - t0) / (steps * trials) * 1e9
+
+    cl = jnp.full((n, trials), 0.8 * float(params.v_max))
+    cr = jnp.full((n, trials), 0.9 * float(params.v_max))
+    zero = jnp.zeros((n, trials))
+
+    def physics(w):
+        return jax.lax.fori_loop(0, steps, lambda i, w: control_step(w, cl, cr, params, sim), w).ox
+
+    def sense(w):
+        u = jnp.zeros((sensors.N_NOISE, n, trials))
+        body = lambda i, acc: acc + sensors.observe(w.replace(rth=w.rth + 0.01 * i), zero, zero, u, params, sim)  # noqa: E731
+        return jax.lax.fori_loop(0, steps, body, jnp.zeros((sensors.N_INPUTS, n, trials)))
+
+    def rand(s):
+        body = lambda i, acc: acc + noise.uniform(s, i, (sensors.N_NOISE + 2, n))  # noqa: E731
+        return jax.lax.fori_loop(0, steps, body, jnp.zeros((sensors.N_NOISE + 2, n, trials)))
+
+    x = jnp.full((sensors.N_INPUTS, n, trials), 0.3)
+
+    def net(y):
+        return jax.lax.fori_loop(0, steps, lambda i, y: step_minor(th, y, x + 1e-3 * y[:1], params.dt)[0], y)
+
+    def whole(w):
+        return simulate(seeds, w, th, params, sim, policies.CTRNN, steps)[0].ox
+
+    out = {
+        "stage_trials": trials,
+        "physics": timed(physics, w0),
+        "sensors": timed(sense, w0),
+        "random": timed(rand, seeds),
+        "ctrnn": timed(net, jnp.zeros((ctrnn.N_HIDDEN, n, trials))),
+        "rollout_total": timed(whole, w0),
+    }
+    pop = jax.random.uniform(key, (100, ctrnn.N_GENES))
+    fit = jax.random.uniform(jax.random.key(seed + 2), (100,))
+    ga = jax.jit(lambda k, p, f: next_generation(k, p, f, GAParams()))
+    jax.block_until_ready(ga(key, pop, fit))
+    t0 = time.perf_counter()
+    for i in range(20):
+        pop = ga(jax.random.fold_in(key, i), pop, fit)
+    jax.block_until_ready(pop)
+    out["ga_ns_per_genotype"] = (time.perf_counter() - t0) / (20 * 100) * 1e9
+    return {k: (round(v, 1) if isinstance(v, float) else v) for k, v in out.items()}

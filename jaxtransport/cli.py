@@ -340,7 +340,7 @@ def _cmd_figures(a) -> int:
     for root, _, files in sorted(os.walk(a.dir)):
         if "stats.csv" in files:
             try:
-                stats = load_stats(root)
+                stats = load_stats(root, components=True)
             except ValueError as e:
                 raise ConfigError(f"{root}/stats.csv is corrupt: {e}") from None
             plots.fitness_curves(stats, os.path.join(root, "fitness.png"))
@@ -499,7 +499,13 @@ def _cmd_bench(a) -> int:
         print(json.dumps(r))
         return 0
     trials, steps = a.trials or 12, a.steps or 900
+    if a.stage_trials < 1:
+        raise ConfigError("--stage-trials must be >= 1")
     r = run_bench(runs=a.runs, robots=a.robots, genotypes=a.genotypes, trials=trials, steps=steps)
+    if not a.no_stages:
+        from jaxtransport.bench import stage_profile
+
+        r["stages_ns_per_env_step"] = stage_profile(robots=a.robots, trials=a.stage_trials)
     if not a.json:
         print(f"workload: {a.runs} runs x {a.genotypes} genotypes x {trials} trials = {r['trials_per_call']:,} "
               f"trials of {steps} steps, {a.robots} robots")
@@ -511,6 +517,12 @@ def _cmd_bench(a) -> int:
               f"solver loop {'unrolled' if r['unrolled'] else 'rolled'})")
         print(f"XLA flops per env-step: {r['xla_flops_per_env_step']}")
         print(f"peak host RSS:          {r['peak_host_rss_bytes'] / 2**20:.0f} MiB")
+        st = r.get("stages_ns_per_env_step")
+        if st:
+            print(f"per stage, one device, {st['stage_trials']:,} trials (ns per env-step):")
+            for k in ("physics", "sensors", "random", "ctrnn", "rollout_total"):
+                print(f"  {k:<14} {st[k]:>9,.0f}")
+            print(f"  {'ga':<14} {st['ga_ns_per_genotype']:>9,.0f} per genotype and generation")
     print(json.dumps(r))
     return 0
 
@@ -539,6 +551,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--trials", type=int, default=None, help="trials per genotype (12) or per condition (10)")
     b.add_argument("--steps", type=int, default=None, help="steps per trial (900; evaluate: 1384)")
     b.add_argument("--groups", type=_int_list, default=(3, 4, 5, 6), help="evaluate: group sizes")
+    b.add_argument("--no-stages", action="store_true", help="skip the per-stage split (physics, sensors, ...)")
+    b.add_argument("--stage-trials", type=int, default=3000, help="trials on one device for the per-stage split")
     b.add_argument("--json", action="store_true", help="print only the JSON line")
     b.set_defaults(func=_cmd_bench)
     return p

@@ -55,7 +55,7 @@ class SimConfig:
     #: passes every check of MODEL.md section 6 with the ellipsoidal ground
     #: friction and warm starting.
     substeps: int = 4
-    iterations: int = 3
+    iterations: int = 2
     #: ground friction of the object (C): "ellipse" (default), an ellipsoidal
     #: limit surface solved exactly per pass (a stick test plus a few Newton
     #: steps on one scalar, no sweep over points), its torque cap set so that
@@ -74,6 +74,7 @@ class SimConfig:
     #: Newton steps of the "ellipse" model's prox per pass (C): converged to
     #: float32 rounding in 2-3 (tests/test_ground.py).
     newton_steps: int = 3
+    final_contacts: bool = True
     #: walled square arena (evaluation) or boundless plane (evolution).
     walls: bool = False
     #: unroll the solver passes inside a substep (a Python loop) instead of a

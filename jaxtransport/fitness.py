@@ -15,12 +15,18 @@ from jaxtransport.rollout import TrialState
 NEAR = 0.2  # m: a robot this close to the object centre counts as d_r = 0
 
 
-def trial_fitness(final: TrialState, max_steps: int) -> jnp.ndarray:
-    """Fitness of final trial state(s); any leading batch axes."""
+def fitness_components(final: TrialState, max_steps: int) -> jnp.ndarray:
+    """(f1, f2, f3) of final trial state(s): shape (..., 3), any leading batch axes."""
     b = final.bodies
     d = jnp.linalg.norm(b.robot_pos - b.obj_pos[..., None, :], axis=-1)  # (..., N)
     d = jnp.where(d < NEAR, 0.0, d)
     f1 = jnp.sum(1.0 - d, -1)
     f2 = jnp.linalg.norm(b.obj_pos - final.obj_start, axis=-1)
     f3 = final.steps.astype(jnp.float32) / max_steps
-    return f1 + f2 - f3
+    return jnp.stack([f1, f2, f3], -1)
+
+
+def trial_fitness(final: TrialState, max_steps: int) -> jnp.ndarray:
+    """Fitness F_e = f1 + f2 - f3 of final trial state(s); any leading batch axes."""
+    f = fitness_components(final, max_steps)
+    return f[..., 0] + f[..., 1] - f[..., 2]

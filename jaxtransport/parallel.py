@@ -32,7 +32,7 @@ UNROLL_MIN_TRIALS = 4096
 #: 50 steps): no chunks (12,000 trials per device, unrolled) 48.9k
 #: env-steps/s; chunks of 3,000 per device 59.9k-63.6k; 2,400: 61.5k; 1,200:
 #: 36.6k-36.9k.
-CHUNK_TRIALS = 3000
+CHUNK_TRIALS = 1500
 
 
 def n_devices() -> int:

@@ -28,11 +28,17 @@ def _save(fig, path: str) -> None:
 
 def fitness_curves(stats: np.ndarray, path: str, title: str = "") -> None:
     """Best and mean fitness per generation: one faint line per run, the
-    across-run mean in bold. ``stats`` (runs, generations, 3) best/mean/std."""
+    across-run mean in bold. ``stats`` (runs, generations, 3) best/mean/std,
+    or (runs, generations, 9) with the fitness components
+    (``evolution.run.STATS_COLUMNS``): then a second panel shows f2, the
+    object's displacement (m), of the best genotype and the population mean:
+    whether the object starts to move."""
     plt = _plt()
-    runs, gens, _ = stats.shape
+    runs, gens, cols = stats.shape
+    comps = cols >= 9 and np.isfinite(stats[:, :, 4]).any()
     x = np.arange(1, gens + 1)
-    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    fig, axes = plt.subplots(1, 2 if comps else 1, figsize=(11.0 if comps else 6.4, 4.0), squeeze=False)
+    ax = axes[0, 0]
     for r in range(runs):
         ax.plot(x, stats[r, :, 0], color="C0", alpha=0.25 if runs > 1 else 0.9, lw=0.8)
         ax.plot(x, stats[r, :, 1], color="C1", alpha=0.25 if runs > 1 else 0.9, lw=0.8)
@@ -43,6 +49,17 @@ def fitness_curves(stats: np.ndarray, path: str, title: str = "") -> None:
     ax.set_title(title or "evolution")
     ax.grid(alpha=0.3)
     ax.legend(loc="lower right")
+    if comps:
+        ax = axes[0, 1]
+        for r in range(runs):
+            ax.plot(x, stats[r, :, 4], color="C2", alpha=0.25 if runs > 1 else 0.9, lw=0.8)
+        ax.plot(x, np.nanmean(stats[:, :, 4], 0), color="C2", lw=2, label="best genotype")
+        ax.plot(x, np.nanmean(stats[:, :, 7], 0), color="C3", lw=2, label="population mean")
+        ax.set_xlabel("generation")
+        ax.set_ylabel("$f_2$: object displacement (m, mean over trials)")
+        ax.set_title("does the object move?")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper left")
     _save(fig, path)
     plt.close(fig)
 

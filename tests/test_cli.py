@@ -22,12 +22,22 @@ def test_group_lists():
 
 
 def test_bench_prints_a_json_line(capsys):
-    assert main(["bench", "--runs", "1", "--genotypes", "2", "--trials", "2", "--steps", "3", "--json"]) == 0
+    assert main(["bench", "--runs", "1", "--genotypes", "2", "--trials", "2", "--steps", "3", "--json",
+                 "--stage-trials", "8"]) == 0
     line = capsys.readouterr().out.strip().splitlines()[-1]
     r = json.loads(line)
     assert r["env_steps"] == 12 and r["env_steps_per_second"] > 0 and r["backend"] == "cpu"
     for key in ("seconds_per_generation", "compile_seconds", "device", "xla_flops_per_env_step", "peak_host_rss_bytes"):
         assert key in r
+    st = r["stages_ns_per_env_step"]
+    assert st["stage_trials"] == 8
+    for key in ("physics", "sensors", "random", "ctrnn", "rollout_total", "ga_ns_per_genotype"):
+        assert st[key] > 0
+    # the whole control step costs at least its physics
+    assert st["rollout_total"] > 0.5 * st["physics"]
+    assert main(["bench", "--runs", "1", "--genotypes", "2", "--trials", "2", "--steps", "3", "--json",
+                 "--no-stages"]) == 0
+    assert "stages_ns_per_env_step" not in json.loads(capsys.readouterr().out.strip().splitlines()[-1])
 
 
 def test_bench_evaluate_workload(capsys):

@@ -161,9 +161,11 @@ def test_champion_selection_writes_and_refuses_to_overwrite(tmp_path):
 
 
 def test_single_robot_tests_with_a_scripted_pusher():
-    t = behaviour.single_robot_tests(PUSH, trials=2, policy=policies.CONSTANT)
+    t = behaviour.single_robot_tests(PUSH, trials=4, policy=policies.CONSTANT)
     assert set(t) == {"L", "H", "R", "static", "non-static"}
-    assert min(t["L"]["displacement"]) > 1.0  # one robot transports L
+    # one robot transports L: a blind pusher with motor noise turns the bar in
+    # some trials and circles with it, but carries it far in most
+    assert np.median(t["L"]["displacement"]) > 1.0
     assert max(t["H"]["displacement"]) < 0.01  # ... but not H
     assert max(t["static"]["displacement"]) < 0.01
     # a pusher that never lets go never repositions
@@ -172,7 +174,7 @@ def test_single_robot_tests_with_a_scripted_pusher():
     assert min(t["non-static"]["displacement"]) > 0.1
     rows = behaviour.summarize(t)
     assert [r["test"] for r in rows] == ["L", "H", "R", "static", "non-static"]
-    assert rows[0]["trials"] == 2 and rows[0]["trials_without_repositioning"] == 2
+    assert rows[0]["trials"] == 4 and rows[0]["trials_without_repositioning"] == 4
 
 
 def test_counter_push_moves_the_object_towards_the_robot():

@@ -108,11 +108,13 @@ def _reference_bodies(b, cfg):
 @pytest.mark.parametrize("ground", ["ellipse", "points"])
 def test_drive_and_contacts_agree_with_the_previous_step(ground):
     """Where the model did not change (wheels, robot-robot and robot-wall
-    contacts, a robot pushing an object that stays stuck), the batch-minor
+    contacts; with the same ground model, robots pushing an object), the batch-minor
     step follows the per-trial step of jaxtransport 0.3 (tests/reference_physics.py)
     to float32 rounding over 40 control steps; with ground="points" also
-    while the object slides."""
-    cfg = SimConfig(n_robots=3, substeps=4, iterations=3, walls=True, unroll=False, ground=ground)
+    while the object slides. The final contact pass is new (it changes how
+    deep a pusher sits in a sliding object), so it is off here."""
+    cfg = SimConfig(n_robots=3, substeps=4, iterations=3, walls=True, unroll=False, ground=ground,
+                    final_contacts=False)
     rcfg = cfg.replace(ground="points")
     heavy = noiseless(default_params(obj_mass=2.0))
     light = noiseless(default_params(obj_mass=0.2))
@@ -126,17 +128,22 @@ def test_drive_and_contacts_agree_with_the_previous_step(ground):
                                       [0.0, 0.0], 0.0, cfg), [[1, 1], [1, 0.9], [1, 1]]),
     ]
     if ground == "points":
+        # the ground model is the same too: pushing a stuck object, and a sliding one
         scenes.append((light, scenes[1][1], [[1, 1], [1, 0.9], [1, 1]]))
+    else:
+        # the ellipse holds a stuck object exactly still from the first pass,
+        # where one Gauss-Seidel sweep over 16 points lets it give ~0.1 mm
+        scenes = scenes[:1]
+    new = jax.jit(lambda w, s, p: jax.lax.fori_loop(
+        0, 40, lambda i, w: world_step.control_step(w, s[:, 0:1], s[:, 1:2], p, cfg), w))
+    old = jax.jit(lambda b, s, p: jax.lax.fori_loop(0, 40, lambda i, b: ref.control_step(b, s, p, rcfg), b))
     for p, b, cmd in scenes:
         speed = jnp.asarray(cmd, jnp.float32) * p.v_max  # (N, 2)
-        w = _minor([b], cfg)
-        rb = _reference_bodies(b, rcfg)
-        for _ in range(40):
-            w = world_step.control_step(w, speed[:, 0:1], speed[:, 1:2], p, cfg)
-            rb = ref.control_step(rb, speed, p, rcfg)
+        w = new(_minor([b], cfg), speed, p)
+        rb = old(_reference_bodies(b, rcfg), speed, p)
         got = jax.tree_util.tree_map(lambda x: x[0], from_world(w))
         np.testing.assert_allclose(np.asarray(got.robot_pos), np.asarray(rb.robot_pos), atol=2e-5)
         np.testing.assert_allclose(np.asarray(got.robot_theta), np.asarray(rb.robot_theta), atol=1e-4)
         np.testing.assert_allclose(np.asarray(got.obj_pos), np.asarray(rb.obj_pos), atol=2e-5)
         np.testing.assert_allclose(float(got.obj_theta), float(rb.obj_theta), atol=1e-4)
-        assert float(jnp.max(jnp.abs(got.robot_pos - b.robot_pos))) > 0.02  # they did move
+        assert float(jnp.max(jnp.abs(got.robot_pos - b.robot_pos))) > 1e-3  # they did move

@@ -10,7 +10,9 @@ resumed run ends with the same bits as an uninterrupted one.
 Run directory layout (all files written atomically):
 
 * ``config.json``   full configuration and seed
-* ``stats.csv``     run, generation, best, mean, std (one row per run and generation)
+* ``stats.csv``     run, generation, best, mean, std of the fitness, and the
+  components f1, f2, f3 (mean over the trials) of the best genotype and
+  averaged over the population (one row per run and generation)
 * ``best_genotypes.npy``  (runs, generations, 165) best genotype of every generation
 * ``checkpoint.npz`` populations and generation counter, every K generations
 * ``fitness.png``   fitness curves; ``summary.json`` at the end
@@ -31,7 +33,7 @@ from jaxtransport import ctrnn, parallel, policies, scenarios
 from jaxtransport.config import ConfigError, SimConfig, default_params
 from jaxtransport.evolution.ga import GAParams, next_generation
 from jaxtransport.files import atomic_write, npy_bytes, npz_bytes
-from jaxtransport.fitness import trial_fitness
+from jaxtransport.fitness import fitness_components
 from jaxtransport.rollout import run_population
 from jaxtransport.sensors import SENSOR_SLICES, sensor_mask
 
@@ -63,6 +65,7 @@ class EvoConfig:
     iterations: int = SimConfig.iterations
     friction_nx: int = SimConfig.friction_nx
     friction_ny: int = SimConfig.friction_ny
+    ground: str = SimConfig.ground
 
     def validate(self) -> "EvoConfig":
         ints = dict(runs=1, generations=1, population=2, trials=1, steps=1, n_robots=1, checkpoint_every=1)
@@ -92,6 +95,7 @@ class EvoConfig:
             iterations=self.iterations,
             friction_nx=self.friction_nx,
             friction_ny=self.friction_ny,
+            ground=self.ground,
             walls=False,
         ).validate()
 
@@ -140,8 +144,13 @@ def run_key(seed: int, run: int) -> jax.Array:
     return jax.random.fold_in(jax.random.key(seed), run)
 
 
+#: Columns of the per-generation statistics (stats.csv after run, generation).
+STATS_COLUMNS = ("best", "mean", "std", "best_f1", "best_f2", "best_f3", "mean_f1", "mean_f2", "mean_f3")
+
+
 def evaluate_generation(key: jax.Array, pop: jnp.ndarray, params, cfg: EvoConfig) -> jnp.ndarray:
-    """Mean fitness (P,) of every genotype over the generation's shared trials.
+    """Fitness components (P, 3) = mean f1, f2, f3 of every genotype over the
+    generation's shared trials (fitness = f1 + f2 - f3).
 
     ``params`` (SimParams) is passed in rather than built here: as traced
     inputs they keep XLA from constant-folding the whole simulator, which
@@ -151,18 +160,21 @@ def evaluate_generation(key: jax.Array, pop: jnp.ndarray, params, cfg: EvoConfig
     bodies = jax.vmap(lambda k: scenarios.evolution_start(k, params, sim))(keys)
     mask = sensor_mask(cfg.disable_sensors) if cfg.disable_sensors else None
     final = run_population(keys, bodies, pop, params, sim, policies.CTRNN, cfg.steps, mask, share=cfg.runs)
-    return jnp.mean(trial_fitness(final, cfg.steps), -1)
+    return jnp.mean(fitness_components(final, cfg.steps), -2)
 
 
 def generation_step(pop: jnp.ndarray, gen: jnp.ndarray, rkey: jax.Array, params, cfg: EvoConfig):
     """One generation of one run: evaluate ``pop`` (P, 165), then breed.
 
-    Returns ``(next_pop, (best, mean, std, best_genotype))``."""
+    Returns ``(next_pop, (stats, best_genotype))`` with ``stats`` the
+    ``STATS_COLUMNS``."""
     k = jax.random.fold_in(rkey, gen)
     k_eval, k_ga = jax.random.split(k)
-    fit = evaluate_generation(k_eval, pop, params, cfg)
+    comp = evaluate_generation(k_eval, pop, params, cfg)
+    fit = comp[:, 0] + comp[:, 1] - comp[:, 2]
     best = jnp.argmax(fit)
-    stats = (fit[best], jnp.mean(fit), jnp.std(fit), pop[best])
+    row = jnp.concatenate([jnp.stack([fit[best], jnp.mean(fit), jnp.std(fit)]), comp[best], jnp.mean(comp, 0)])
+    stats = (row, pop[best])
     return next_generation(k_ga, pop, fit, cfg.ga()), stats
 
 
@@ -231,7 +243,7 @@ class RunState:
     def __init__(self, pops, done, stats, best):
         self.pops = pops  # (R, P, 165)
         self.done = done  # generations completed
-        self.stats = stats  # (R, done, 3) best, mean, std
+        self.stats = stats  # (R, done, len(STATS_COLUMNS))
         self.best = best  # (R, done, 165)
 
 
@@ -240,6 +252,8 @@ def load_checkpoint(run_dir: str, cfg: EvoConfig) -> RunState:
     try:
         with np.load(path) as z:
             pops, done, stats, best = z["pops"], int(z["done"]), z["stats"], z["best"]
+        if stats.ndim == 3 and stats.shape[2] == 3:  # written before the fitness components were recorded
+            stats = np.concatenate([stats, np.full(stats.shape[:2] + (len(STATS_COLUMNS) - 3,), np.nan, np.float32)], 2)
     except FileNotFoundError:
         raise ConfigError(f"{run_dir} has no checkpoint.npz to resume from") from None
     except Exception as e:  # zip/npy format errors
@@ -257,11 +271,10 @@ def write_outputs(run_dir: str, cfg: EvoConfig, st: RunState, plot: bool = True)
         npz_bytes(pops=np.asarray(st.pops), done=np.asarray(st.done), stats=st.stats, best=st.best),
     )
     atomic_write(os.path.join(run_dir, "best_genotypes.npy"), npy_bytes(st.best))
-    lines = ["run,generation,best,mean,std"]
+    lines = ["run,generation," + ",".join(STATS_COLUMNS)]
     for r in range(st.stats.shape[0]):
         for g in range(st.stats.shape[1]):
-            b, m, s = st.stats[r, g]
-            lines.append(f"{r},{g},{b:.6f},{m:.6f},{s:.6f}")
+            lines.append(f"{r},{g}," + ",".join(f"{x:.6f}" for x in st.stats[r, g]))
     atomic_write(os.path.join(run_dir, "stats.csv"), ("\n".join(lines) + "\n").encode())
     if plot and st.stats.shape[1] > 0:
         from jaxtransport.plots import fitness_curves
@@ -314,7 +327,7 @@ def evolve(
         st = RunState(
             np.asarray(initial_population(cfg)),
             0,
-            np.zeros((cfg.runs, 0, 3), np.float32),
+            np.zeros((cfg.runs, 0, len(STATS_COLUMNS)), np.float32),
             np.zeros((cfg.runs, 0, ctrnn.N_GENES), np.float32),
         )
     rkeys = jnp.stack([run_key(cfg.seed, r) for r in range(cfg.runs)])
@@ -335,11 +348,11 @@ def evolve(
         if length not in compiled:
             compiled[length] = evolve_chunk.lower(pops, jnp.int32(st.done), rkeys, params, cfg, length).compile()
         tc = time.time()
-        pops, (best, mean, std, best_g) = compiled[length](pops, jnp.int32(st.done), rkeys, params)
-        best = np.asarray(best)
+        pops, (stats, best_g) = compiled[length](pops, jnp.int32(st.done), rkeys, params)
+        stats = np.asarray(stats)
+        best, mean = stats[..., 0], stats[..., 1]
         dt = time.time() - tc
         run_env += env_per_gen * length
-        stats = np.stack([best, np.asarray(mean), np.asarray(std)], -1)
         st = RunState(
             np.asarray(pops),
             st.done + length,
@@ -371,8 +384,16 @@ def evolve(
     return summary
 
 
-def load_stats(run_dir: str) -> np.ndarray:
-    """(runs, generations, 3) best/mean/std from stats.csv."""
+def load_stats(run_dir: str, components: bool = False) -> np.ndarray:
+    """(runs, generations, 3) best/mean/std from stats.csv; with
+    ``components`` every column of ``STATS_COLUMNS`` (NaN where a run older
+    than the components lacks them)."""
     data = np.loadtxt(os.path.join(run_dir, "stats.csv"), delimiter=",", skiprows=1, ndmin=2)
     runs = int(data[:, 0].max()) + 1
-    return data[:, 2:].reshape(runs, -1, 3)
+    cols = data.shape[1] - 2
+    out = data[:, 2:].reshape(runs, -1, cols)
+    if not components:
+        return out[:, :, :3]
+    if cols < len(STATS_COLUMNS):
+        out = np.concatenate([out, np.full(out.shape[:2] + (len(STATS_COLUMNS) - cols,), np.nan)], 2)
+    return out

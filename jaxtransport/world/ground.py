@@ -121,7 +121,9 @@ class Points:
 
 
 def prepare_points(co, so, params, m: Mass, h, nx: int, ny: int) -> Points:
-    gx, gy = grid(params, nx, ny)
+    gx, gy = grid(params, nx, ny)  # (K,) or (K, *B) with per-trial sizes
+    pad = (1,) * (co.ndim - (gx.ndim - 1))
+    gx, gy = gx.reshape(gx.shape[:1] + pad + gx.shape[1:]), gy.reshape(gy.shape[:1] + pad + gy.shape[1:])
     ax, ay = co * gx - so * gy, so * gx + co * gy  # (K, *B)
     # point velocity = V + W perp(a), perp(a) = (-ay, ax); K = I/M + perp(a) perp(a)^T / I
     k11 = m.inv_M + ay * ay * m.inv_I
