@@ -17,7 +17,6 @@ noise depends only on its key and the step.
 
 from __future__ import annotations
 
-import os
 from functools import partial
 from typing import Any
 
@@ -35,44 +34,6 @@ from jaxtransport.world.fastmath import fold, lead_sum, sincos
 from jaxtransport.world.step import control_step, penetration
 
 CONTACT_DISTANCE = 0.005  # m (C): a robot "touches" a body within 5 mm of it
-
-#: Batches smaller than this are padded (by repeating trials) before they run
-#: on the CPU backend, but only when XLA's CPU fusion emitters are on (the
-#: user opted out of jaxtransport's XLA default, see ``jaxtransport/__init__``).
-#: Measured with jax 0.10 on a 2-core CPU: with the emitters on, XLA:CPU emits
-#: fast fusions (YNNPACK) only for arrays of >= ~2048 elements, so a padded
-#: batch of 2048 trials finishes sooner than an unpadded one of 300; with the
-#: emitters off, small batches are fast and padding only costs (160 trials:
-#: 26.8k env-steps/s unpadded, 1.7k padded). Padding never changes a trial's
-#: result (trials are independent). Set to 0 to disable.
-MIN_CPU_BATCH = 0 if "xla_cpu_use_fusion_emitters=false" in os.environ.get("XLA_FLAGS", "") else 2048
-
-
-def _padded_size(n: int, share: int = 1) -> int:
-    """Padded batch size for ``n`` trials when this call is one of ``share``
-    vmapped copies (e.g. evolutionary runs) that together form the batch."""
-    target = -(-MIN_CPU_BATCH // share)
-    if jax.default_backend() != "cpu" or n >= target:
-        return n
-    return target
-
-
-def _pad(tree: Any, n: int, axis: int = 0) -> Any:
-    """Repeat the leading entries of every leaf along ``axis`` up to length ``n``."""
-
-    def one(x):
-        m = x.shape[axis]
-        if m == n:
-            return x
-        idx = jnp.arange(n) % m
-        return jnp.take(x, idx, axis=axis)
-
-    return jax.tree_util.tree_map(one, tree)
-
-
-def _unpad(tree: Any, n: int, axis: int = 0) -> Any:
-    return jax.tree_util.tree_map(lambda x: jax.lax.slice_in_dim(x, 0, n, axis=axis), tree)
-
 
 @pytree_dataclass
 class TrialState:
@@ -134,7 +95,8 @@ def _counter_push(w: World, params: SimParams, cfg: SimConfig) -> SimParams:
     dx, dy = dx / norm, dy / norm
     active = fold(touch, jnp.logical_or) & (norm > 1e-3) & (w.ovx * dx + w.ovy * dy < params.counter_speed)
     f = jnp.where(active, params.counter_force, 0.0)
-    return params.replace(ext_force=params.ext_force + jnp.stack([f * dx, f * dy]))
+    ext = params.ext_force.reshape(params.ext_force.shape + (1,) * (dx.ndim + 1 - params.ext_force.ndim))
+    return params.replace(ext_force=ext + jnp.stack([f * dx, f * dy]))
 
 
 def _freeze(done, new, old):
@@ -334,20 +296,12 @@ def run_batch(
     ``params_batched``, in which case every leaf of ``params`` has the same
     leading axis as ``keys`` (one object, friction, noise level... per trial)."""
     n = keys.shape[0]
-    m = _padded_size(n)
-    keys_p, bodies_p = (_pad(keys, m), _pad(bodies, m)) if m != n else (keys, bodies)
-    if params_batched and m != n:
-        params = _pad(params, m)
     # independent trials: split the batch across the devices when it divides
-    keys_p, bodies_p = parallel.shard((keys_p, bodies_p))
+    keys, bodies = parallel.shard((keys, bodies))
     if params_batched:
         params = parallel.shard(params)
-    cfg = parallel.resolve_unroll(cfg, m)
-    final, trace = _run_batch(keys_p, bodies_p, theta, params, cfg, policy, steps, record, mask, params_batched)
-    if m != n:
-        final = _unpad(final, n)
-        trace = None if trace is None else _unpad(trace, n)
-    return final, trace
+    cfg = parallel.resolve_unroll(cfg, n)
+    return _run_batch(keys, bodies, theta, params, cfg, policy, steps, record, mask, params_batched)
 
 
 def run_population(
@@ -364,8 +318,7 @@ def run_population(
 ) -> TrialState:
     """Every genotype of ``thetas`` (leading axis G) on the same E trials
     (``keys`` (E,), ``bodies`` with leading axis E, and ``params`` too when
-    ``params_batched``): final states (G, E). Usable inside jit (padding is
-    decided from static shapes); ``share`` is the number of vmapped copies of
+    ``params_batched``): final states (G, E). Usable inside jit; ``share`` is the number of vmapped copies of
     this call (independent runs) that share the batch. Placing the inputs
     across devices is the caller's part (``parallel.shard``).
 
@@ -375,26 +328,23 @@ def run_population(
     solver loop is chosen for the trials of one chunk
     (``parallel.resolve_unroll``)."""
     g, e = jax.tree_util.tree_leaves(thetas)[0].shape[0], keys.shape[0]
-    m = _padded_size(g * e, share)
-    g_pad = -(-m // e) if m != g * e else g
-    th = _pad(thetas, g_pad) if g_pad != g else thetas
-    th = parallel.shard(th)  # genotypes across devices (a no-op inside jit)
-    n_chunks, cfg = parallel.population_plan(cfg, g_pad, e * share)
+    th = parallel.shard(thetas)  # genotypes across devices (a no-op inside jit)
+    n_chunks, cfg = parallel.population_plan(cfg, g, e * share)
     if n_chunks == 1:
         final = _run_population(keys, bodies, th, params, cfg, policy, steps, mask, params_batched)
     else:
         # interleaved chunks: chunk c holds genotypes c, c + n_chunks, ...; a
         # genotype axis split across devices stays split within every chunk
         def split(x):
-            x = x.reshape((g_pad // n_chunks, n_chunks) + x.shape[1:])
+            x = x.reshape((g // n_chunks, n_chunks) + x.shape[1:])
             return jnp.swapaxes(x, 0, 1)
 
         def merge(x):
-            return jnp.swapaxes(x, 0, 1).reshape((g_pad,) + x.shape[2:])
+            return jnp.swapaxes(x, 0, 1).reshape((g,) + x.shape[2:])
 
         def one_chunk(th_c):
             return _run_population(keys, bodies, th_c, params, cfg, policy, steps, mask, params_batched)
 
         final = jax.lax.map(one_chunk, jax.tree_util.tree_map(split, th))
         final = jax.tree_util.tree_map(merge, final)
-    return _unpad(final, g) if g_pad != g else final
+    return final

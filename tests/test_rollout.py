@@ -30,10 +30,10 @@ def test_same_key_same_bits_and_different_key_differs():
     assert not np.array_equal(np.asarray(a.bodies.robot_pos), np.asarray(d.bodies.robot_pos))
 
 
-def test_a_trial_does_not_depend_on_its_batch(monkeypatch):
-    """The same 4 trials alone, inside a larger batch, and padded by the
-    runner agree to float32 rounding (different batch sizes are different
-    compiled programs, so bit-equality is not promised across them)."""
+def test_a_trial_does_not_depend_on_its_batch():
+    """The same 4 trials alone and inside a larger batch agree to float32
+    rounding (different batch sizes are different compiled programs, so
+    bit-equality is not promised across them; the noise is the same bits)."""
     keys, b = _batch(4)
     g = jax.random.uniform(jax.random.key(5), (ctrnn.N_GENES,))
     a, _ = rollout.run_batch(keys, b, g, P, CFG, policies.CTRNN, 30)
@@ -41,10 +41,8 @@ def test_a_trial_does_not_depend_on_its_batch(monkeypatch):
     b8 = jax.tree_util.tree_map(lambda x: jnp.concatenate([x, jnp.repeat(x[:1], 60, 0)]), b)
     c, _ = rollout.run_batch(keys8, b8, g, P, CFG, policies.CTRNN, 30)
     np.testing.assert_allclose(np.asarray(a.bodies.robot_pos), np.asarray(c.bodies.robot_pos[:4]), atol=2e-5)
-    monkeypatch.setattr(rollout, "MIN_CPU_BATCH", 64)
-    d, _ = rollout.run_batch(keys, b, g, P, CFG, policies.CTRNN, 30)
-    assert d.bodies.robot_pos.shape == a.bodies.robot_pos.shape
-    np.testing.assert_allclose(np.asarray(d.bodies.robot_pos), np.asarray(c.bodies.robot_pos[:4]), atol=2e-5)
+    one, _ = rollout.run_batch(keys[2:3], jax.tree_util.tree_map(lambda x: x[2:3], b), g, P, CFG, policies.CTRNN, 30)
+    np.testing.assert_allclose(np.asarray(one.bodies.robot_pos[0]), np.asarray(a.bodies.robot_pos[2]), atol=2e-5)
 
 
 def test_termination_freezes_the_trial():
