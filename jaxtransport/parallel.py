@@ -19,19 +19,20 @@ import jax
 import numpy as np
 
 #: Trials per device from which the solver passes are unrolled when
-#: ``SimConfig.unroll`` is None (auto). Measured on a 2-core CPU (jax 0.10, 4
-#: robots, one device): unrolled vs rolled 32.5k vs 37.2k env-steps/s at 2,400
-#: trials, 34.1k vs 33.2k at 3,600, 42.0k vs 35.0k at 4,800, 41.9k vs 30.9k at
-#: 24,000; unrolled programs also compile 1.5-4x slower.
+#: ``SimConfig.unroll`` is None (auto). Measured with the batch-minor step on
+#: a 2-core CPU (jax 0.10, 4 robots, one device, 3,000 trials): rolled 2.4 us
+#: of physics per env-step, unrolled 2.7 us; unrolled programs also compile
+#: slower.
 UNROLL_MIN_TRIALS = 4096
 
 #: Most trials one device runs at once in ``rollout.run_population``; a
 #: larger population runs as a sequence of chunks of genotypes, each small
 #: enough for its state to stay in the CPU caches. Measured on a 2-core CPU
 #: (two devices, 4 robots, the bench's 20 runs x 100 genotypes x 12 trials,
-#: 50 steps): no chunks (12,000 trials per device, unrolled) 48.9k
-#: env-steps/s; chunks of 3,000 per device 59.9k-63.6k; 2,400: 61.5k; 1,200:
-#: 36.6k-36.9k.
+#: 50 steps, batch-minor step): chunks of 1,500 per device 373k-386k
+#: env-steps/s; 3,000: 295k-345k; 6,000: 307k; no chunks (12,000): 228k.
+#: The limit is for 4 robots and shrinks in proportion for larger groups
+#: (16 robots, 10 steps: 375 per device 45.5k, 750: 38.2k, 1,500: 40.5k).
 CHUNK_TRIALS = 1500
 
 
@@ -72,14 +73,15 @@ def trials_per_device(total: int) -> int:
     return total // n_devices() if splits(total) else total
 
 
-def chunks(genotypes: int, trials_per_genotype: int) -> int:
+def chunks(genotypes: int, trials_per_genotype: int, robots: int = 4) -> int:
     """How many sequential chunks ``genotypes`` (each with
     ``trials_per_genotype`` trials, all vmapped copies included) run in: the
     fewest that divide ``genotypes`` evenly and keep one device's share of a
     chunk at most ``CHUNK_TRIALS`` trials, or one genotype per chunk when
     even that is more (1: no chunking)."""
     per_device = trials_per_device(genotypes * trials_per_genotype)
-    need = -(-per_device // CHUNK_TRIALS)
+    limit = max(1, CHUNK_TRIALS * 4 // max(robots, 4))  # the state per trial grows with the robots
+    need = -(-per_device // limit)
     if need <= 1:
         return 1
     return next(d for d in range(min(need, genotypes), genotypes + 1) if genotypes % d == 0)
@@ -89,7 +91,7 @@ def population_plan(cfg, genotypes: int, trials_per_genotype: int):
     """What ``rollout.run_population`` does with ``genotypes`` x
     ``trials_per_genotype`` trials (all vmapped copies included): the number
     of sequential chunks and ``cfg`` with the solver loop chosen for one chunk."""
-    n = chunks(genotypes, trials_per_genotype)
+    n = chunks(genotypes, trials_per_genotype, cfg.n_robots)
     return n, resolve_unroll(cfg, genotypes // n * trials_per_genotype)
 
 

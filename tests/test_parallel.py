@@ -97,10 +97,11 @@ def test_one_run_splits_its_population():
 def test_chunk_count_divides_the_population(monkeypatch):
     monkeypatch.setattr(parallel, "n_devices", lambda: 2)
     monkeypatch.setattr(parallel, "CHUNK_TRIALS", 3000)
-    assert parallel.chunks(100, 20) == 1  # one run of the quick preset: 1,000 per device
+    assert parallel.chunks(100, 20) == 1  # one run, 20 trials: 1,000 per device
     assert parallel.chunks(100, 12 * 20) == 4  # the paper's generation: 4 x 3,000 per device
     assert parallel.chunks(100, 12 * 30) == 10  # 18,000 per device: 6 chunks needed, 10 divides 100
     assert parallel.chunks(7, 12 * 1000) == 7  # a prime population: one genotype per chunk
+    assert parallel.chunks(100, 12 * 20, robots=16) == 20  # 16 robots: chunks of at most 750 per device
 
 
 def test_chunked_population_gives_the_same_trials(monkeypatch):

@@ -129,10 +129,10 @@ class EvoConfig:
 
 #: Named starting points; flags override any field.
 PRESETS = {
-    # a few minutes on a 2-core laptop CPU (measured 145 s); fitness already
-    # rises. 100 genotypes x 20 trials = 2000 trials per generation, short
-    # 28.6 s trials.
-    "quick": EvoConfig(),
+    # a few minutes on a 2-core laptop CPU: one run of the paper's setup
+    # (100 genotypes x 12 trials of 900 steps, MODEL.md section 4) for 40
+    # generations, 43.2 M env-steps (the README gives the measured time).
+    "quick": EvoConfig(generations=40, trials=12, steps=900),
     # MODEL.md section 4: 20 runs x 3000 generations x 100 genotypes x 12 trials x 900 steps
     "paper": EvoConfig(
         runs=20, generations=3000, population=100, trials=12, steps=900, n_parents=60, checkpoint_every=50
