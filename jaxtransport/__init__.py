@@ -1,16 +1,13 @@
 """jaxtransport: cooperative transport by e-puck groups with evolved CTRNNs
 (Alkilabi, Narayan, Tuci, ANTS 2016) as batched JAX programs.
 
-Importing the package sets two XLA:CPU options unless the user already chose
-them (both must be set before JAX starts its CPU backend, so import
-jaxtransport before running any JAX computation; ``JAXTRANSPORT_XLA_DEFAULTS=0``
-leaves XLA_FLAGS untouched):
+Importing the package sets one XLA:CPU option unless the user already chose
+it (it must be set before JAX starts its CPU backend, so import jaxtransport
+before running any JAX computation; ``JAXTRANSPORT_XLA_DEFAULTS=0`` leaves
+XLA_FLAGS untouched). XLA's CPU fusion emitters stay on (XLA's default): with
+the batch-minor world step they are faster at every batch size measured
+(jaxtransport 0.3 turned them off for its per-trial layout).
 
-* ``--xla_cpu_use_fusion_emitters=false``. Measured on a 2-core CPU with jax
-  0.10 (``jaxtransport bench``-style workloads, 4 robots): with XLA's new
-  fusion emitters, batches below ~2048 trials ran ~6x slower (4.3k vs 26.8k
-  env-steps/s at 160 trials) and compiled ~2x slower; at 24,000 trials both
-  run at about the same speed.
 * ``--xla_force_host_platform_device_count=K``: the CPU shows up as K JAX
   devices, K = ``JAXTRANSPORT_CPU_DEVICES`` or else the number of cores this
   process may use (at most 16). Batches of trials are then split across them
@@ -26,7 +23,6 @@ leaves XLA_FLAGS untouched):
 
 import os as _os
 
-CPU_FLAG = "--xla_cpu_use_fusion_emitters=false"
 MAX_CPU_DEVICES = 16
 
 
@@ -56,4 +52,4 @@ if _os.environ.get("JAXTRANSPORT_XLA_DEFAULTS", "1") != "0":
         _flags = f"{_flags} --xla_force_host_platform_device_count={_cpu_devices()}"
     _os.environ["XLA_FLAGS"] = _flags
 
-__version__ = "0.3.0"
+__version__ = "0.4.0"
