@@ -156,12 +156,27 @@ def grid_batch(conditions: list[Condition], trials: int, seed: int, sim: SimConf
 
 
 def run_chunked(keys, bodies, theta, params, cfg: SimConfig, steps: int, record, mask=None, on_chunk=None,
-                policy=policies.CTRNN):
+                policy=policies.CTRNN, device=None):
     """``run_batch`` over fixed-size chunks (the last one padded), with
     ``on_chunk(start, final, trace)`` called on each chunk's unpadded result.
-    Returns the final states of all trials (numpy pytree)."""
+    Returns the final states of all trials (numpy pytree). With ``device``,
+    a batch of one chunk is dispatched to that device and a function is
+    returned that finishes the work when called (so several batches can run
+    side by side on different devices)."""
     n = keys.shape[0]
     size = chunk_size(cfg.n_robots, steps, n, bool(record))
+    if device is not None and size >= n:
+        idx = np.arange(n)
+        pending = run_batch(keys, bodies, theta, params, cfg, policy, steps, record=record, mask=mask,
+                            params_batched=True, device=device)
+
+        def finish():
+            final, trace = jax.tree_util.tree_map(np.asarray, pending)
+            if on_chunk is not None:
+                on_chunk(0, final, trace)
+            return final
+
+        return finish
     finals = []
     for start in range(0, n, size):
         idx = np.arange(start, start + size) % n  # pad the last chunk by wrapping
@@ -173,7 +188,8 @@ def run_chunked(keys, bodies, theta, params, cfg: SimConfig, steps: int, record,
         if on_chunk is not None:
             on_chunk(start, final, trace)
         finals.append(final)
-    return jax.tree_util.tree_map(lambda *x: np.concatenate(x), *finals)
+    out = jax.tree_util.tree_map(lambda *x: np.concatenate(x), *finals)
+    return (lambda: out) if device is not None else out
 
 
 def evaluate_grid(
@@ -204,7 +220,11 @@ def evaluate_grid(
     sim = sim or SimConfig()
     conds = fig2a_conditions(groups, lengths, mass_per_robot)
     results = []
-    for n in dict.fromkeys(c.n_robots for c in conds):
+    # each group size is a small batch: rather than splitting each across the
+    # devices, the group sizes run side by side, one device each in turn
+    devices = jax.devices()
+    pending = []
+    for gi, n in enumerate(dict.fromkeys(c.n_robots for c in conds)):
         cs = [c for c in conds if c.n_robots == n]
         cfg, keys, bodies, params, is_long = grid_batch(cs, trials, seed, sim)
         det = np.zeros(keys.shape[0])
@@ -217,8 +237,11 @@ def evaluate_grid(
             if progress is not None:
                 progress(final.steps.shape[0])
 
-        final = run_chunked(keys, bodies, genotype, params, cfg, steps, "events" if record_events else False,
-                            mask, on_chunk, policy)
+        finish = run_chunked(keys, bodies, genotype, params, cfg, steps, "events" if record_events else False,
+                             mask, on_chunk, policy, device=devices[gi % len(devices)])
+        pending.append((cs, is_long, det, finish))
+    for cs, is_long, det, finish in pending:
+        final = finish()
         done = np.asarray(final.done)
         disp = np.linalg.norm(np.asarray(final.bodies.obj_pos - final.obj_start), axis=-1)
         t = np.asarray(final.steps) * float(default_params().dt)

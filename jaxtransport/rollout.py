@@ -288,19 +288,26 @@ def run_batch(
     record: bool | str = False,
     mask=None,
     params_batched: bool = False,
+    device=None,
 ):
     """Trials batched along the leading axis of ``keys`` and ``bodies`` (jitted).
 
-    Returns ``(final TrialState, Trace or None)`` with that leading axis.
-    ``theta`` is shared by all trials; so is ``params`` unless
-    ``params_batched``, in which case every leaf of ``params`` has the same
-    leading axis as ``keys`` (one object, friction, noise level... per trial)."""
+    Returns ``(final TrialState, Trace or None)`` with that leading axis, as
+    device arrays that are still being computed (JAX dispatches
+    asynchronously). ``theta`` is shared by all trials; so is ``params``
+    unless ``params_batched``, in which case every leaf of ``params`` has the
+    same leading axis as ``keys`` (one object, friction, noise level... per
+    trial). ``device``: run the whole batch on that one device instead of
+    splitting it across all (several small batches then run side by side)."""
     n = keys.shape[0]
-    # independent trials: split the batch across the devices when it divides
-    keys, bodies = parallel.shard((keys, bodies))
-    if params_batched:
-        params = parallel.shard(params)
-    cfg = parallel.resolve_unroll(cfg, n)
+    if device is not None:
+        keys, bodies, theta, params, mask = jax.device_put((keys, bodies, theta, params, mask), device)
+    else:
+        # independent trials: split the batch across the devices when it divides
+        keys, bodies = parallel.shard((keys, bodies))
+        if params_batched:
+            params = parallel.shard(params)
+    cfg = parallel.resolve_unroll(cfg, n if device is None else n * parallel.n_devices())
     return _run_batch(keys, bodies, theta, params, cfg, policy, steps, record, mask, params_batched)
 
 
