@@ -74,6 +74,9 @@ class SimConfig:
     #: Newton steps of the "ellipse" model's prox per pass (C): converged to
     #: float32 rounding in 2-3 (tests/test_ground.py).
     newton_steps: int = 3
+    #: after the passes, robot-object and robot-robot contacts once more, then
+    #: the ground (C): keeps a pusher from closing in on a sliding object
+    #: (docs/MODEL.md section 8, "Solver budget").
     final_contacts: bool = True
     #: walled square arena (evaluation) or boundless plane (evolution).
     walls: bool = False

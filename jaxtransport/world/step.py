@@ -63,43 +63,30 @@ def substep(wd: World, cmd_l, cmd_r, params: SimParams, cfg: SimConfig) -> World
             return ground.solve_ellipse(v, acc, caps, m, cfg.newton_steps)
         return ground.solve_points(v, acc, pts, m, cfg.friction_passes)
 
-    def full_pass(carry):
+    def solve_pass(carry, full: bool = True):
+        """One pass; ``full=False`` is the final pass: the ground block ends
+        every pass (static friction holds exactly), but it slows a sliding
+        object after the contacts were solved, so a robot pushing it would
+        keep closing in; the final pass solves the contacts once more, then
+        the ground."""
         v, acc = carry
-        v, acc = drive.solve(v, acc, cmd_l, cmd_r, dr, m)
+        if full:
+            v, acc = drive.solve(v, acc, cmd_l, cmd_r, dr, m)
         v, acc = contacts.solve_robot_object(v, acc, ro, params, m)
         if rr is not None:
             v, acc = contacts.solve_robot_robot(v, acc, rr, params, m)
-        if wl is not None:
+        if full and wl is not None:
             v, acc = contacts.solve_walls(v, acc, wl, params, m)
         return solve_ground(v, acc)
 
-    def final_pass(carry):
-        # the ground block ends every pass (static friction holds exactly), but
-        # it slows a sliding object after the contacts were solved, so a robot
-        # pushing it would keep closing in; contacts once more, then the ground
-        v, acc = carry
-        v, acc = contacts.solve_robot_object(v, acc, ro, params, m)
-        if rr is not None:
-            v, acc = contacts.solve_robot_robot(v, acc, rr, params, m)
-        return solve_ground(v, acc)
-
-    trips = cfg.iterations + (1 if cfg.final_contacts else 0)
-
-    def one_pass(i, carry):
-        if not cfg.final_contacts:
-            return full_pass(carry)
-        # a branch per trip, so that XLA materialises the final block once
-        # instead of copying it into every consumer of the substep's results
-        return jax.lax.cond(i < cfg.iterations, full_pass, final_pass, carry)
-
     carry = (v, acc)
     if cfg.unroll:
-        for i in range(cfg.iterations):
-            carry = full_pass(carry)
-        if cfg.final_contacts:
-            carry = final_pass(carry)
+        for _ in range(cfg.iterations):
+            carry = solve_pass(carry)
     else:
-        carry = jax.lax.fori_loop(0, trips, one_pass, carry)
+        carry = jax.lax.fori_loop(0, cfg.iterations, lambda _, c: solve_pass(c), carry)
+    if cfg.final_contacts:
+        carry = solve_pass(carry, full=False)
     v, acc = carry
     return wd.replace(
         rx=wd.rx + v.vx * h,
