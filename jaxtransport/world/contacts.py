@@ -22,7 +22,8 @@ from typing import NamedTuple
 import jax.numpy as jnp
 
 from jaxtransport.world.geometry import box_disc_contact_xy, rotate_xy
-from jaxtransport.world.mass import Mass, Vel, clamp_acc, lead_sum, push_object
+from jaxtransport.world.fastmath import lead_sum
+from jaxtransport.world.mass import Mass, Vel, clamp_acc, push_object
 
 # The four walls as outward normals (sx, sy); a wall lies at s . x = arena_half.
 WALLS = ((1.0, 0.0), (-1.0, 0.0), (0.0, 1.0), (0.0, -1.0))

@@ -39,7 +39,8 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from jaxtransport.world.mass import Mass, Vel, lead_sum
+from jaxtransport.world.fastmath import lead_sum
+from jaxtransport.world.mass import Mass, Vel
 
 
 def limits(params, h):

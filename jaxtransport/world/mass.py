@@ -6,7 +6,7 @@ from typing import NamedTuple
 
 import jax.numpy as jnp
 
-from jaxtransport.world.fastmath import lead_sum  # noqa: F401  (re-exported for the world modules)
+from jaxtransport.world.fastmath import lead_sum
 
 
 class Mass(NamedTuple):
