@@ -147,6 +147,7 @@ def _out_dir(a, source: str, name: str, marker: str) -> str:
     if a.out:
         prepare_out(a.out, marker, a.overwrite)
         return a.out
+    source = source or "champion"  # the packaged champion
     if os.path.isdir(source):
         base = os.path.join(source, name)
     else:
@@ -159,7 +160,10 @@ def _out_dir(a, source: str, name: str, marker: str) -> str:
 def _meta(a, source: str, desc: str, **extra) -> dict:
     import jax
 
-    return {"command": " ".join(["jaxtransport", *sys.argv[1:]]) if sys.argv else "", "source": source,
+    from jaxtransport import __version__
+
+    return {"jaxtransport": __version__, "command": " ".join(["jaxtransport", *sys.argv[1:]]) if sys.argv else "",
+            "source": source or "packaged champion",
             "genotype": desc, "seed": a.seed, "jax": jax.__version__, "backend": jax.default_backend(),
             "devices": len(jax.devices()), **extra}
 
@@ -401,7 +405,9 @@ def _add_evaluation(sub) -> None:
                        "file) on the Fig. 2a grid: group sizes x 30/40 cm x N*150/N*163.3 g, half the trials at the "
                        "long sides, half at the short sides, walled 2.2 m arena, 1384 steps, success at 1 m. "
                        "--groups 3-16 is the scalability study.")
-    e.add_argument("source", help="run directory, genotype .npy, or .json with a 'genotype' list")
+    e.add_argument("source", nargs="?", default=None,
+                   help="run directory, genotype .npy, or .json with a 'genotype' list (default: the champion "
+                   "shipped with the package)")
     e.add_argument("--trials", type=int, default=10, help="trials per condition")
     e.add_argument("--groups", type=_int_list, default=(3, 4, 5, 6), help="group sizes, e.g. 3,4,5,6 or 3-16")
     e.add_argument("--steps", type=int, default=1384, help="control steps per trial (1384 = 180 s)")
@@ -417,7 +423,9 @@ def _add_evaluation(sub) -> None:
                        "detachments", description="Repositioning events of one robot pushing the L, H, R objects "
                        "(Fig. 2b) and the static / non-static 30 cm / 600 g object (Table 1), and detachment events "
                        "of groups in every Fig. 2a condition.")
-    b.add_argument("source", help="run directory, genotype .npy, or .json with a 'genotype' list")
+    b.add_argument("source", nargs="?", default=None,
+                   help="run directory, genotype .npy, or .json with a 'genotype' list (default: the champion "
+                   "shipped with the package)")
     b.add_argument("--trials", type=int, default=10, help="trials per single-robot test")
     b.add_argument("--grid-trials", type=int, default=10, help="trials per Fig. 2a condition for detachments (0: skip)")
     b.add_argument("--groups", type=_int_list, default=(3, 4, 5, 6), help="group sizes for the detachment counts")
@@ -432,7 +440,9 @@ def _add_evaluation(sub) -> None:
                        description="Run one trial (Fig. 2a protocol by default) and draw it: trajectory, object "
                        "outlines, contacts, the IR and optic-flow readings of one robot (PNG), an animation (GIF), "
                        "and the full trace (trial.npz).")
-    r.add_argument("source", help="run directory, genotype .npy, or .json with a 'genotype' list")
+    r.add_argument("source", nargs="?", default=None,
+                   help="run directory, genotype .npy, or .json with a 'genotype' list (default: the champion "
+                   "shipped with the package)")
     r.add_argument("--groups", type=int, default=4, help="group size N (1-16)")
     r.add_argument("--length", type=float, default=0.30, help="object length (m)")
     r.add_argument("--mass", type=float, default=None, help="object mass (kg; default N * 0.150)")

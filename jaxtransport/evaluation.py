@@ -276,19 +276,47 @@ def check_genotype(g) -> np.ndarray:
     return g
 
 
-def load_genotype(source: str) -> tuple[np.ndarray, str]:
+#: the champion shipped with the package (``jaxtransport/data/champion.json``):
+#: genotype, provenance (run directory, run, generation, evolution config,
+#: package version) and its scores; ``scripts/ship_champion.py`` writes it.
+PACKAGED_CHAMPION = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "champion.json")
+
+
+def packaged_champion() -> dict:
+    """The shipped champion as a dict (``genotype``, ``provenance``, ``selection``, ...)."""
+    from jaxtransport.files import read_json
+
+    if not os.path.exists(PACKAGED_CHAMPION):
+        raise ConfigError("this installation has no packaged champion (jaxtransport/data/champion.json)")
+    d = read_json(PACKAGED_CHAMPION)
+    check_genotype(d.get("genotype"))
+    return d
+
+
+def describe_champion(d: dict, where: str) -> str:
+    prov = d.get("provenance", {})
+    src = prov.get("run_dir", where)
+    return (f"champion of {src} (run {d['run']}, generation {d['generation']}, "
+            f"selection score {d['score']:.3f})" + ("" if where == src else f" from {where}"))
+
+
+def load_genotype(source: str | None = None) -> tuple[np.ndarray, str]:
     """A genotype from a run directory (its champion if selected, else the best
     genotype of the last generation of the run with the best final fitness),
     a ``.npy`` file (165 genes), or a ``.json`` file with a ``genotype`` list
-    (e.g. champion.json). Returns ``(genotype, description)``."""
+    (e.g. champion.json). ``None`` or ``"champion"`` (when no such file
+    exists): the champion shipped with the package. Returns
+    ``(genotype, description)``."""
     from jaxtransport.files import read_json
 
+    if source is None or (source == "champion" and not os.path.exists(source)):
+        d = packaged_champion()
+        return check_genotype(d["genotype"]), describe_champion(d, "the packaged champion")
     if os.path.isdir(source):
         champ = os.path.join(source, "champion.json")
         if os.path.exists(champ):
             d = read_json(champ)
-            return check_genotype(d["genotype"]), (f"champion of {source} (run {d['run']}, generation "
-                                                   f"{d['generation']}, score {d['score']:.3f})")
+            return check_genotype(d["genotype"]), describe_champion(d, source)
         best, stats = load_run_history(source)
         r = int(np.argmax(stats[:, -1, 0]))
         g = best.shape[1] - 1
@@ -409,6 +437,18 @@ def rank_candidates(genotypes: np.ndarray, cc: ChampionConfig, sim: SimConfig | 
     return succ, disp / total
 
 
+def _provenance(run_dir: str, n_generations: int) -> dict:
+    """Where a champion comes from: the run directory as given, its evolution
+    config, how many generations it had, and the package version."""
+    from jaxtransport import __version__
+    from jaxtransport.files import read_json
+
+    cfg_path = os.path.join(run_dir, "config.json")
+    evo = read_json(cfg_path).get("config") if os.path.exists(cfg_path) else None
+    return {"run_dir": os.path.normpath(run_dir), "generations_run": int(n_generations), "evolution": evo,
+            "jaxtransport": __version__}
+
+
 def select_champion(run_dir: str, cc: ChampionConfig, sim: SimConfig | None = None, overwrite: bool = False,
                     progress=None, log=print) -> dict:
     """Re-evaluate the best genotype of every generation in the range, of every
@@ -445,11 +485,35 @@ def select_champion(run_dir: str, cc: ChampionConfig, sim: SimConfig | None = No
         "candidates": len(cand),
         "config": dataclasses.asdict(cc),
         "note": note,
+        "provenance": _provenance(run_dir, best.shape[1]),
         "genotype": [float(x) for x in genos[i]],
     }
     atomic_write(os.path.join(run_dir, "champion.npy"), npy_bytes(genos[i]))
     write_json(os.path.join(run_dir, "champion.json"), champ)
     return champ
+
+
+def ship_champion(run_dir: str, evaluation_dir: str | None = None, path: str = PACKAGED_CHAMPION) -> dict:
+    """Write ``run_dir``'s champion.json, with the Fig. 2a result of
+    ``evaluation_dir`` (rate per condition) when given, to ``path`` (by
+    default the package's own ``data/champion.json``)."""
+    from jaxtransport.files import read_json, write_json
+
+    src = os.path.join(run_dir, "champion.json")
+    if not os.path.exists(src):
+        raise ConfigError(f"{run_dir} has no champion.json; run `jaxtransport champion {run_dir}` first")
+    d = read_json(src)
+    check_genotype(d.get("genotype"))
+    d.setdefault("provenance", _provenance(run_dir, load_run_history(run_dir)[0].shape[1]))
+    if evaluation_dir is not None:
+        meta, results = load_evaluation(evaluation_dir)
+        d["fig2a"] = {"source": os.path.normpath(evaluation_dir), "trials": meta.get("trials"),
+                      "steps": meta.get("steps"), "seed": meta.get("seed"),
+                      "conditions": {r.condition.label: r.rate for r in results},
+                      "successes": sum(r.successes for r in results), "of": sum(r.trials for r in results)}
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    write_json(path, d)
+    return d
 
 
 # --- results files -------------------------------------------------------------------

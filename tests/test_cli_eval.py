@@ -59,6 +59,19 @@ def test_evaluation_commands_on_a_tiny_run(tmp_path, capsys, monkeypatch):
     with np.load(os.path.join("renders", "g", "trial.npz")) as z:
         assert z["robot_pos"].shape == (15, 3, 2) and z["inputs"].shape == (15, 3, 15)
 
+    # with no SOURCE: the champion shipped with the package
+    assert main(["render", "--groups", "3", "--steps", "15", "--no-gif", "--json"]) == 0
+    r = json.loads(_out(capsys))
+    assert "packaged champion" in r["genotype"] and r["out"] == os.path.join("renders", "champion")
+
+    # a run's champion shipped (to a file here, not into the package)
+    ship = _script("ship_champion")
+    assert ship(["run", "--evaluation", os.path.join("run", "evaluation"), "--out", "shipped.json"]) == 0
+    d = json.load(open("shipped.json"))
+    assert d["genotype"] == champ_genotype("run") and d["provenance"]["run_dir"] == "run"
+    assert d["provenance"]["evolution"]["n_robots"] == 2 and d["fig2a"]["of"] == 16
+    assert ship(["renders", "--out", "x.json"]) == 2 and not os.path.exists("x.json")
+
     # every figure redrawn from the saved results
     os.remove(os.path.join("run", "evaluation", "fig2a.png"))
     assert main(["figures", "."]) == 0
@@ -67,6 +80,13 @@ def test_evaluation_commands_on_a_tiny_run(tmp_path, capsys, monkeypatch):
         assert name in out
     assert os.path.getsize(os.path.join("run", "evaluation", "fig2a.png")) > 0
     assert main(["figures", "renders"]) == 2
+
+
+def _script(name):
+    import runpy
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    return runpy.run_path(os.path.join(root, "scripts", f"{name}.py"))["main"]
 
 
 def champ_genotype(run):

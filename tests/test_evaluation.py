@@ -1,5 +1,7 @@
 """The Fig. 2a grid, champion selection, genotype loading, behaviour tests."""
 
+import os
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -191,3 +193,17 @@ def test_counter_push_moves_the_object_towards_the_robot():
     assert y[-1] < -0.1  # pushed along -y, against the robot's +y heading
     assert np.asarray(final.bodies.robot_pos)[0, 0, 1] < -0.2 - 0.03  # the robot was pushed back
     assert tr.inputs is None and tr.touch_object.shape == (1, 200, 1)
+
+
+def test_packaged_champion_is_a_committed_runs_best_genotype():
+    """The shipped champion names its run directory, run and generation; that
+    run directory (committed under results/) holds the same genotype there."""
+    from jaxtransport.evaluation import load_genotype, load_run_history, packaged_champion
+
+    d = packaged_champion()
+    g, desc = load_genotype(None)
+    assert "packaged champion" in desc and np.array_equal(g, np.asarray(d["genotype"], np.float32))
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    best, stats = load_run_history(os.path.join(root, d["provenance"]["run_dir"]))
+    assert np.array_equal(best[d["run"], d["generation"]], g)
+    assert d["provenance"]["evolution"]["n_robots"] == 4 and 0 < d["score"] <= 1

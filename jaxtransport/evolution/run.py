@@ -285,7 +285,9 @@ def write_outputs(run_dir: str, cfg: EvoConfig, st: RunState, plot: bool = True)
 def run_meta(cfg: EvoConfig) -> dict:
     """What config.json holds: the full config, and the JAX version, backend
     and device count the run was made with (the split of its batches)."""
-    return {"format": FORMAT_VERSION, "config": cfg.to_json(), "jax": jax.__version__,
+    from jaxtransport import __version__
+
+    return {"format": FORMAT_VERSION, "config": cfg.to_json(), "jaxtransport": __version__, "jax": jax.__version__,
             "backend": jax.default_backend(), "devices": parallel.n_devices()}
 
 
