@@ -38,7 +38,7 @@ _EVO_FLAGS = {
     # flag: (EvoConfig field, type, help)
     "--runs": ("runs", int, "independent runs (vmapped together)"),
     "--generations": ("generations", int, "generations in total (with --resume: continue up to this)"),
-    "--population": ("population", int, "genotypes per run"),
+    "--population": ("population", int, "genotypes per run (the GA: elites and parents 8 % and 60 % of it unless given)"),
     "--trials": ("trials", int, "trials per genotype (E)"),
     "--steps": ("steps", int, "control steps per trial (0.13 s each)"),
     "--seed": ("seed", int, "master seed"),
@@ -52,6 +52,11 @@ _EVO_FLAGS = {
     "--mutation-rate": ("mutation_rate", float, "per-gene mutation probability"),
     "--mutation-sigma": ("mutation_sigma", float, "std of the Gaussian mutation"),
     "--checkpoint-every": ("checkpoint_every", int, "write a checkpoint every K generations"),
+    "--algorithm": ("algorithm", str, "ga (the paper's GA, default) or openai-es (OpenAI-ES with an optax optimiser)"),
+    "--es-sigma": ("es_sigma", float, "openai-es: std of the perturbations in gene units (default 0.05)"),
+    "--es-learning-rate": ("es_learning_rate", float, "openai-es: optimiser learning rate (default 0.02)"),
+    "--es-weight-decay": ("es_weight_decay", float, "openai-es: L2 pull of the mean towards 0 (default 0)"),
+    "--es-optimizer": ("es_optimizer", str, "openai-es: adam (default) or sgd"),
     "--substeps": ("substeps", int, "physics substeps per control step"),
     "--iterations": ("iterations", int, "solver passes per substep"),
 }
@@ -92,6 +97,14 @@ def _cmd_evolve(a) -> int:
     overrides = {k: v for k, v in overrides.items() if v is not None}
     if a.disable_sensor is not None:
         overrides["disable_sensors"] = tuple(sorted(set(a.disable_sensor)))
+    ga_only = [f for f in ("--elite", "--parents", "--crossover", "--mutation-rate", "--mutation-sigma")
+               if getattr(a, f[2:].replace("-", "_")) is not None]
+    if a.population is not None and a.elite is None and a.parents is None and not a.resume:
+        # the paper's 8 elites and 60 parents of 100 genotypes, in proportion
+        overrides["n_elite"] = max(1, round(0.08 * a.population)) if a.population > 1 else 0
+        overrides["n_parents"] = max(1, round(0.60 * a.population))
+    if overrides.get("algorithm", "ga") != "ga" and ga_only:
+        raise ConfigError(f"{', '.join(ga_only)} apply to the GA only, not to --algorithm {overrides['algorithm']}")
     if a.resume:
         if a.preset or a.out:
             raise ConfigError("--resume takes its config from the run directory; drop --preset/--out")

@@ -68,6 +68,17 @@ def shard(tree: Any, axis: int = 0) -> Any:
     return jax.tree_util.tree_map(place, tree)
 
 
+def constrain(x, axis: int = 0):
+    """Inside ``jit``: ask for ``axis`` of ``x`` to be split across the
+    devices when it divides evenly (for arrays made inside the program, which
+    the placement of its inputs does not reach); otherwise ``x`` as is."""
+    if not splits(x.shape[axis]):
+        return x
+    mesh = jax.sharding.Mesh(np.array(jax.devices()), ("batch",))
+    spec = jax.sharding.PartitionSpec(*([None] * axis), "batch")
+    return jax.lax.with_sharding_constraint(x, jax.sharding.NamedSharding(mesh, spec))
+
+
 def trials_per_device(total: int) -> int:
     """Trials one device runs when a batch of ``total`` is split (if it can be)."""
     return total // n_devices() if splits(total) else total

@@ -14,7 +14,8 @@ Run directory layout (all files written atomically):
   components f1, f2, f3 (mean over the trials) of the best genotype and
   averaged over the population (one row per run and generation)
 * ``best_genotypes.npy``  (runs, generations, 165) best genotype of every generation
-* ``checkpoint.npz`` populations and generation counter, every K generations
+* ``checkpoint.npz`` populations (the ES: its mean and optimiser state) and
+  generation counter, every K generations
 * ``fitness.png``   fitness curves; ``summary.json`` at the end
 """
 
@@ -25,12 +26,15 @@ import json
 import os
 import time
 from functools import partial
+
 import jax
 import jax.numpy as jnp
 import numpy as np
 
 from jaxtransport import ctrnn, parallel, policies, scenarios
 from jaxtransport.config import ConfigError, SimConfig, default_params
+from jaxtransport.evolution import es
+from jaxtransport.evolution.es import ESParams
 from jaxtransport.evolution.ga import GAParams, next_generation
 from jaxtransport.files import atomic_write, npy_bytes, npz_bytes
 from jaxtransport.fitness import fitness_components
@@ -38,6 +42,9 @@ from jaxtransport.rollout import run_population
 from jaxtransport.sensors import SENSOR_SLICES, sensor_mask
 
 FORMAT_VERSION = 1
+#: "ga": the paper's GA (evolution/ga.py); "openai-es": evolution/es.py
+ALGORITHMS = ("ga", "openai-es")
+ES_FIELDS = ("es_sigma", "es_learning_rate", "es_weight_decay", "es_optimizer")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -66,15 +73,22 @@ class EvoConfig:
     friction_nx: int = SimConfig.friction_nx
     friction_ny: int = SimConfig.friction_ny
     ground: str = SimConfig.ground
+    #: "ga" (the paper's) or "openai-es" (evolution/es.py, an optax optimiser
+    #: on the search mean; the es_* fields apply to it only)
+    algorithm: str = "ga"
+    es_sigma: float = ESParams().sigma
+    es_learning_rate: float = ESParams().learning_rate
+    es_weight_decay: float = ESParams().weight_decay
+    es_optimizer: str = ESParams().optimizer
 
     def validate(self) -> "EvoConfig":
         ints = dict(runs=1, generations=1, population=2, trials=1, steps=1, n_robots=1, checkpoint_every=1)
         for name, lo in ints.items():
             if getattr(self, name) < lo:
                 raise ConfigError(f"{name} must be >= {lo}, got {getattr(self, name)}")
-        if not 0 <= self.n_elite < self.population:
+        if self.algorithm == "ga" and not 0 <= self.n_elite < self.population:
             raise ConfigError(f"n_elite must be in [0, population), got {self.n_elite}")
-        if not 1 <= self.n_parents <= self.population:
+        if self.algorithm == "ga" and not 1 <= self.n_parents <= self.population:
             raise ConfigError(f"n_parents must be in [1, population], got {self.n_parents}")
         for name in ("crossover", "mutation_rate"):
             if not 0.0 <= getattr(self, name) <= 1.0:
@@ -84,6 +98,20 @@ class EvoConfig:
         for s in self.disable_sensors:
             if s not in SENSOR_SLICES:
                 raise ConfigError(f"unknown sensor {s!r}; choose from {', '.join(SENSOR_SLICES)}")
+        if self.algorithm not in ALGORITHMS:
+            raise ConfigError(f"unknown algorithm {self.algorithm!r}; choose from {', '.join(ALGORITHMS)}")
+        if self.algorithm == "ga":
+            changed = [f for f in ES_FIELDS if getattr(self, f) != getattr(EvoConfig, f)]
+            if changed:
+                raise ConfigError(f"only the evolution strategy (algorithm openai-es) takes {', '.join(changed)}; "
+                                  f"the GA does not")
+        else:
+            if self.population % 2:
+                raise ConfigError(f"openai-es samples antithetic pairs: population must be even, got {self.population}")
+            if not self.es_sigma > 0 or not self.es_learning_rate > 0 or self.es_weight_decay < 0:
+                raise ConfigError("es_sigma and es_learning_rate must be > 0 and es_weight_decay >= 0")
+            if self.es_optimizer not in es.OPTIMIZERS:
+                raise ConfigError(f"unknown es_optimizer {self.es_optimizer!r}; choose from {', '.join(es.OPTIMIZERS)}")
         self.sim_config()
         self.sim_params()
         return self
@@ -106,6 +134,9 @@ class EvoConfig:
 
     def ga(self) -> GAParams:
         return GAParams(self.n_elite, self.n_parents, self.crossover, self.mutation_rate, self.mutation_sigma)
+
+    def es(self) -> ESParams:
+        return ESParams(self.es_sigma, self.es_learning_rate, self.es_weight_decay, self.es_optimizer)
 
     def to_json(self) -> dict:
         d = dataclasses.asdict(self)
@@ -163,19 +194,38 @@ def evaluate_generation(key: jax.Array, pop: jnp.ndarray, params, cfg: EvoConfig
     return jnp.mean(fitness_components(final, cfg.steps), -2)
 
 
-def generation_step(pop: jnp.ndarray, gen: jnp.ndarray, rkey: jax.Array, params, cfg: EvoConfig):
-    """One generation of one run: evaluate ``pop`` (P, 165), then breed.
+def ask(key: jax.Array, state, cfg: EvoConfig) -> jnp.ndarray:
+    """The genotypes (P, 165) one run evaluates this generation: the GA's
+    state is its population; the ES samples around its mean."""
+    if cfg.algorithm == "ga":
+        return state
+    pop = es.ask(key, state, cfg.population, cfg.es())
+    # one run on several devices: split its genotypes as the GA's are
+    return pop if parallel.splits(cfg.runs) else parallel.constrain(pop, 0)
 
-    Returns ``(next_pop, (stats, best_genotype))`` with ``stats`` the
+
+def tell(key: jax.Array, state, fitness: jnp.ndarray, cfg: EvoConfig):
+    """The next state of one run from the fitness (P,) of ``ask(key, state)``."""
+    if cfg.algorithm == "ga":
+        return next_generation(key, state, fitness, cfg.ga())
+    return es.tell(key, state, fitness, cfg.es())
+
+
+def generation_step(state, gen: jnp.ndarray, rkey: jax.Array, params, cfg: EvoConfig):
+    """One generation of one run: evaluate the genotypes of ``state`` (the
+    GA: its population (P, 165)), then breed (or, the ES, move the mean).
+
+    Returns ``(next_state, (stats, best_genotype))`` with ``stats`` the
     ``STATS_COLUMNS``."""
     k = jax.random.fold_in(rkey, gen)
     k_eval, k_ga = jax.random.split(k)
+    pop = ask(k_ga, state, cfg)
     comp = evaluate_generation(k_eval, pop, params, cfg)
     fit = comp[:, 0] + comp[:, 1] - comp[:, 2]
     best = jnp.argmax(fit)
     row = jnp.concatenate([jnp.stack([fit[best], jnp.mean(fit), jnp.std(fit)]), comp[best], jnp.mean(comp, 0)])
     stats = (row, pop[best])
-    return next_generation(k_ga, pop, fit, cfg.ga()), stats
+    return tell(k_ga, state, fit, cfg), stats
 
 
 @partial(jax.jit, static_argnames=("cfg", "length"))
@@ -199,6 +249,24 @@ def initial_population(cfg: EvoConfig) -> jnp.ndarray:
     """(R, P, 165) uniform random genes, one independent stream per run."""
     keys = jnp.stack([jax.random.fold_in(run_key(cfg.seed, r), 0xFFFFFFFF) for r in range(cfg.runs)])
     return jax.vmap(lambda k: jax.random.uniform(k, (cfg.population, ctrnn.N_GENES)))(keys)
+
+
+def initial_state(cfg: EvoConfig):
+    """Every run's starting state (leading axis R): the GA's random
+    populations; the ES's mean is the first genotype of that population."""
+    pops = initial_population(cfg)
+    if cfg.algorithm == "ga":
+        return pops
+    return jax.vmap(lambda m: es.init(m, cfg.es()))(pops[:, 0])
+
+
+def shard_state(state, cfg: EvoConfig):
+    """Place the runs' states across the devices (:func:`shard_population`
+    for the GA; the ES's mean and optimiser state along the runs axis when
+    it divides, else as they are)."""
+    if cfg.algorithm == "ga":
+        return shard_population(state)
+    return parallel.shard(state, 0)
 
 
 def shard_population(x: jnp.ndarray) -> jnp.ndarray:
@@ -238,37 +306,73 @@ def load_config(run_dir: str) -> EvoConfig:
 
 
 class RunState:
-    """What a checkpoint holds: populations, generations done, history."""
+    """What a checkpoint holds: the algorithm's state of every run (the GA:
+    populations (R, P, 165)), generations done, history."""
 
-    def __init__(self, pops, done, stats, best):
-        self.pops = pops  # (R, P, 165)
+    def __init__(self, state, done, stats, best):
+        self.state = state  # GA: (R, P, 165); ES: es.ESState with leading axis R
         self.done = done  # generations completed
         self.stats = stats  # (R, done, len(STATS_COLUMNS))
         self.best = best  # (R, done, 165)
+
+    @property
+    def pops(self):
+        """The GA's populations (R, P, 165)."""
+        return self.state
+
+
+def _state_arrays(state, cfg: EvoConfig) -> dict:
+    """The checkpoint entries of an algorithm state: ``pops`` for the GA (as
+    ever), ``state_0``, ``state_1``, ... (its pytree leaves) for the ES."""
+    if cfg.algorithm == "ga":
+        return {"pops": np.asarray(state)}
+    return {f"state_{i}": np.asarray(x) for i, x in enumerate(jax.tree_util.tree_leaves(state))}
+
+
+def _state_from(z, cfg: EvoConfig):
+    """The algorithm state of ``cfg`` from checkpoint entries, shapes checked."""
+    template = jax.eval_shape(lambda: initial_state(cfg))
+    leaves, tree = jax.tree_util.tree_flatten(template)
+    names = ["pops"] if cfg.algorithm == "ga" else [f"state_{i}" for i in range(len(leaves))]
+    missing = [n for n in names if n not in z]
+    if missing:
+        raise ValueError(f"no {', '.join(missing)} (a checkpoint of another algorithm than {cfg.algorithm}?)")
+    out = []
+    for n, t in zip(names, leaves):
+        x = z[n]
+        if x.shape != t.shape:
+            raise ValueError(f"{n} has shape {x.shape}, config.json implies {t.shape}")
+        out.append(x.astype(t.dtype))
+    return jax.tree_util.tree_unflatten(tree, out)
 
 
 def load_checkpoint(run_dir: str, cfg: EvoConfig) -> RunState:
     path = os.path.join(run_dir, "checkpoint.npz")
     try:
         with np.load(path) as z:
-            pops, done, stats, best = z["pops"], int(z["done"]), z["stats"], z["best"]
+            z = {k: z[k] for k in z.files}
+        done, stats, best = int(z["done"]), z["stats"], z["best"]
         if stats.ndim == 3 and stats.shape[2] == 3:  # written before the fitness components were recorded
             stats = np.concatenate([stats, np.full(stats.shape[:2] + (len(STATS_COLUMNS) - 3,), np.nan, np.float32)], 2)
     except FileNotFoundError:
         raise ConfigError(f"{run_dir} has no checkpoint.npz to resume from") from None
-    except Exception as e:  # zip/npy format errors
+    except Exception as e:  # zip/npy format errors, missing entries
         raise ConfigError(f"{path} is corrupt: {e}") from None
-    want = (cfg.runs, cfg.population, ctrnn.N_GENES)
-    if pops.shape != want or stats.shape[:2] != (cfg.runs, done) or best.shape != (cfg.runs, done, ctrnn.N_GENES):
-        raise ConfigError(f"{path} does not match config.json (populations {pops.shape}, expected {want})")
-    return RunState(pops, done, stats, best)
+    try:
+        state = _state_from(z, cfg)
+    except ValueError as e:
+        raise ConfigError(f"{path} does not match config.json: {e}") from None
+    if stats.shape[:2] != (cfg.runs, done) or best.shape != (cfg.runs, done, ctrnn.N_GENES):
+        raise ConfigError(f"{path} does not match config.json (history {stats.shape[:2]} for {cfg.runs} runs x "
+                          f"{done} generations)")
+    return RunState(state, done, stats, best)
 
 
 def write_outputs(run_dir: str, cfg: EvoConfig, st: RunState, plot: bool = True) -> None:
     """Checkpoint, statistics CSV, best genotypes and the fitness plot (atomic)."""
     atomic_write(
         os.path.join(run_dir, "checkpoint.npz"),
-        npz_bytes(pops=np.asarray(st.pops), done=np.asarray(st.done), stats=st.stats, best=st.best),
+        npz_bytes(**_state_arrays(st.state, cfg), done=np.asarray(st.done), stats=st.stats, best=st.best),
     )
     atomic_write(os.path.join(run_dir, "best_genotypes.npy"), npy_bytes(st.best))
     lines = ["run,generation," + ",".join(STATS_COLUMNS)]
@@ -314,12 +418,13 @@ def evolve(
     """Run (or continue) an evolution in ``run_dir`` up to ``cfg.generations``.
 
     Returns the summary dict (also written to summary.json)."""
-    cfg.validate()
     if resume:
         saved = load_config(run_dir)
         diff = config_diff(saved, cfg)
         if diff:
             raise ConfigError(f"cannot resume {run_dir}: config differs in {', '.join(diff)}")
+    cfg.validate()
+    if resume:
         st = load_checkpoint(run_dir, saved)
         if cfg.generations != saved.generations or cfg.checkpoint_every != saved.checkpoint_every:
             meta = run_meta(cfg)
@@ -327,14 +432,14 @@ def evolve(
     else:
         prepare_run_dir(run_dir, cfg, overwrite)
         st = RunState(
-            np.asarray(initial_population(cfg)),
+            jax.tree_util.tree_map(np.asarray, initial_state(cfg)),
             0,
             np.zeros((cfg.runs, 0, len(STATS_COLUMNS)), np.float32),
             np.zeros((cfg.runs, 0, ctrnn.N_GENES), np.float32),
         )
     rkeys = jnp.stack([run_key(cfg.seed, r) for r in range(cfg.runs)])
     params = cfg.sim_params()
-    pops = shard_population(jnp.asarray(st.pops))
+    pops = shard_state(jax.tree_util.tree_map(jnp.asarray, st.state), cfg)
     env_per_gen = cfg.runs * cfg.population * cfg.trials * cfg.steps
     total = cfg.generations
     bar = None
@@ -356,7 +461,7 @@ def evolve(
         dt = time.time() - tc
         run_env += env_per_gen * length
         st = RunState(
-            np.asarray(pops),
+            jax.tree_util.tree_map(np.asarray, pops),
             st.done + length,
             np.concatenate([st.stats, stats], 1),
             np.concatenate([st.best, np.asarray(best_g)], 1),
