@@ -1,0 +1,119 @@
+"""The brax environment: the same trial as the rest of the project, rewards
+that sum to the paper's fitness, brax's wrappers, and brax's trainers.
+Skipped without brax (``pip install -e ".[brax]"``)."""
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+pytest.importorskip("brax")
+
+from brax import envs as brax_envs  # noqa: E402
+
+from jaxtransport import policies, scenarios  # noqa: E402
+from jaxtransport.config import ConfigError  # noqa: E402
+from jaxtransport.envs import TransportEnv, make_es_networks, make_ppo_networks  # noqa: E402
+from jaxtransport.fitness import fitness_components  # noqa: E402
+from jaxtransport.rollout import run_trial  # noqa: E402
+
+
+def _ctrnn_episode(env, genotype, key, steps):
+    th = policies.CTRNN.prepare(jnp.asarray(genotype), False)
+    n = env.cfg.n_robots
+
+    def body(carry, _):
+        state, y = carry
+        x = state.obs.reshape(n, 15).T[..., None]
+        y, cmd = policies.CTRNN.act(th, y, x, None, env.params.dt)
+        state = env.step(state, cmd[..., 0].T.reshape(-1))
+        return (state, y), state.reward
+
+    s0 = env.reset(key)
+    (s, _), rewards = jax.lax.scan(body, (s0, policies.CTRNN.init(th, n, (1,))), None, steps)
+    return s0, s, rewards
+
+
+def test_ctrnn_through_the_env_is_the_projects_trial():
+    env = TransportEnv(n_robots=3, episode_steps=200)
+    g = jax.random.uniform(jax.random.key(7), (165,))
+    key = jax.random.key(11)
+    s0, s, rewards = jax.jit(lambda k: _ctrnn_episode(env, g, k, 60))(key)
+    k_pose, k_noise = jax.random.split(key)
+    bodies = scenarios.evolution_start(k_pose, env.params, env.cfg)
+    final, _ = run_trial(k_noise, bodies, g, env.params, env.cfg, policies.CTRNN, 60)
+    w = s.pipeline_state.world
+    np.testing.assert_allclose(w.rx[:, 0], final.bodies.robot_pos[:, 0], atol=2e-5)
+    np.testing.assert_allclose(w.oy[0], final.bodies.obj_pos[1], atol=2e-5)
+    # the return is F_e - f1(0); f1(0) = N / 2 on the 0.5 m circle
+    f = fitness_components(final, 200)
+    assert abs(float(rewards.sum()) - float(f[0] + f[1] - f[2] - 1.5)) < 1e-4
+    assert float(s0.metrics["f1"]) == pytest.approx(1.5, abs=1e-5)
+    assert s.obs.shape == (45,) and float(s.pipeline_state.t) == 60 and float(s.metrics["f3"]) == pytest.approx(0.3)
+
+
+def test_done_at_the_step_limit_and_at_success():
+    env = TransportEnv(n_robots=2, episode_steps=3)
+    s = env.reset(jax.random.PRNGKey(0))  # old-style keys too
+    for _ in range(3):
+        assert float(s.done) == 0
+        s = env.step(s, jnp.zeros(4))
+    assert float(s.done) == 1 and float(s.metrics["success"]) == 0
+    near = TransportEnv(n_robots=4, start="long", success_distance=0.01, episode_steps=500)
+    st = near.reset(jax.random.key(1))
+    st = near.step(st, jnp.zeros(8))
+    assert float(st.done) == 0
+    w = st.pipeline_state.world  # the object carried 2 cm away: the trial is a success
+    st = st.replace(pipeline_state=st.pipeline_state.replace(world=w.replace(ox=w.ox + 0.02)))
+    st = near.step(st, jnp.zeros(8))
+    assert float(st.done) == 1 and float(st.metrics["success"]) == 1 and float(st.metrics["f2"]) >= 0.01
+    with pytest.raises(ConfigError):
+        TransportEnv(start="middle")
+
+
+def test_brax_registry_and_training_wrappers():
+    env = brax_envs.get_environment("jaxtransport", n_robots=2, episode_steps=5)
+    assert env.observation_size == 30 and env.action_size == 4
+    wrapped = brax_envs.training.wrap(env, episode_length=5)
+    keys = jax.random.split(jax.random.PRNGKey(0), 6)
+    s = jax.jit(wrapped.reset)(keys)
+    step = jax.jit(wrapped.step)
+    for _ in range(7):  # past the episode length: auto-reset
+        s = step(s, jnp.ones((6, 4)))
+    assert s.obs.shape == (6, 30) and np.all(np.isfinite(np.asarray(s.obs)))
+    assert np.all(np.asarray(s.info["steps"]) == 2)
+
+
+def test_shared_network_is_the_same_mlp_on_every_robot():
+    nets = make_es_networks(45, 6)
+    params = nets.policy_network.init(jax.random.PRNGKey(0))
+    obs = jax.random.uniform(jax.random.PRNGKey(1), (2, 45))
+    out = nets.policy_network.apply(None, params, obs)  # (2, 12): 6 means then 6 scales
+    swapped = obs.reshape(2, 3, 15)[:, ::-1].reshape(2, 45)  # robots 0 and 2 exchanged
+    out2 = nets.policy_network.apply(None, params, swapped)
+    loc, loc2 = out[:, :6].reshape(2, 3, 2), out2[:, :6].reshape(2, 3, 2)
+    np.testing.assert_allclose(loc[:, ::-1], loc2, atol=1e-6)
+    assert make_ppo_networks(45, 6).value_network is not None
+
+
+def test_brax_es_trainer_runs_on_the_env():
+    from brax.training.agents.es import train as es_train
+
+    env = TransportEnv(n_robots=2, episode_steps=20)
+    evals = []
+    _, params, metrics = es_train.train(
+        env, num_timesteps=2 * 8 * 20 * 2, episode_length=20, population_size=8, num_eval_envs=4, num_evals=2,
+        network_factory=make_es_networks, seed=0, progress_fn=lambda step, m: evals.append(m))
+    assert evals and np.isfinite(float(evals[-1]["eval/episode_reward"]))
+
+
+def test_brax_ppo_trainer_runs_on_the_env():
+    from brax.training.agents.ppo import train as ppo_train
+
+    env = TransportEnv(n_robots=2, episode_steps=20)
+    evals = []
+    _, params, _ = ppo_train.train(
+        env, num_timesteps=2 * 8 * 20 * 2, episode_length=20, num_envs=8, batch_size=8, num_minibatches=2,
+        unroll_length=5, num_updates_per_batch=1, num_evals=2, num_eval_envs=4, network_factory=make_ppo_networks,
+        seed=0, progress_fn=lambda step, m: evals.append(float(m["eval/episode_reward"])))
+    assert len(evals) == 2 and np.all(np.isfinite(evals))
