@@ -96,15 +96,25 @@ def test_shared_network_is_the_same_mlp_on_every_robot():
     assert make_ppo_networks(45, 6).value_network is not None
 
 
-def test_brax_es_trainer_runs_on_the_env():
-    from brax.training.agents.es import train as es_train
+def test_brax_es_trainer_through_the_script(tmp_path, capsys):
+    """scripts/train_brax.py runs brax's ES trainer with the shared network and
+    writes its outputs; --json keeps the last line clean."""
+    import json
+    import os
+    import runpy
 
-    env = TransportEnv(n_robots=2, episode_steps=20)
-    evals = []
-    _, params, metrics = es_train.train(
-        env, num_timesteps=2 * 8 * 20 * 2, episode_length=20, population_size=8, num_eval_envs=4, num_evals=2,
-        network_factory=make_es_networks, seed=0, progress_fn=lambda step, m: evals.append(m))
-    assert evals and np.isfinite(float(evals[-1]["eval/episode_reward"]))
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    main = runpy.run_path(os.path.join(root, "scripts", "train_brax.py"))["main"]
+    out = str(tmp_path / "es")
+    args = ["--trainer", "es", "--robots", "2", "--episode-steps", "10", "--timesteps", "640", "--evals", "2",
+            "--out", out, "--json"]
+    assert main(args) == 0
+    r = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert r["network"] == "shared per robot" and np.isfinite(r["final_eval_return"])
+    for name in ("config.json", "progress.csv", "progress.png", "params.pkl"):
+        assert os.path.getsize(os.path.join(out, name)) > 0
+    assert main(args) == 2  # never overwrite a result
+    assert "already holds" in capsys.readouterr().err
 
 
 def test_brax_ppo_trainer_runs_on_the_env():
