@@ -41,7 +41,10 @@ def test_same_seed_same_bits_and_resume_equals_uninterrupted(tmp_path):
     assert sa.shape == (2, 4, 3)
     # interrupted after 2 generations, then resumed to 4
     R.evolve(c, SMALL.replace(generations=2), progress=False)
-    R.evolve(c, SMALL, resume=True, progress=False)
+    first = json.load(open(os.path.join(c, "summary.json")))
+    resumed = R.evolve(c, SMALL, resume=True, progress=False)
+    assert resumed["total_env_steps"] == 2 * first["total_env_steps"] == 2 * first["env_steps"]
+    assert resumed["total_wall_seconds"] > first["wall_seconds"]
     np.testing.assert_array_equal(R.load_stats(c), sa)
     np.testing.assert_array_equal(np.load(os.path.join(c, "best_genotypes.npy")), np.load(os.path.join(a, "best_genotypes.npy")))
     summary = json.load(open(os.path.join(a, "summary.json")))
@@ -61,8 +64,10 @@ def test_bad_input_exits_2_and_keeps_files(tmp_path, capsys):
     before = open(os.path.join(out, "stats.csv")).read()
     assert main(["evolve", *args, "--out", out]) == 2  # never overwrite a run
     assert "already holds a run" in capsys.readouterr().err
+    summary = open(os.path.join(out, "summary.json")).read()
     assert main(["evolve", "--resume", out, "--no-progress"]) == 0  # finished: nothing to run, nothing lost
     assert "nothing to run" in capsys.readouterr().out
+    assert open(os.path.join(out, "summary.json")).read() == summary
     assert main(["evolve", "--resume", out, "--population", "10"]) == 2
     assert "population" in capsys.readouterr().err
     assert open(os.path.join(out, "stats.csv")).read() == before

@@ -474,6 +474,16 @@ def evolve(
     if bar is not None:
         bar.close()
     wall = time.time() - t0
+    path = os.path.join(run_dir, "summary.json")
+    previous = {}
+    if resume and os.path.exists(path):
+        try:
+            with open(path) as f:
+                previous = json.load(f)
+        except (OSError, json.JSONDecodeError):
+            previous = {}
+    if run_env == 0 and previous:  # nothing to run: nothing changes
+        return {**previous, "env_steps": 0, "wall_seconds": 0.0, "env_steps_per_second": None}
     summary = {
         "run_dir": run_dir,
         "runs": cfg.runs,
@@ -484,10 +494,15 @@ def evolve(
         "env_steps": int(run_env),
         "wall_seconds": round(wall, 3),
         "env_steps_per_second": round(run_env / wall, 1) if wall > 0 and run_env else None,
+        # over every invocation of this run directory (the wall time of those
+        # that wrote a summary.json before this one)
+        "total_env_steps": int(env_per_gen * st.done),
+        "total_wall_seconds": round(float(previous.get("total_wall_seconds", previous.get("wall_seconds", 0.0)))
+                                    + wall, 3),
         "backend": jax.default_backend(),
         "devices": len(jax.devices()),
     }
-    atomic_write(os.path.join(run_dir, "summary.json"), (json.dumps(summary, indent=2) + "\n").encode())
+    atomic_write(path, (json.dumps(summary, indent=2) + "\n").encode())
     return summary
 
 
