@@ -216,3 +216,31 @@ def detachments(results, path: str, title: str = "") -> None:
     ax.grid(axis="y", alpha=0.3)
     _save(fig, path)
     plt.close(fig)
+
+
+def run_comparison(entries, path: str, title: str = "") -> None:
+    """Best and mean fitness (left) and the best genotype's f2 (right) against
+    env-steps, one colour per run directory; ``entries`` is a list of
+    ``(label, stats (runs, generations, 9), env_steps_per_generation)``.
+    Faint lines: single runs; bold: the mean over runs."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(11.0, 4.0))
+    for i, (label, stats, per_gen) in enumerate(entries):
+        x = per_gen * np.arange(1, stats.shape[1] + 1)
+        c = f"C{i}"
+        for r in range(stats.shape[0]):
+            axes[0].plot(x, stats[r, :, 0], color=c, alpha=0.2, lw=0.7)
+            axes[1].plot(x, stats[r, :, 4], color=c, alpha=0.2, lw=0.7)
+        axes[0].plot(x, stats[:, :, 0].mean(0), color=c, lw=2, label=f"{label}: best")
+        axes[0].plot(x, stats[:, :, 1].mean(0), color=c, lw=1.5, ls="--", label=f"{label}: mean")
+        axes[1].plot(x, np.nanmean(stats[:, :, 4], 0), color=c, lw=2, label=label)
+    axes[0].set_ylabel("fitness  $F = f_1 + f_2 - f_3$")
+    axes[1].set_ylabel("$f_2$ of the best genotype (m)")
+    for ax in axes:
+        ax.set_xlabel("env-steps (trials x control steps)")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="upper left", fontsize=8)
+    axes[0].set_title(title or "equal-budget comparison")
+    axes[1].set_title("does the object move?")
+    _save(fig, path)
+    plt.close(fig)

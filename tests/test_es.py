@@ -1,6 +1,9 @@
 """The optax evolution strategy: centred ranks, antithetic sampling, a step
 towards better fitness, and run directories that resume bit-exactly."""
 
+import os
+import runpy
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -8,6 +11,11 @@ import numpy as np
 from jaxtransport.cli import main
 from jaxtransport.evolution import es
 from jaxtransport.evolution.run import EvoConfig, evolve, load_checkpoint, load_stats
+
+
+def _script(name):
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    return runpy.run_path(os.path.join(root, "scripts", f"{name}.py"))["main"]
 
 
 def test_centred_ranks_hand_case():
@@ -64,6 +72,15 @@ def test_es_cli_and_refusals(tmp_path, capsys, monkeypatch):
             "--no-progress"]
     assert main([*base, "--algorithm", "openai-es", "--es-sigma", "0.1", "--out", "es", "--json"]) == 0
     assert '"generations": 1' in capsys.readouterr().out
+    # the GA beside it at the same budget, compared by scripts/compare_runs.py
+    assert main([*base, "--generations", "2", "--out", "ga"]) == 0
+    compare = _script("compare_runs")
+    assert compare(["ga", "es", "--out", "cmp"]) == 0
+    table = open(os.path.join("cmp", "comparison.md")).read()
+    assert "| ga (ga) | 1 | 1 | 20 |" in table and "| openai-es (es) | 1 | 1 | 20 |" in table
+    assert os.path.getsize(os.path.join("cmp", "comparison.png")) > 1000
+    assert compare(["missing", "--out", "cmp2"]) == 2
+    capsys.readouterr()
     assert main([*base, "--es-sigma", "0.1", "--out", "x"]) == 2
     assert "only the evolution strategy" in capsys.readouterr().err
     assert main([*base, "--algorithm", "openai-es", "--elite", "2", "--out", "y"]) == 2
