@@ -62,9 +62,9 @@ def single_robot_tests(genotype, trials: int = 10, seed: int = 0, steps: int = S
     final, tr = run_batch(jnp.stack(keys), stack_trees(bodies), theta, stack_trees(params), sim, policy, steps,
                           record="events", params_batched=True)
     tr = jax.tree_util.tree_map(np.asarray, tr)
-    dt = float(default_params().dt)
     out = {}
     for ci, (name, L, m, push) in enumerate(conds):
+        dt = float(params[ci * trials].dt)  # the control step of this test's trials
         rows = {"repositioning": [], "first_long_side": [], "other_side_step": [], "contact_s": [],
                 "displacement": [], "rotation_deg": []}
         for t in range(trials):
@@ -78,14 +78,17 @@ def single_robot_tests(genotype, trials: int = 10, seed: int = 0, steps: int = S
             rows["contact_s"].append(float(touch.sum() * dt))
             rows["displacement"].append(float(np.linalg.norm(tr.obj_pos[i, -1] - np.asarray(bodies[i].obj_pos))))
             rows["rotation_deg"].append(float(np.degrees(abs(tr.obj_theta[i, -1] - float(bodies[i].obj_theta)))))
-        out[name] = {"length": L, "mass": m, "counter_push": push, **rows}
+        out[name] = {"length": L, "mass": m, "counter_push": push, "dt": dt, **rows}
     return out
 
 
-def summarize(tests: dict, dt: float = 0.13) -> list[dict]:
-    """One row per test: means and counts of the per-trial lists."""
+def summarize(tests: dict, dt: float | None = None) -> list[dict]:
+    """One row per test: means and counts of the per-trial lists; times in
+    seconds from each test's ``dt`` (``dt``, else the default control step,
+    for results saved without it)."""
     rows = []
     for name, d in tests.items():
+        dt_s = d.get("dt", dt if dt is not None else float(default_params().dt))
         rep = np.asarray(d["repositioning"])
         first = np.asarray(d["first_long_side"])
         other = np.asarray(d["other_side_step"])
@@ -100,7 +103,7 @@ def summarize(tests: dict, dt: float = 0.13) -> list[dict]:
             "first_long_side_mean": float(first.mean()),
             "trials_without_repositioning": int((first == 0).sum()),
             "reached_other_side": int(reached.sum()),
-            "time_to_other_side_s": float(other[reached].mean() * dt) if reached.any() else None,
+            "time_to_other_side_s": float(other[reached].mean() * dt_s) if reached.any() else None,
             "displacement_mean": float(np.mean(d["displacement"])),
         })
     return rows

@@ -40,7 +40,7 @@ _EVO_FLAGS = {
     "--generations": ("generations", int, "generations in total (with --resume: continue up to this)"),
     "--population": ("population", int, "genotypes per run (the GA: elites and parents 8 % and 60 % of it unless given)"),
     "--trials": ("trials", int, "trials per genotype (E)"),
-    "--steps": ("steps", int, "control steps per trial (0.13 s each)"),
+    "--steps": ("steps", int, "control steps per trial (of SimParams.dt = 0.13 s each)"),
     "--seed": ("seed", int, "master seed"),
     "--robots": ("n_robots", int, "group size"),
     "--length": ("obj_length", float, "object length (m)"),
@@ -339,7 +339,7 @@ def _cmd_render(a) -> int:
     else:
         print(f"genotype: {desc}")
         print(f"{rc.n_robots} robots, {100 * rc.length:.0f} cm / {1000 * rc.obj_mass:.0f} g, {rc.side} start, seed "
-              f"{rc.seed}: object moved {disp:.3f} m in {int(final.steps) * 0.13:.1f} s"
+              f"{rc.seed}: object moved {disp:.3f} m in {int(final.steps) * float(params.dt):.1f} s"
               f" ({'success' if bool(final.done) else 'no success'})")
         print(f"wrote {out}/: {' '.join(names)}")
     return 0

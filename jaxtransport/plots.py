@@ -92,7 +92,7 @@ def trajectory(trace, params, path: str, trial: int = 0, title: str = "") -> Non
     ax.set_aspect("equal")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    ax.set_title(title or f"trial {trial}: {len(op)} steps ({0.13 * len(op):.0f} s)")
+    ax.set_title(title or f"trial {trial}: {len(op)} steps ({float(params.dt) * len(op):.0f} s)")
     ax.legend(fontsize=7, loc="upper right")
     ax.grid(alpha=0.3)
     _save(fig, path)
