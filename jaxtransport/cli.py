@@ -582,6 +582,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    from jaxtransport import configure_cpu
+
+    configure_cpu()
     parser = build_parser()
     a = parser.parse_args(argv)
     try:

@@ -12,6 +12,10 @@ import os
 import jax
 import numpy as np
 
+import jaxtransport
+
+jaxtransport.configure_cpu()  # one JAX device per CPU core; before any JAX computation
+
 from jaxtransport import calibration, ctrnn, policies, scenarios
 from jaxtransport.config import SimConfig, default_params
 from jaxtransport.plots import trajectory

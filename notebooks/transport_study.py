@@ -17,6 +17,10 @@ import os
 
 import numpy as np
 
+import jaxtransport
+
+jaxtransport.configure_cpu()  # one JAX device per CPU core; before any JAX computation
+
 from jaxtransport import behaviour, evaluation, plots, render
 from jaxtransport.evolution.run import PRESETS, evolve, load_stats
 

@@ -37,6 +37,9 @@ def main(argv=None) -> int:
     p.add_argument("--json", action="store_true", help="print the summary as one JSON line (last line)")
     a = p.parse_args(argv)
 
+    import jaxtransport
+
+    jaxtransport.configure_cpu()
     from jaxtransport.config import ConfigError
     from jaxtransport.files import fresh_dir, prepare_out, write_csv, write_json
 

@@ -1,4 +1,4 @@
-"""Batches split across devices: the XLA option jaxtransport sets, the split
+"""Batches split across devices: the XLA option configure_cpu sets, the split
 itself, and the solver-loop choice that depends on the per-device batch."""
 
 import json
@@ -26,12 +26,15 @@ def _python(code: str, **env_changes) -> subprocess.CompletedProcess:
     return subprocess.run([sys.executable, "-c", code], env=env, cwd=ROOT, capture_output=True, text=True)
 
 
-DEVICES = "import jaxtransport, jax, json; print(json.dumps([len(jax.devices()), jaxtransport._usable_cores()]))"
+DEVICES = ("import jaxtransport, jax, json; k = jaxtransport.configure_cpu(); "
+           "print(json.dumps([len(jax.devices()), jaxtransport._usable_cores(), k]))")
+IMPORT_ONLY = "import jaxtransport.cli, jaxtransport.evolution.run, jax, json; print(len(jax.devices()))"
+LATE = "import jax, jaxtransport, json; n = len(jax.devices()); print(json.dumps([n, jaxtransport.configure_cpu(4)]))"
 
 
-def test_import_sets_one_cpu_device_per_core_unless_told():
-    n, cores = json.loads(_python(DEVICES).stdout)
-    assert n == min(cores, 16)
+def test_configure_cpu_sets_one_device_per_core_unless_told():
+    n, cores, k = json.loads(_python(DEVICES).stdout)
+    assert n == k == min(cores, 16)
     assert json.loads(_python(DEVICES, JAXTRANSPORT_CPU_DEVICES="3").stdout)[0] == 3
     # the user's own XLA_FLAGS and the opt-out win
     assert json.loads(_python(DEVICES, XLA_FLAGS="--xla_force_host_platform_device_count=1",
@@ -39,6 +42,9 @@ def test_import_sets_one_cpu_device_per_core_unless_told():
     assert json.loads(_python(DEVICES, JAXTRANSPORT_XLA_DEFAULTS="0", JAXTRANSPORT_CPU_DEVICES="3").stdout)[0] == 1
     bad = _python(DEVICES, JAXTRANSPORT_CPU_DEVICES="zero")
     assert bad.returncode != 0 and "JAXTRANSPORT_CPU_DEVICES must be a positive integer" in bad.stderr
+    # importing changes nothing; after JAX started, configure_cpu reports what JAX has
+    assert _python(IMPORT_ONLY, JAXTRANSPORT_CPU_DEVICES="3").stdout.strip() == "1"
+    assert json.loads(_python(LATE).stdout) == [1, 1]
 
 
 def test_resolve_unroll_by_trials_per_device(monkeypatch):
