@@ -186,7 +186,7 @@ def _cmd_champion(a) -> int:
 
     first, last = a.generations
     cc = ChampionConfig(first=first, last=last, stride=a.stride, groups=a.groups, trials=a.trials, steps=a.steps,
-                        seed=a.seed).validate()
+                        seed=a.seed, finalists=a.finalists, finalist_trials=a.finalist_trials).validate()
     if not os.path.isdir(a.run_dir):
         raise ConfigError(f"{a.run_dir} is not a directory")
     runs, n_gen = load_run_history(a.run_dir)[1].shape[:2]
@@ -200,8 +200,9 @@ def _cmd_champion(a) -> int:
     if a.json:
         print(json.dumps({k: v for k, v in champ.items() if k != "genotype"}))
     else:
+        rnd = " in the second round" if a.finalists else ""
         print(f"champion: run {champ['run']}, generation {champ['generation']}: {champ['successes']}/"
-              f"{champ['trials']} successful trials ({100 * champ['score']:.0f} %), mean displacement "
+              f"{champ['trials']} successful trials{rnd} ({100 * champ['score']:.0f} %), mean displacement "
               f"{champ['mean_displacement']:.3f} m, of {champ['candidates']} candidates")
         print(f"wrote {a.run_dir}/: champion.json champion.npy champion_ranking.csv")
     return 0
@@ -408,6 +409,10 @@ def _add_evaluation(sub) -> None:
     c.add_argument("--trials", type=int, default=8, help="trials per group size per genotype")
     c.add_argument("--steps", type=int, default=1384, help="control steps per trial (1384 = 180 s)")
     c.add_argument("--seed", type=int, default=1)
+    c.add_argument("--finalists", type=int, default=0,
+                   help="re-evaluate the best K of the ranking on new trials and pick the best of those "
+                        "(against the winner's curse; default 0: the paper's single round)")
+    c.add_argument("--finalist-trials", type=int, default=40, help="trials per group size in the second round")
     c.add_argument("--overwrite", action="store_true", help="replace an existing champion.json")
     c.add_argument("--no-progress", action="store_true")
     c.add_argument("--json", action="store_true", help="print the champion as one JSON line")

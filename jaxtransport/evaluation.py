@@ -372,10 +372,19 @@ class ChampionConfig:
     trials: int = 8  # per group size, cycling over lengths, masses and both sides
     steps: int = FIG2A_STEPS
     seed: int = 1
+    #: (C) the best ``finalists`` of the ranking are re-evaluated on
+    #: ``finalist_trials`` new trials per group size (seed + 1) and the best of
+    #: that second round wins: with hundreds of candidates scored on 32 trials
+    #: each, the top score is inflated by luck (the winner's curse). 0: the
+    #: paper's single round.
+    finalists: int = 0
+    finalist_trials: int = 40
 
     def validate(self) -> ChampionConfig:
-        if self.stride < 1 or self.trials < 1 or self.steps < 1:
-            raise ConfigError("stride, trials and steps must be >= 1")
+        if self.stride < 1 or self.trials < 1 or self.steps < 1 or self.finalist_trials < 1:
+            raise ConfigError("stride, trials, finalist_trials and steps must be >= 1")
+        if self.finalists < 0:
+            raise ConfigError(f"finalists must be >= 0, got {self.finalists}")
         if self.first < 0 or self.last <= self.first:
             raise ConfigError(f"empty generation range {self.first}-{self.last}")
         fig2a_conditions(self.groups)
@@ -469,18 +478,32 @@ def select_champion(run_dir: str, cc: ChampionConfig, sim: SimConfig | None = No
     succ, disp = rank_candidates(genos, cc, sim, progress)
     total = cc.trials * len(cc.groups)
     order = sorted(range(len(cand)), key=lambda i: (-succ[i], -disp[i], i))
+    final = {}  # candidate -> (successes, displacement) of the second round
+    if cc.finalists:
+        top = order[: cc.finalists]
+        second = dataclasses.replace(cc, trials=cc.finalist_trials, seed=cc.seed + 1)
+        f_succ, f_disp = rank_candidates(genos[top], second, sim, None)
+        final = {i: (f_succ[k], f_disp[k]) for k, i in enumerate(top)}
+        order = sorted(top, key=lambda i: (-final[i][0], -final[i][1], i)) + order[cc.finalists:]
+    f_total = cc.finalist_trials * len(cc.groups)
     rows = [[cand[i][0], cand[i][1], int(succ[i]), total, succ[i] / total, float(disp[i]),
-             float(stats[cand[i][0], cand[i][1], 0])] for i in order]
-    write_csv(os.path.join(run_dir, "champion_ranking.csv"),
-              ["run", "generation", "successes", "trials", "success_rate", "mean_displacement", "fitness"], rows)
+             float(stats[cand[i][0], cand[i][1], 0])]
+            + ([int(final[i][0]), f_total, final[i][0] / f_total, float(final[i][1])] if i in final else
+               (["", "", "", ""] if cc.finalists else [])) for i in order]
+    head = ["run", "generation", "successes", "trials", "success_rate", "mean_displacement", "fitness"]
+    if cc.finalists:
+        head += ["final_successes", "final_trials", "final_success_rate", "final_mean_displacement"]
+    write_csv(os.path.join(run_dir, "champion_ranking.csv"), head, rows)
     i = order[0]
+    s_i, t_i, d_i = (final[i][0], f_total, final[i][1]) if final else (succ[i], total, disp[i])
     champ = {
         "run": int(cand[i][0]),
         "generation": int(cand[i][1]),
-        "score": float(succ[i] / total),
-        "successes": int(succ[i]),
-        "trials": total,
-        "mean_displacement": float(disp[i]),
+        "score": float(s_i / t_i),
+        "successes": int(s_i),
+        "trials": t_i,
+        "mean_displacement": float(d_i),
+        "first_round": {"successes": int(succ[i]), "trials": total, "mean_displacement": float(disp[i])},
         "fitness": float(stats[cand[i][0], cand[i][1], 0]),
         "candidates": len(cand),
         "config": dataclasses.asdict(cc),

@@ -162,6 +162,29 @@ def test_champion_selection_writes_and_refuses_to_overwrite(tmp_path):
         evaluation.ChampionConfig(first=5, last=5).validate()
 
 
+def test_champion_finalists_decide_the_winner(tmp_path, monkeypatch):
+    """With finalists, the second round's scores (new trials) order the top K."""
+    run = str(tmp_path / "run")
+    _fake_run(run)
+    calls = []
+
+    def fake_rank(genotypes, cc, sim=None, progress=None):
+        calls.append((len(genotypes), cc.trials, cc.seed))
+        if len(calls) == 1:  # first round over the 6 candidates: 5 > 4 > 3 ...
+            return np.array([5.0, 4.0, 3.0, 0.0, 0.0, 0.0]), np.zeros(6)
+        return np.array([1.0, 7.0, 2.0]), np.ones(3)  # second round over the top 3: the 2nd wins
+
+    monkeypatch.setattr(evaluation, "rank_candidates", fake_rank)
+    cc = evaluation.ChampionConfig(groups=(3,), trials=2, steps=20, finalists=3, finalist_trials=10)
+    champ = evaluation.select_champion(run, cc)
+    assert calls == [(6, 2, 1), (3, 10, 2)]
+    assert (champ["run"], champ["generation"]) == (0, 1) and champ["successes"] == 7 and champ["trials"] == 10
+    assert champ["first_round"]["successes"] == 4
+    rows = [r.split(",") for r in (tmp_path / "run" / "champion_ranking.csv").read_text().splitlines()]
+    assert rows[0][-1] == "final_mean_displacement" and [r[1] for r in rows[1:4]] == ["1", "2", "0"]
+    assert rows[4][-1] == ""  # not a finalist
+
+
 def test_single_robot_tests_with_a_scripted_pusher():
     t = behaviour.single_robot_tests(PUSH, trials=4, policy=policies.CONSTANT)
     assert set(t) == {"L", "H", "R", "static", "non-static"}
