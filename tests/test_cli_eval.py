@@ -72,6 +72,15 @@ def test_evaluation_commands_on_a_tiny_run(tmp_path, capsys, monkeypatch):
     assert d["provenance"]["evolution"]["n_robots"] == 2 and d["fig2a"]["of"] == 16
     assert ship(["renders", "--out", "x.json"]) == 2 and not os.path.exists("x.json")
 
+    # the whole post-evaluation in one script: reuses run/champion.json and run/evaluation
+    pipeline = _script("paper_pipeline")
+    assert pipeline(["run", "--scalability", "3,4", "--scalability-trials", "1", "--behaviour-trials", "1",
+                     "--grid-trials", "0", "--steps", "20", "--no-progress"]) == 0
+    summary = open(os.path.join("run", "paper_summary.md")).read()
+    assert "## Fig. 2a" in summary and "3 robots / 30 cm / 450 g" in summary and "| static |" in summary
+    assert os.path.exists(os.path.join("run", "scalability", "scalability.png"))
+    capsys.readouterr()
+
     # every figure redrawn from the saved results
     os.remove(os.path.join("run", "evaluation", "fig2a.png"))
     assert main(["figures", "."]) == 0

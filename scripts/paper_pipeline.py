@@ -1,0 +1,105 @@
+"""The paper's post-evaluation of an evolution, in one go.
+
+On RUN_DIR (an evolution's run directory): select the champion (unless it has
+one), evaluate it on the Fig. 2a grid, run the scalability study over group
+sizes, the single-robot tests (Fig. 2b, Table 1) with detachment counts, and
+write RUN_DIR/paper_summary.md: the tables RESULTS.md quotes, each with the
+command that made it. Every stage is the `jaxtransport` command of the same
+name (same outputs, same refusal to overwrite; a stage whose output exists is
+reused, so an interrupted pipeline continues where it stopped).
+
+    python scripts/paper_pipeline.py results/paper-r2-s0 --generations 202-605 --trials 100
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+from jaxtransport import configure_cpu
+from jaxtransport.cli import main as cli
+from jaxtransport.evaluation import load_evaluation
+from jaxtransport.files import atomic_write, read_json
+
+
+def _run(args: list[str]) -> None:
+    print("$ jaxtransport " + " ".join(args), flush=True)
+    rc = cli(args)
+    if rc != 0:
+        raise SystemExit(rc)
+
+
+def grid_table(path: str) -> list[str]:
+    meta, results = load_evaluation(path)
+    out = ["| condition | success | 95 % CI | long-side starts | short-side starts | mean time (s) | "
+           "detachments per trial |", "|---|---|---|---|---|---|---|"]
+    for r in results:
+        lo, hi = r.ci
+        t = f"{r.mean_time_s:.0f}" if r.mean_time_s is not None else "-"
+        det = f"{r.detachments:.2f}" if r.detachments is not None else "-"
+        out.append(f"| {r.condition.label} | {r.successes}/{r.trials} ({100 * r.rate:.0f} %) | "
+                   f"{100 * lo:.0f}-{100 * hi:.0f} % | {r.successes_long}/{r.trials_long} | "
+                   f"{r.successes - r.successes_long}/{r.trials - r.trials_long} | {t} | {det} |")
+    n80 = sum(r.rate >= 0.8 for r in results)
+    out.append("")
+    out.append(f"{n80} of {len(results)} conditions at >= 80 % success; "
+               f"{sum(r.successes for r in results)}/{sum(r.trials for r in results)} trials in all. "
+               f"Command: `{meta.get('command', '')}`")
+    return out
+
+
+def behaviour_table(path: str) -> list[str]:
+    d = read_json(os.path.join(path, "behaviour.json"))
+    out = ["| test | object | repositioning events per trial (mean) | on the first long side (mean) | "
+           "trials without one | contact (s of 60) | object moved (m) |", "|---|---|---|---|---|---|---|"]
+    for r in d["summary"]:
+        out.append(f"| {r['test']} | {r['object']} | {r['repositioning_mean']:.2f} | {r['first_long_side_mean']:.2f} "
+                   f"| {r['trials_without_repositioning']}/{r['trials']} | {r['contact_s_mean']:.1f} | "
+                   f"{r['displacement_mean']:.3f} |")
+    out.append("")
+    out.append(f"Command: `{d.get('command', '')}`")
+    return out
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("run_dir")
+    p.add_argument("--generations", default="1000-3000", help="champion range FIRST-LAST (as `champion`)")
+    p.add_argument("--finalists", type=int, default=10, help="champion: second round for the best K")
+    p.add_argument("--trials", type=int, default=100, help="Fig. 2a trials per condition")
+    p.add_argument("--scalability", default="3-16", help="group sizes of the scalability study")
+    p.add_argument("--scalability-trials", type=int, default=40, help="trials per condition there")
+    p.add_argument("--behaviour-trials", type=int, default=20, help="trials per single-robot test")
+    p.add_argument("--grid-trials", type=int, default=20, help="trials per Fig. 2a condition for detachments")
+    p.add_argument("--steps", type=int, default=1384, help="control steps per group trial (1384 = 180 s)")
+    p.add_argument("--no-progress", action="store_true")
+    a = p.parse_args(argv)
+    configure_cpu()
+    run = a.run_dir.rstrip("/")
+    quiet = ["--no-progress"] if a.no_progress else []
+    if not os.path.exists(os.path.join(run, "champion.json")):
+        _run(["champion", run, "--generations", a.generations, "--finalists", str(a.finalists), "--steps",
+              str(a.steps), *quiet])
+    fig2a, scal, beh = (os.path.join(run, n) for n in ("evaluation", "scalability", "behaviour"))
+    if not os.path.exists(os.path.join(fig2a, "evaluation.json")):
+        _run(["evaluate", run, "--trials", str(a.trials), "--steps", str(a.steps), "--out", fig2a, *quiet])
+    if not os.path.exists(os.path.join(scal, "evaluation.json")):
+        _run(["evaluate", run, "--trials", str(a.scalability_trials), "--groups", a.scalability, "--no-events",
+              "--steps", str(a.steps), "--out", scal, *quiet])
+    if not os.path.exists(os.path.join(beh, "behaviour.json")):
+        _run(["behaviour", run, "--trials", str(a.behaviour_trials), "--grid-trials", str(a.grid_trials), "--out", beh,
+              *quiet])
+    champ = read_json(os.path.join(run, "champion.json"))
+    lines = [f"# Post-evaluation of {run}", "",
+             f"Champion: run {champ['run']}, generation {champ['generation']} of {champ['candidates']} candidates "
+             f"(selection score {champ['score']:.3f}: {champ['successes']}/{champ['trials']} trials).", "",
+             "## Fig. 2a", "", *grid_table(fig2a), "", "## Scalability", "", *grid_table(scal), "",
+             "## Fig. 2b and Table 1", "", *behaviour_table(beh), ""]
+    atomic_write(os.path.join(run, "paper_summary.md"), "\n".join(lines).encode())
+    print(f"wrote {run}/paper_summary.md")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
