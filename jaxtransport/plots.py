@@ -236,10 +236,10 @@ def run_comparison(entries, path: str, title: str = "") -> None:
         axes[1].plot(x, np.nanmean(stats[:, :, 4], 0), color=c, lw=2, label=label)
     axes[0].set_ylabel("fitness  $F = f_1 + f_2 - f_3$")
     axes[1].set_ylabel("$f_2$ of the best genotype (m)")
-    for ax in axes:
+    for ax, loc in zip(axes, ("lower right", "upper left")):
         ax.set_xlabel("env-steps (trials x control steps)")
         ax.grid(alpha=0.3)
-        ax.legend(loc="upper left", fontsize=8)
+        ax.legend(loc=loc, fontsize=8)
     axes[0].set_title(title or "equal-budget comparison")
     axes[1].set_title("does the object move?")
     _save(fig, path)

@@ -62,8 +62,8 @@ def main(argv=None) -> int:
         rows.append([lab, c.runs, s.shape[1], g * s.shape[1], float(s[:, :, 0].max(1).mean()),
                      float(s[:, -1, 0].mean()), float(s[:, :, 4].max(1).mean()), float(s[:, -1, 7].mean()),
                      int(g * (moved[0] + 1)) if moved.size else ""])
-    head = ["run", "runs", "generations", "env_steps_per_run", "best_fitness_mean_over_runs", "final_best_fitness",
-            "best_f2_mean_over_runs", "final_population_mean_f2", "first_env_steps_with_best_f2_over_1m"]
+    head = ["run", "runs", "generations", "env_steps_per_run", "max_best_fitness_mean_over_runs", "final_best_fitness",
+            "max_best_f2_mean_over_runs", "final_population_mean_f2", "first_env_steps_with_best_f2_over_1m"]
     write_csv(os.path.join(a.out, "comparison.csv"), head, rows)
     md = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
     md += ["| " + " | ".join(f"{v:.3f}" if isinstance(v, float) else f"{v}" for v in r) + " |" for r in rows]
