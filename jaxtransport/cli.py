@@ -194,7 +194,8 @@ def _cmd_champion(a) -> int:
     total = runs * len(gens) * len(cc.groups)
     bar = _bar(total, "genotype x group", not a.no_progress and not a.json)
     log = (lambda m: None) if a.json else print
-    champ = select_champion(a.run_dir, cc, overwrite=a.overwrite, progress=bar.update if bar else None, log=log)
+    champ = select_champion(a.run_dir, cc, overwrite=a.overwrite, progress=bar.update if bar else None, log=log,
+                            out_dir=a.out)
     if bar:
         bar.close()
     if a.json:
@@ -204,7 +205,7 @@ def _cmd_champion(a) -> int:
         print(f"champion: run {champ['run']}, generation {champ['generation']}: {champ['successes']}/"
               f"{champ['trials']} successful trials{rnd} ({100 * champ['score']:.0f} %), mean displacement "
               f"{champ['mean_displacement']:.3f} m, of {champ['candidates']} candidates")
-        print(f"wrote {a.run_dir}/: champion.json champion.npy champion_ranking.csv")
+        print(f"wrote {a.out or a.run_dir}/: champion.json champion.npy champion_ranking.csv")
     return 0
 
 
@@ -413,6 +414,7 @@ def _add_evaluation(sub) -> None:
                    help="re-evaluate the best K of the ranking on new trials and pick the best of those "
                         "(against the winner's curse; default 0: the paper's single round)")
     c.add_argument("--finalist-trials", type=int, default=40, help="trials per group size in the second round")
+    c.add_argument("--out", default=None, help="write the champion files here instead of into RUN_DIR")
     c.add_argument("--overwrite", action="store_true", help="replace an existing champion.json")
     c.add_argument("--no-progress", action="store_true")
     c.add_argument("--json", action="store_true", help="print the champion as one JSON line")

@@ -459,7 +459,7 @@ def _provenance(run_dir: str, n_generations: int) -> dict:
 
 
 def select_champion(run_dir: str, cc: ChampionConfig, sim: SimConfig | None = None, overwrite: bool = False,
-                    progress=None, log=print) -> dict:
+                    progress=None, log=print, out_dir: str | None = None) -> dict:
     """Re-evaluate the best genotype of every generation in the range, of every
     run in ``run_dir``; write champion.json (genotype, run, generation,
     score), champion.npy and champion_ranking.csv there. Score = success rate
@@ -468,8 +468,10 @@ def select_champion(run_dir: str, cc: ChampionConfig, sim: SimConfig | None = No
 
     cc.validate()
     best, stats = load_run_history(run_dir)
-    if os.path.exists(os.path.join(run_dir, "champion.json")) and not overwrite:
-        raise ConfigError(f"{run_dir} already has a champion.json; pass --overwrite to select again")
+    out = out_dir or run_dir  # a champion of a part of the run (e.g. its first G generations) goes elsewhere
+    if os.path.exists(os.path.join(out, "champion.json")) and not overwrite:
+        raise ConfigError(f"{out} already has a champion.json; pass --overwrite to select again")
+    os.makedirs(out, exist_ok=True)
     gens, note = candidate_generations(best.shape[1], cc)
     if note:
         log(note)
@@ -493,7 +495,7 @@ def select_champion(run_dir: str, cc: ChampionConfig, sim: SimConfig | None = No
     head = ["run", "generation", "successes", "trials", "success_rate", "mean_displacement", "fitness"]
     if cc.finalists:
         head += ["final_successes", "final_trials", "final_success_rate", "final_mean_displacement"]
-    write_csv(os.path.join(run_dir, "champion_ranking.csv"), head, rows)
+    write_csv(os.path.join(out, "champion_ranking.csv"), head, rows)
     i = order[0]
     s_i, t_i, d_i = (final[i][0], f_total, final[i][1]) if final else (succ[i], total, disp[i])
     champ = {
@@ -511,8 +513,8 @@ def select_champion(run_dir: str, cc: ChampionConfig, sim: SimConfig | None = No
         "provenance": _provenance(run_dir, best.shape[1]),
         "genotype": [float(x) for x in genos[i]],
     }
-    atomic_write(os.path.join(run_dir, "champion.npy"), npy_bytes(genos[i]))
-    write_json(os.path.join(run_dir, "champion.json"), champ)
+    atomic_write(os.path.join(out, "champion.npy"), npy_bytes(genos[i]))
+    write_json(os.path.join(out, "champion.json"), champ)
     return champ
 
 

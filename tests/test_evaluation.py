@@ -1,5 +1,6 @@
 """The Fig. 2a grid, champion selection, genotype loading, behaviour tests."""
 
+import dataclasses
 import os
 
 import jax
@@ -158,6 +159,12 @@ def test_champion_selection_writes_and_refuses_to_overwrite(tmp_path):
     with pytest.raises(ConfigError, match="already has a champion"):
         evaluation.select_champion(run, cc)
     assert evaluation.select_champion(run, cc, overwrite=True)["genotype"] == champ["genotype"]
+    # a champion of the first 2 generations only, written elsewhere; the run's own is kept
+    part = str(tmp_path / "first2")
+    early = evaluation.select_champion(run, dataclasses.replace(cc, first=0, last=2), out_dir=part)
+    assert early["candidates"] == 4 and early["generation"] < 2
+    assert evaluation.load_genotype(part)[1].startswith("champion of")
+    assert evaluation.load_genotype(run)[0].tolist() == champ["genotype"]
     with pytest.raises(ConfigError):
         evaluation.ChampionConfig(first=5, last=5).validate()
 
