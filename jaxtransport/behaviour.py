@@ -39,7 +39,7 @@ def _conditions():
 
 
 def single_robot_tests(genotype, trials: int = 10, seed: int = 0, steps: int = STEPS_60S,
-                       sim: SimConfig | None = None, policy=policies.CTRNN) -> dict:
+                       sim: SimConfig | None = None, policy=policies.CTRNN, mask=None) -> dict:
     """Run L, H, R, static and non-static (``trials`` each). Returns, per test,
     per-trial lists: repositioning events (all faces), the Table 1 count
     (first long face, until the other long face is touched), the step at which
@@ -60,7 +60,7 @@ def single_robot_tests(genotype, trials: int = 10, seed: int = 0, steps: int = S
             params.append(p)
             bodies.append(b)
     final, tr = run_batch(jnp.stack(keys), stack_trees(bodies), theta, stack_trees(params), sim, policy, steps,
-                          record="events", params_batched=True)
+                          record="events", mask=mask, params_batched=True)
     tr = jax.tree_util.tree_map(np.asarray, tr)
     out = {}
     for ci, (name, L, m, push) in enumerate(conds):

@@ -225,9 +225,10 @@ def _print_grid(results) -> None:
 def _cmd_evaluate(a) -> int:
     import time
 
-    from jaxtransport.evaluation import evaluate_grid, fig2a_conditions, load_genotype, write_evaluation
+    from jaxtransport.evaluation import evaluate_grid, fig2a_conditions, load_controller, write_evaluation
+    from jaxtransport.sensors import sensor_mask
 
-    genotype, desc = load_genotype(a.source)
+    genotype, desc, disabled = load_controller(a.source, tuple(a.disable_sensor or ()))
     conds = fig2a_conditions(a.groups)
     if a.trials < 1 or a.steps < 1:
         raise ConfigError("--trials and --steps must be >= 1")
@@ -238,11 +239,13 @@ def _cmd_evaluate(a) -> int:
     bar = _bar(len(conds) * a.trials, "trial", not a.no_progress and not a.json)
     t0 = time.time()
     results = evaluate_grid(genotype, groups=a.groups, trials=a.trials, seed=a.seed, steps=a.steps,
-                            record_events=not a.no_events, progress=bar.update if bar else None)
+                            record_events=not a.no_events, progress=bar.update if bar else None,
+                            mask=sensor_mask(disabled) if disabled else None)
     wall = time.time() - t0
     if bar:
         bar.close()
     meta = _meta(a, a.source, desc, trials=a.trials, steps=a.steps, groups=list(a.groups), wall_seconds=round(wall, 2),
+                 disable_sensors=list(disabled),
                  protocol="Fig. 2a: walled 2.2 m arena, half the trials at the long sides, half at the short sides, "
                           "success when the object moved 1 m")
     names = write_evaluation(out, results, meta)
@@ -258,16 +261,18 @@ def _cmd_evaluate(a) -> int:
 
 def _cmd_behaviour(a) -> int:
     from jaxtransport import behaviour, plots
-    from jaxtransport.evaluation import load_genotype
+    from jaxtransport.evaluation import load_controller
     from jaxtransport.files import write_csv, write_json
+    from jaxtransport.sensors import sensor_mask
 
-    genotype, desc = load_genotype(a.source)
+    genotype, desc, disabled = load_controller(a.source, tuple(a.disable_sensor or ()))
+    mask = sensor_mask(disabled) if disabled else None
     if a.trials < 1 or a.grid_trials < 0:
         raise ConfigError("--trials must be >= 1 and --grid-trials >= 0")
     out = _out_dir(a, a.source, "behaviour", "behaviour.json")
     if not a.json:
         print(f"genotype: {desc}")
-    tests = behaviour.single_robot_tests(genotype, trials=a.trials, seed=a.seed)
+    tests = behaviour.single_robot_tests(genotype, trials=a.trials, seed=a.seed, mask=mask)
     rows = behaviour.summarize(tests)
     grid = []
     if a.grid_trials:
@@ -275,10 +280,10 @@ def _cmd_behaviour(a) -> int:
 
         bar = _bar(len(fig2a_conditions(a.groups)) * a.grid_trials, "trial", not a.no_progress and not a.json)
         grid = behaviour.detachments_per_condition(genotype, groups=a.groups, trials=a.grid_trials, seed=a.seed,
-                                                   progress=bar.update if bar else None)
+                                                   progress=bar.update if bar else None, mask=mask)
         if bar:
             bar.close()
-    meta = _meta(a, a.source, desc, trials=a.trials, grid_trials=a.grid_trials,
+    meta = _meta(a, a.source, desc, trials=a.trials, grid_trials=a.grid_trials, disable_sensors=list(disabled),
                  counter_factor=behaviour.COUNTER_FACTOR,
                  protocol="one robot 0.2 m from a long face, facing it, 60 s, unbounded plane; non-static: the object "
                           "pushed against the robot's heading while it touches it")
@@ -315,13 +320,14 @@ def _cmd_behaviour(a) -> int:
 
 def _cmd_render(a) -> int:
     from jaxtransport import render
-    from jaxtransport.evaluation import load_genotype
+    from jaxtransport.evaluation import load_controller
     from jaxtransport.files import write_json
+    from jaxtransport.sensors import sensor_mask
 
-    genotype, desc = load_genotype(a.source)
+    genotype, desc, disabled = load_controller(a.source, tuple(a.disable_sensor or ()))
     rc = render.RenderConfig(n_robots=a.groups, length=a.length, mass=a.mass, side=a.side, seed=a.seed,
                              steps=a.steps, robot=a.robot, walls=not a.no_walls).validate()
-    params, final, trace = render.record_trial(genotype, rc)
+    params, final, trace = render.record_trial(genotype, rc, mask=sensor_mask(disabled) if disabled else None)
     out = _out_dir(a, a.source, "render", "trial.json")
     render.save_trace(trace, os.path.join(out, "trial.npz"))
     render.save_png(trace, params, rc, os.path.join(out, "render.png"))
@@ -432,6 +438,8 @@ def _add_evaluation(sub) -> None:
     e.add_argument("--groups", type=_int_list, default=(3, 4, 5, 6), help="group sizes, e.g. 3,4,5,6 or 3-16")
     e.add_argument("--steps", type=int, default=1384, help="control steps per trial (1384 = 180 s)")
     e.add_argument("--seed", type=int, default=0)
+    e.add_argument("--disable-sensor", action="append", choices=["optic_flow", "camera", "ir"], default=None,
+                   help="zero these inputs too (those a run was evolved without are zeroed anyway)")
     e.add_argument("--no-events", action="store_true", help="skip the detachment counts (no traces)")
     e.add_argument("--out", default=None, help="output directory (default: SOURCE/evaluation or evaluations/NAME)")
     e.add_argument("--overwrite", action="store_true", help="replace a result in --out")
@@ -450,6 +458,8 @@ def _add_evaluation(sub) -> None:
     b.add_argument("--grid-trials", type=int, default=10, help="trials per Fig. 2a condition for detachments (0: skip)")
     b.add_argument("--groups", type=_int_list, default=(3, 4, 5, 6), help="group sizes for the detachment counts")
     b.add_argument("--seed", type=int, default=0)
+    b.add_argument("--disable-sensor", action="append", choices=["optic_flow", "camera", "ir"], default=None,
+                   help="zero these inputs too (those a run was evolved without are zeroed anyway)")
     b.add_argument("--out", default=None, help="output directory (default: SOURCE/behaviour or behaviours/NAME)")
     b.add_argument("--overwrite", action="store_true", help="replace a result in --out")
     b.add_argument("--no-progress", action="store_true")
@@ -468,6 +478,8 @@ def _add_evaluation(sub) -> None:
     r.add_argument("--mass", type=float, default=None, help="object mass (kg; default N * 0.150)")
     r.add_argument("--side", choices=["long", "short", "evolution"], default="long", help="start placement")
     r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--disable-sensor", action="append", choices=["optic_flow", "camera", "ir"], default=None,
+                   help="zero these inputs too (those a run was evolved without are zeroed anyway)")
     r.add_argument("--steps", type=int, default=1384, help="control steps (the trial stops at 1 m)")
     r.add_argument("--robot", type=int, default=0, help="robot whose readings are plotted")
     r.add_argument("--frames", type=int, default=90, help="GIF frames")

@@ -21,6 +21,7 @@ import numpy as np
 from jaxtransport import ctrnn, events, policies, scenarios
 from jaxtransport.config import MASS_PER_ROBOT, ConfigError, SimConfig, default_params
 from jaxtransport.rollout import run_batch, run_population
+from jaxtransport.sensors import SENSOR_SLICES, sensor_mask
 from jaxtransport.struct import concat_trees, stack_trees
 
 FIG2A_STEPS = 1384  # 180 s of 0.13 s control steps (S)
@@ -334,6 +335,47 @@ def load_genotype(source: str | None = None) -> tuple[np.ndarray, str]:
     raise ConfigError(f"{source}: expected a run directory, a .npy or a .json genotype file")
 
 
+def run_disabled_sensors(run_dir: str) -> tuple[str, ...]:
+    """The sensors a run directory's evolution ran without (its config.json)."""
+    from jaxtransport.files import read_json
+
+    path = os.path.join(run_dir, "config.json")
+    if not os.path.exists(path):
+        return ()
+    return tuple(read_json(path).get("config", {}).get("disable_sensors", ()))
+
+
+def load_controller(source: str | None = None, disable: tuple[str, ...] = ()) -> tuple[np.ndarray, str, tuple]:
+    """:func:`load_genotype` and the sensors the genotype was evolved without
+    (from a champion's ``disable_sensors``, its provenance, or the run's
+    config), together with ``disable``: ``(genotype, description,
+    disabled sensors)``. Evaluate an ablated controller with the same inputs
+    zeroed, or it reads inputs it never saw in evolution."""
+    from jaxtransport.files import read_json
+
+    genotype, desc = load_genotype(source)
+    found: tuple = ()
+    if source is None or (source == "champion" and not os.path.exists(source)):
+        d = packaged_champion()
+    elif os.path.isdir(source):
+        champ = os.path.join(source, "champion.json")
+        d = read_json(champ) if os.path.exists(champ) else {"disable_sensors": run_disabled_sensors(source)}
+    elif source.endswith(".json"):
+        d = read_json(source)
+    else:
+        d = {}
+    if isinstance(d, dict):
+        found = tuple(d.get("disable_sensors") or (d.get("provenance") or {}).get("evolution", {}).get(
+            "disable_sensors", ()) or ())
+    disabled = tuple(sorted(set(found) | set(disable)))
+    for name in disabled:
+        if name not in SENSOR_SLICES:
+            raise ConfigError(f"unknown sensor {name!r}; choose from {', '.join(SENSOR_SLICES)}")
+    if disabled:
+        desc += f", without {'+'.join(disabled)}"
+    return genotype, desc, disabled
+
+
 def load_run_history(run_dir: str) -> tuple[np.ndarray, np.ndarray]:
     """``(best genotypes (R, G, 165), stats (R, G, 3))`` of a run directory, checked against each other."""
     from jaxtransport.evolution.run import load_stats
@@ -422,9 +464,11 @@ def _champion_trials(n: int, cc: ChampionConfig, sim: SimConfig):
     return cfg, jnp.stack(keys), stack_trees(bodies), stack_trees(params)
 
 
-def rank_candidates(genotypes: np.ndarray, cc: ChampionConfig, sim: SimConfig | None = None, progress=None):
+def rank_candidates(genotypes: np.ndarray, cc: ChampionConfig, sim: SimConfig | None = None, progress=None,
+                    mask=None):
     """Successes (G,) and mean displacement (G,) of every genotype over the
-    varied trial set (``cc.trials`` per group size)."""
+    varied trial set (``cc.trials`` per group size); ``mask`` (15,) zeroes the
+    inputs the genotypes were evolved without."""
     sim = sim or SimConfig()
     g = genotypes.shape[0]
     succ = np.zeros(g)
@@ -435,7 +479,7 @@ def rank_candidates(genotypes: np.ndarray, cc: ChampionConfig, sim: SimConfig | 
         for start in range(0, g, per_call):
             idx = np.arange(start, start + per_call) % g
             final = run_population(keys, bodies, jnp.asarray(genotypes[idx]), params, cfg, policies.CTRNN,
-                                   cc.steps, params_batched=True)
+                                   cc.steps, mask=mask, params_batched=True)
             m = min(per_call, g - start)
             succ[start:start + m] += np.asarray(final.done)[:m].sum(1)
             d = np.linalg.norm(np.asarray(final.bodies.obj_pos - final.obj_start), axis=-1)
@@ -477,14 +521,16 @@ def select_champion(run_dir: str, cc: ChampionConfig, sim: SimConfig | None = No
         log(note)
     cand = [(r, g) for r in range(best.shape[0]) for g in gens]
     genos = np.stack([best[r, g] for r, g in cand]).astype(np.float32)
-    succ, disp = rank_candidates(genos, cc, sim, progress)
+    disabled = run_disabled_sensors(run_dir)
+    mask = sensor_mask(disabled) if disabled else None
+    succ, disp = rank_candidates(genos, cc, sim, progress, mask)
     total = cc.trials * len(cc.groups)
     order = sorted(range(len(cand)), key=lambda i: (-succ[i], -disp[i], i))
     final = {}  # candidate -> (successes, displacement) of the second round
     if cc.finalists:
         top = order[: cc.finalists]
         second = dataclasses.replace(cc, trials=cc.finalist_trials, seed=cc.seed + 1)
-        f_succ, f_disp = rank_candidates(genos[top], second, sim, None)
+        f_succ, f_disp = rank_candidates(genos[top], second, sim, None, mask)
         final = {i: (f_succ[k], f_disp[k]) for k, i in enumerate(top)}
         order = sorted(top, key=lambda i: (-final[i][0], -final[i][1], i)) + order[cc.finalists:]
     f_total = cc.finalist_trials * len(cc.groups)
@@ -510,6 +556,7 @@ def select_champion(run_dir: str, cc: ChampionConfig, sim: SimConfig | None = No
         "candidates": len(cand),
         "config": dataclasses.asdict(cc),
         "note": note,
+        "disable_sensors": list(disabled),
         "provenance": _provenance(run_dir, best.shape[1]),
         "genotype": [float(x) for x in genos[i]],
     }

@@ -49,7 +49,7 @@ class RenderConfig:
         return self.mass if self.mass is not None else 0.150 * self.n_robots
 
 
-def record_trial(genotype, rc: RenderConfig, sim: SimConfig | None = None, policy=policies.CTRNN):
+def record_trial(genotype, rc: RenderConfig, sim: SimConfig | None = None, policy=policies.CTRNN, mask=None):
     """Run one trial with the full trace. Returns ``(params, final, trace)``
     with the batch axis removed."""
     rc.validate()
@@ -64,7 +64,7 @@ def record_trial(genotype, rc: RenderConfig, sim: SimConfig | None = None, polic
     scenarios.validate_scene(b, p, cfg)
     one = lambda x: x[None]  # noqa: E731
     final, trace = run_batch(k_trial[None], jax.tree_util.tree_map(one, b), theta, p, cfg, policy, rc.steps,
-                             record=True)
+                             record=True, mask=mask)
     first = lambda x: np.asarray(x[0])  # noqa: E731
     return p, jax.tree_util.tree_map(first, final), jax.tree_util.tree_map(first, trace)
 
