@@ -175,7 +175,7 @@ def _meta(a, source: str, desc: str, **extra) -> dict:
 
     from jaxtransport import __version__
 
-    return {"jaxtransport": __version__, "command": " ".join(["jaxtransport", *sys.argv[1:]]) if sys.argv else "",
+    return {"jaxtransport": __version__, "command": _COMMAND,
             "source": source or "packaged champion",
             "genotype": desc, "seed": a.seed, "jax": jax.__version__, "backend": jax.default_backend(),
             "devices": len(jax.devices()), **extra}
@@ -600,9 +600,14 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+_COMMAND = ""  # the command line of this invocation of main(), as results record it
+
+
 def main(argv: list[str] | None = None) -> int:
     from jaxtransport import configure_cpu
 
+    global _COMMAND
+    _COMMAND = " ".join(["jaxtransport", *(sys.argv[1:] if argv is None else argv)])
     configure_cpu()
     parser = build_parser()
     a = parser.parse_args(argv)

@@ -79,6 +79,8 @@ def test_evaluation_commands_on_a_tiny_run(tmp_path, capsys, monkeypatch):
     summary = open(os.path.join("run", "paper_summary.md")).read()
     assert "## Fig. 2a" in summary and "3 robots / 30 cm / 450 g" in summary and "| static |" in summary
     assert os.path.exists(os.path.join("run", "scalability", "scalability.png"))
+    meta = json.load(open(os.path.join("run", "scalability", "evaluation.json")))
+    assert meta["command"].startswith("jaxtransport evaluate run --trials 1 --groups 3,4")  # the stage, not the script
     capsys.readouterr()
 
     # every figure redrawn from the saved results
