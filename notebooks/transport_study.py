@@ -1,9 +1,9 @@
 # %% [markdown]
 # # A transport study with jaxtransport
 #
-# The paper's pipeline in one notebook, using only the package: watch one
-# trial, evolve controllers, select the champion, evaluate it on the Fig. 2a
-# grid, and run the single-robot behaviour tests (Fig. 2b, Table 1).
+# The paper's pipeline in one notebook, using only the package: watch the
+# packaged champion, evolve controllers, select the champion, evaluate it on
+# the Fig. 2a grid, and run the single-robot behaviour tests (Fig. 2b, Table 1).
 #
 # This is a jupytext "percent" script: open it in Jupyter with jupytext, or run
 # it with `python notebooks/transport_study.py`. The environment variables
@@ -28,6 +28,24 @@ SMALL = os.environ.get("NB_SMALL", "0") == "1"
 OUT = os.environ.get("NB_OUT", "notebook-out")
 os.makedirs(OUT, exist_ok=True)
 STEPS = int(os.environ.get("NB_STEPS", "30" if SMALL else "1384"))
+
+# %% [markdown]
+# ## 0. The packaged champion
+# The package ships the champion of the project's long evolution
+# (`results/paper-r2-s0`, RESULTS.md): genotype, provenance and its Fig. 2a
+# rates. Three robots push the 30 cm / 450 g object; the same trial is
+# `jaxtransport render --groups 3`.
+
+# %%
+shipped = evaluation.packaged_champion()
+prov = shipped["provenance"]
+print(f"packaged champion: {prov['run_dir']} run {shipped['run']}, generation {shipped['generation']} "
+      f"(of {prov['generations_run']}); Fig. 2a {shipped['fig2a']['successes']}/{shipped['fig2a']['of']} trials")
+rc0 = render.RenderConfig(n_robots=3, steps=STEPS, seed=0)
+params0, final0, trace0 = render.record_trial(np.asarray(shipped["genotype"], np.float32), rc0)
+render.save_png(trace0, params0, rc0, os.path.join(OUT, "champion.png"))
+print(f"packaged champion, 3 robots: object displacement {np.linalg.norm(final0.bodies.obj_pos - final0.obj_start):.3f} m "
+      f"in {int(final0.steps) * float(params0.dt):.0f} s")
 
 # %% [markdown]
 # ## 1. Evolve controllers (the paper's GA, quick preset)

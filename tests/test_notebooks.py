@@ -23,7 +23,7 @@ def test_notebook_runs(name, tmp_path, monkeypatch, capsys):
 
 FIGURES = {
     "explore_simulator.py": ["trajectory.png"],
-    "transport_study.py": ["render.png", "render.gif", "fig2a.png", "fig2b.png", "run/fitness.png"],
+    "transport_study.py": ["champion.png", "render.png", "render.gif", "fig2a.png", "fig2b.png", "run/fitness.png"],
 }
 
 
