@@ -175,7 +175,7 @@ def test_champion_finalists_decide_the_winner(tmp_path, monkeypatch):
     _fake_run(run)
     calls = []
 
-    def fake_rank(genotypes, cc, sim=None, progress=None):
+    def fake_rank(genotypes, cc, sim=None, progress=None, mask=None):
         calls.append((len(genotypes), cc.trials, cc.seed))
         if len(calls) == 1:  # first round over the 6 candidates: 5 > 4 > 3 ...
             return np.array([5.0, 4.0, 3.0, 0.0, 0.0, 0.0]), np.zeros(6)

@@ -102,3 +102,13 @@ def test_two_devices_match_one(tmp_path):
         subprocess.run([sys.executable, "-c", code, str(tmp_path / f"d{n}"), str(n)], check=True, env=env, cwd=root)
     s1, s2 = R.load_stats(str(tmp_path / "d1")), R.load_stats(str(tmp_path / "d2"))
     np.testing.assert_allclose(s1, s2, rtol=1e-5, atol=1e-5)
+
+
+def test_another_seed_or_length_reuses_the_compiled_program(tmp_path):
+    cfg = R.EvoConfig(runs=1, generations=2, population=4, n_elite=1, n_parents=3, trials=1, steps=6, n_robots=2,
+                      checkpoint_every=2, seed=0)
+    a = R.evolve(str(tmp_path / "a"), cfg, progress=False)
+    n = len(R._PROGRAMS)
+    b = R.evolve(str(tmp_path / "b"), cfg.replace(seed=5, generations=4), progress=False)
+    assert len(R._PROGRAMS) == n  # nothing new compiled
+    assert a["first_best_per_run"] != b["first_best_per_run"]  # and the seed took effect

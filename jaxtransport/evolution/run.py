@@ -245,6 +245,28 @@ def evolve_chunk(pops: jnp.ndarray, start: jnp.ndarray, rkeys: jax.Array, params
     return jax.vmap(one_run)(pops, rkeys)
 
 
+#: Compiled generation programs of this process, keyed by what fixes the
+#: program: the config without the fields that never enter it (seed: the run
+#: keys are inputs; generations, checkpoint_every: the chunk length is its own
+#: key), the chunk length, and the shapes and placement of the inputs. A
+#: second run with another seed or length reuses the program.
+_PROGRAMS: dict = {}
+
+
+def program_config(cfg: EvoConfig) -> EvoConfig:
+    """``cfg`` with the fields that do not enter the compiled program set to fixed values."""
+    return cfg.replace(seed=0, generations=1, checkpoint_every=1)
+
+
+def compiled_chunk(pops, rkeys, params, cfg: EvoConfig, length: int):
+    """The compiled :func:`evolve_chunk` for these inputs (compiled once per process)."""
+    spec = lambda x: (x.shape, str(x.dtype), str(getattr(x, "sharding", None)))  # noqa: E731
+    key = (program_config(cfg), length, tuple(spec(x) for x in jax.tree_util.tree_leaves((pops, rkeys, params))))
+    if key not in _PROGRAMS:
+        _PROGRAMS[key] = evolve_chunk.lower(pops, jnp.int32(0), rkeys, params, program_config(cfg), length).compile()
+    return _PROGRAMS[key]
+
+
 def initial_population(cfg: EvoConfig) -> jnp.ndarray:
     """(R, P, 165) uniform random genes, one independent stream per run."""
     keys = jnp.stack([jax.random.fold_in(run_key(cfg.seed, r), 0xFFFFFFFF) for r in range(cfg.runs)])
@@ -449,13 +471,11 @@ def evolve(
         bar = tqdm(total=total, initial=st.done, unit="gen", dynamic_ncols=True)
     t0 = time.time()
     run_env = 0
-    compiled = {}
     while st.done < total:
         length = min(cfg.checkpoint_every - st.done % cfg.checkpoint_every, total - st.done)
-        if length not in compiled:
-            compiled[length] = evolve_chunk.lower(pops, jnp.int32(st.done), rkeys, params, cfg, length).compile()
+        program = compiled_chunk(pops, rkeys, params, cfg, length)
         tc = time.time()
-        pops, (stats, best_g) = compiled[length](pops, jnp.int32(st.done), rkeys, params)
+        pops, (stats, best_g) = program(pops, jnp.int32(st.done), rkeys, params)
         stats = np.asarray(stats)
         best, mean = stats[..., 0], stats[..., 1]
         dt = time.time() - tc
