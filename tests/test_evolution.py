@@ -5,6 +5,7 @@ import os
 import subprocess
 import sys
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -112,3 +113,21 @@ def test_another_seed_or_length_reuses_the_compiled_program(tmp_path):
     b = R.evolve(str(tmp_path / "b"), cfg.replace(seed=5, generations=4), progress=False)
     assert len(R._PROGRAMS) == n  # nothing new compiled
     assert a["first_best_per_run"] != b["first_best_per_run"]  # and the seed took effect
+
+
+def test_every_generation_reports_to_the_host_and_the_bits_stay(monkeypatch):
+    """The progress bar's per-generation tick (a host callback on the loop
+    counter) fires once per generation and leaves the results bit-identical."""
+    cfg = R.EvoConfig(runs=2, generations=3, population=4, n_elite=1, n_parents=3, trials=1, steps=6, n_robots=2)
+    pops = R.initial_population(cfg)
+    rkeys = jnp.stack([R.run_key(0, r) for r in range(2)])
+    params = cfg.sim_params()
+    seen = []
+    monkeypatch.setattr(R, "_ON_GENERATION", seen.append)
+    p1, s1 = R.evolve_chunk(pops, jnp.int32(4), rkeys, params, cfg, 3, tick=True)
+    jax.block_until_ready(p1)
+    jax.effects_barrier()
+    assert sorted(set(seen)) == [4, 5, 6]
+    p0, s0 = R.evolve_chunk(pops, jnp.int32(4), rkeys, params, cfg, 3)
+    np.testing.assert_array_equal(p0, p1)
+    np.testing.assert_array_equal(s0[0], s1[0])

@@ -228,17 +228,33 @@ def generation_step(state, gen: jnp.ndarray, rkey: jax.Array, params, cfg: EvoCo
     return tell(k_ga, state, fit, cfg), stats
 
 
-@partial(jax.jit, static_argnames=("cfg", "length"))
-def evolve_chunk(pops: jnp.ndarray, start: jnp.ndarray, rkeys: jax.Array, params, cfg: EvoConfig, length: int):
+#: Called with the index of every generation the running chunk finishes
+#: (from inside the compiled program, ``tick=True``): the progress bar.
+_ON_GENERATION = None
+
+
+def _generation_done(g) -> None:
+    if _ON_GENERATION is not None:
+        _ON_GENERATION(int(g))
+
+
+@partial(jax.jit, static_argnames=("cfg", "length", "tick"))
+def evolve_chunk(pops: jnp.ndarray, start: jnp.ndarray, rkeys: jax.Array, params, cfg: EvoConfig, length: int,
+                 tick: bool = False):
     """``length`` generations of every run, as one program.
 
     ``pops`` (R, P, 165), ``rkeys`` (R,) run keys, ``start`` the first generation
     index. Returns the populations after the chunk and per-generation stats
-    with leading axes (R, length)."""
+    with leading axes (R, length). ``tick``: report each finished generation
+    to the host (``_ON_GENERATION``; the loop counter only, no data, so the
+    results are the same bits)."""
 
     def one_run(pop, rkey):
         def body(p, g):
-            return generation_step(p, g, rkey, params, cfg)
+            out = generation_step(p, g, rkey, params, cfg)
+            if tick:
+                jax.debug.callback(_generation_done, g)
+            return out
 
         return jax.lax.scan(body, pop, start + jnp.arange(length))
 
@@ -258,12 +274,14 @@ def program_config(cfg: EvoConfig) -> EvoConfig:
     return cfg.replace(seed=0, generations=1, checkpoint_every=1)
 
 
-def compiled_chunk(pops, rkeys, params, cfg: EvoConfig, length: int):
+def compiled_chunk(pops, rkeys, params, cfg: EvoConfig, length: int, tick: bool = False):
     """The compiled :func:`evolve_chunk` for these inputs (compiled once per process)."""
     spec = lambda x: (x.shape, str(x.dtype), str(getattr(x, "sharding", None)))  # noqa: E731
-    key = (program_config(cfg), length, tuple(spec(x) for x in jax.tree_util.tree_leaves((pops, rkeys, params))))
+    key = (program_config(cfg), length, tick,
+           tuple(spec(x) for x in jax.tree_util.tree_leaves((pops, rkeys, params))))
     if key not in _PROGRAMS:
-        _PROGRAMS[key] = evolve_chunk.lower(pops, jnp.int32(0), rkeys, params, program_config(cfg), length).compile()
+        _PROGRAMS[key] = evolve_chunk.lower(pops, jnp.int32(0), rkeys, params, program_config(cfg), length,
+                                            tick).compile()
     return _PROGRAMS[key]
 
 
@@ -469,13 +487,24 @@ def evolve(
         from tqdm.auto import tqdm
 
         bar = tqdm(total=total, initial=st.done, unit="gen", dynamic_ncols=True)
+        shown = {"done": st.done}
+
+        def on_generation(g: int) -> None:
+            # every device running a share of the runs reports; count each generation once
+            if g + 1 > shown["done"]:
+                bar.update(g + 1 - shown["done"])
+                shown["done"] = g + 1
+
+        global _ON_GENERATION
+        _ON_GENERATION = on_generation
     t0 = time.time()
     run_env = 0
     while st.done < total:
         length = min(cfg.checkpoint_every - st.done % cfg.checkpoint_every, total - st.done)
-        program = compiled_chunk(pops, rkeys, params, cfg, length)
+        program = compiled_chunk(pops, rkeys, params, cfg, length, tick=bar is not None)
         tc = time.time()
         pops, (stats, best_g) = program(pops, jnp.int32(st.done), rkeys, params)
+        jax.block_until_ready(pops)
         stats = np.asarray(stats)
         best, mean = stats[..., 0], stats[..., 1]
         dt = time.time() - tc
@@ -488,11 +517,12 @@ def evolve(
         )
         write_outputs(run_dir, cfg, st)
         if bar is not None:
-            bar.update(length)
+            bar.update(st.done - bar.n)
             bar.set_postfix(best=f"{best[:, -1].max():.3f}", mean=f"{float(np.mean(mean[:, -1])):.3f}",
                             env_s=f"{env_per_gen * length / dt:.3g}")
     if bar is not None:
         bar.close()
+        _ON_GENERATION = None
     wall = time.time() - t0
     path = os.path.join(run_dir, "summary.json")
     previous = {}
