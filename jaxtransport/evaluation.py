@@ -301,6 +301,41 @@ def describe_champion(d: dict, where: str) -> str:
             f"selection score {d['score']:.3f})" + ("" if where == src else f" from {where}"))
 
 
+def _read_source(source: str | None) -> tuple[np.ndarray, str, tuple[str, ...]]:
+    """``(genotype, description, sensors it was evolved without)`` of any
+    genotype source (see :func:`load_genotype`); each file is read once."""
+    from jaxtransport.files import read_json
+
+    def evolved_without(d: dict) -> tuple[str, ...]:
+        prov = d.get("provenance") or {}
+        return tuple(d.get("disable_sensors") or (prov.get("evolution") or {}).get("disable_sensors") or ())
+
+    if source is None or (source == "champion" and not os.path.exists(source)):
+        d = packaged_champion()
+        return check_genotype(d["genotype"]), describe_champion(d, "the packaged champion"), evolved_without(d)
+    if os.path.isdir(source):
+        champ = os.path.join(source, "champion.json")
+        if os.path.exists(champ):
+            d = read_json(champ)
+            return check_genotype(d["genotype"]), describe_champion(d, source), evolved_without(d)
+        best, stats = load_run_history(source)
+        r = int(np.argmax(stats[:, -1, 0]))
+        g = best.shape[1] - 1
+        return check_genotype(best[r, g]), (f"best genotype of {source} run {r}, generation {g} "
+                                            f"(fitness {stats[r, g, 0]:.3f}; no champion selected)"), \
+            run_disabled_sensors(source)
+    if not os.path.exists(source):
+        raise ConfigError(f"{source} does not exist")
+    if source.endswith(".json"):
+        d = read_json(source)
+        if not isinstance(d, dict) or "genotype" not in d:
+            raise ConfigError(f"{source} has no 'genotype' entry")
+        return check_genotype(d["genotype"]), source, evolved_without(d)
+    if source.endswith(".npy"):
+        return check_genotype(_load_npy(source)), source, ()
+    raise ConfigError(f"{source}: expected a run directory, a .npy or a .json genotype file")
+
+
 def load_genotype(source: str | None = None) -> tuple[np.ndarray, str]:
     """A genotype from a run directory (its champion if selected, else the best
     genotype of the last generation of the run with the best final fitness),
@@ -308,32 +343,8 @@ def load_genotype(source: str | None = None) -> tuple[np.ndarray, str]:
     (e.g. champion.json). ``None`` or ``"champion"`` (when no such file
     exists): the champion shipped with the package. Returns
     ``(genotype, description)``."""
-    from jaxtransport.files import read_json
-
-    if source is None or (source == "champion" and not os.path.exists(source)):
-        d = packaged_champion()
-        return check_genotype(d["genotype"]), describe_champion(d, "the packaged champion")
-    if os.path.isdir(source):
-        champ = os.path.join(source, "champion.json")
-        if os.path.exists(champ):
-            d = read_json(champ)
-            return check_genotype(d["genotype"]), describe_champion(d, source)
-        best, stats = load_run_history(source)
-        r = int(np.argmax(stats[:, -1, 0]))
-        g = best.shape[1] - 1
-        return check_genotype(best[r, g]), (f"best genotype of {source} run {r}, generation {g} "
-                                            f"(fitness {stats[r, g, 0]:.3f}; no champion selected)")
-    if not os.path.exists(source):
-        raise ConfigError(f"{source} does not exist")
-    if source.endswith(".json"):
-        d = read_json(source)
-        if not isinstance(d, dict) or "genotype" not in d:
-            raise ConfigError(f"{source} has no 'genotype' entry")
-        return check_genotype(d["genotype"]), source
-    if source.endswith(".npy"):
-        return check_genotype(_load_npy(source)), source
-    raise ConfigError(f"{source}: expected a run directory, a .npy or a .json genotype file")
-
+    genotype, desc, _ = _read_source(source)
+    return genotype, desc
 
 def run_disabled_sensors(run_dir: str) -> tuple[str, ...]:
     """The sensors a run directory's evolution ran without (its config.json)."""
@@ -351,22 +362,7 @@ def load_controller(source: str | None = None, disable: tuple[str, ...] = ()) ->
     config), together with ``disable``: ``(genotype, description,
     disabled sensors)``. Evaluate an ablated controller with the same inputs
     zeroed, or it reads inputs it never saw in evolution."""
-    from jaxtransport.files import read_json
-
-    genotype, desc = load_genotype(source)
-    found: tuple = ()
-    if source is None or (source == "champion" and not os.path.exists(source)):
-        d = packaged_champion()
-    elif os.path.isdir(source):
-        champ = os.path.join(source, "champion.json")
-        d = read_json(champ) if os.path.exists(champ) else {"disable_sensors": run_disabled_sensors(source)}
-    elif source.endswith(".json"):
-        d = read_json(source)
-    else:
-        d = {}
-    if isinstance(d, dict):
-        found = tuple(d.get("disable_sensors") or (d.get("provenance") or {}).get("evolution", {}).get(
-            "disable_sensors", ()) or ())
+    genotype, desc, found = _read_source(source)
     disabled = tuple(sorted(set(found) | set(disable)))
     for name in disabled:
         if name not in SENSOR_SLICES:

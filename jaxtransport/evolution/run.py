@@ -504,7 +504,6 @@ def evolve(
         program = compiled_chunk(pops, rkeys, params, cfg, length, tick=bar is not None)
         tc = time.time()
         pops, (stats, best_g) = program(pops, jnp.int32(st.done), rkeys, params)
-        jax.block_until_ready(pops)
         stats = np.asarray(stats)
         best, mean = stats[..., 0], stats[..., 1]
         dt = time.time() - tc
