@@ -59,13 +59,14 @@ def shard(tree: Any, axis: int = 0) -> Any:
     length = leaves[0].shape[axis]
     if any(x.shape[axis] != length for x in leaves) or not splits(length):
         return tree
+    sharding = batch_sharding(axis)
+    return jax.tree_util.tree_map(lambda x: jax.device_put(x, sharding), tree)
+
+
+def batch_sharding(axis: int = 0) -> jax.sharding.NamedSharding:
+    """``axis`` split across all devices, the other axes replicated."""
     mesh = jax.sharding.Mesh(np.array(jax.devices()), ("batch",))
-
-    def place(x):
-        spec = jax.sharding.PartitionSpec(*([None] * axis), "batch")
-        return jax.device_put(x, jax.sharding.NamedSharding(mesh, spec))
-
-    return jax.tree_util.tree_map(place, tree)
+    return jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec(*([None] * axis), "batch"))
 
 
 def constrain(x, axis: int = 0):
@@ -74,9 +75,7 @@ def constrain(x, axis: int = 0):
     the placement of its inputs does not reach); otherwise ``x`` as is."""
     if not splits(x.shape[axis]):
         return x
-    mesh = jax.sharding.Mesh(np.array(jax.devices()), ("batch",))
-    spec = jax.sharding.PartitionSpec(*([None] * axis), "batch")
-    return jax.lax.with_sharding_constraint(x, jax.sharding.NamedSharding(mesh, spec))
+    return jax.lax.with_sharding_constraint(x, batch_sharding(axis))
 
 
 def trials_per_device(total: int) -> int:
