@@ -63,7 +63,7 @@ _EVO_FLAGS = {
 
 
 def _add_evolve(sub):
-    from jaxtransport.evolution.run import PRESETS
+    from jaxtransport.evolution.engine import PRESETS
 
     p = sub.add_parser(
         "evolve",
@@ -90,7 +90,8 @@ def _add_evolve(sub):
 
 
 def _cmd_evolve(a) -> int:
-    from jaxtransport.evolution.run import PRESETS, evolve, load_config
+    from jaxtransport.evolution.engine import PRESETS
+    from jaxtransport.evolution.rundir import evolve, load_config
     from jaxtransport.files import fresh_dir
 
     overrides = {field: getattr(a, flag[2:].replace("-", "_")) for flag, (field, _, _) in _EVO_FLAGS.items()}
@@ -182,7 +183,8 @@ def _meta(a, source: str, desc: str, **extra) -> dict:
 
 
 def _cmd_champion(a) -> int:
-    from jaxtransport.evaluation import ChampionConfig, candidate_generations, load_run_history, select_champion
+    from jaxtransport.analysis.champion import ChampionConfig, candidate_generations
+    from jaxtransport.results import load_run_history, select_champion
 
     first, last = a.generations
     cc = ChampionConfig(first=first, last=last, stride=a.stride, groups=a.groups, trials=a.trials, steps=a.steps,
@@ -225,7 +227,8 @@ def _print_grid(results) -> None:
 def _cmd_evaluate(a) -> int:
     import time
 
-    from jaxtransport.evaluation import evaluate_grid, fig2a_conditions, load_controller, write_evaluation
+    from jaxtransport.analysis.grid import evaluate_grid, fig2a_conditions
+    from jaxtransport.results import load_controller, write_evaluation
     from jaxtransport.sensors import sensor_mask
 
     genotype, desc, disabled = load_controller(a.source, tuple(a.disable_sensor or ()))
@@ -260,8 +263,9 @@ def _cmd_evaluate(a) -> int:
 
 
 def _cmd_behaviour(a) -> int:
-    from jaxtransport import behaviour, plots
-    from jaxtransport.evaluation import load_controller
+    from jaxtransport.analysis import behaviour
+    from jaxtransport.results import load_controller
+    from jaxtransport.viz import plots
     from jaxtransport.files import write_csv, write_json
     from jaxtransport.sensors import sensor_mask
 
@@ -276,7 +280,7 @@ def _cmd_behaviour(a) -> int:
     rows = behaviour.summarize(tests)
     grid = []
     if a.grid_trials:
-        from jaxtransport.evaluation import fig2a_conditions
+        from jaxtransport.analysis.grid import fig2a_conditions
 
         bar = _bar(len(fig2a_conditions(a.groups)) * a.grid_trials, "trial", not a.no_progress and not a.json)
         grid = behaviour.detachments_per_condition(genotype, groups=a.groups, trials=a.grid_trials, seed=a.seed,
@@ -319,15 +323,16 @@ def _cmd_behaviour(a) -> int:
 
 
 def _cmd_render(a) -> int:
-    from jaxtransport import render
-    from jaxtransport.evaluation import load_controller
+    from jaxtransport.analysis.recording import RenderConfig, record_trial
+    from jaxtransport.results import load_controller
+    from jaxtransport.viz import render
     from jaxtransport.files import write_json
     from jaxtransport.sensors import sensor_mask
 
     genotype, desc, disabled = load_controller(a.source, tuple(a.disable_sensor or ()))
-    rc = render.RenderConfig(n_robots=a.groups, length=a.length, mass=a.mass, side=a.side, seed=a.seed,
+    rc = RenderConfig(n_robots=a.groups, length=a.length, mass=a.mass, side=a.side, seed=a.seed,
                              steps=a.steps, robot=a.robot, walls=not a.no_walls).validate()
-    params, final, trace = render.record_trial(genotype, rc, mask=sensor_mask(disabled) if disabled else None)
+    params, final, trace = record_trial(genotype, rc, mask=sensor_mask(disabled) if disabled else None)
     out = _out_dir(a, a.source, "render", "trial.json")
     render.save_trace(trace, os.path.join(out, "trial.npz"))
     render.save_png(trace, params, rc, os.path.join(out, "render.png"))
@@ -354,9 +359,10 @@ def _cmd_render(a) -> int:
 
 
 def _cmd_figures(a) -> int:
-    from jaxtransport import plots
-    from jaxtransport.evaluation import ConditionResult, load_evaluation
-    from jaxtransport.evolution.run import load_stats
+    from jaxtransport.analysis.grid import ConditionResult
+    from jaxtransport.evolution.rundir import load_stats
+    from jaxtransport.results import load_evaluation
+    from jaxtransport.viz import plots
     from jaxtransport.files import read_json
 
     if not os.path.isdir(a.dir):
@@ -501,7 +507,7 @@ def _add_evaluation(sub) -> None:
 
 
 def _cmd_calibrate(a) -> int:
-    from jaxtransport import calibration
+    from jaxtransport.analysis import calibration
 
     bad = [n for n in a.groups if not 2 <= n <= 16]
     if bad:
@@ -523,7 +529,7 @@ def _cmd_calibrate(a) -> int:
 
 
 def _cmd_bench(a) -> int:
-    from jaxtransport.bench import run_bench, run_eval_bench
+    from jaxtransport.analysis.bench import run_bench, run_eval_bench
 
     for name in ("runs", "robots", "genotypes", "trials", "steps"):
         if getattr(a, name) is not None and getattr(a, name) < 1:
@@ -545,7 +551,7 @@ def _cmd_bench(a) -> int:
         raise ConfigError("--stage-trials must be >= 1")
     r = run_bench(runs=a.runs, robots=a.robots, genotypes=a.genotypes, trials=trials, steps=steps)
     if not a.no_stages:
-        from jaxtransport.bench import stage_profile
+        from jaxtransport.analysis.bench import stage_profile
 
         r["stages_ns_per_env_step"] = stage_profile(robots=a.robots, trials=a.stage_trials)
     if not a.json:

@@ -19,7 +19,9 @@ from typing import NamedTuple
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
+from jaxtransport.config import ConfigError
 from jaxtransport.world.fastmath import lead_sum
 
 N_SENSORS = 15
@@ -43,6 +45,18 @@ class CTRNNParams(NamedTuple):
     bias_in: jnp.ndarray  # () beta_I
     bias_out: jnp.ndarray  # () beta_O
     gain: jnp.ndarray  # () g
+
+
+def check_genotype(g) -> np.ndarray:
+    """A genotype is 165 finite genes in [0, 1]."""
+    g = np.asarray(g, np.float32)
+    if g.ndim == 2 and g.shape[0] == 1:
+        g = g[0]
+    if g.shape != (N_GENES,):
+        raise ConfigError(f"a genotype has {N_GENES} genes, got an array of shape {g.shape}")
+    if not np.all(np.isfinite(g)) or g.min() < 0 or g.max() > 1:
+        raise ConfigError("genes must be finite and in [0, 1]")
+    return g
 
 
 def decode(genotype: jnp.ndarray) -> CTRNNParams:

@@ -46,9 +46,8 @@ with contextlib.redirect_stdout(sys.stderr):  # some brax releases print "Failed
     from brax.envs import register_environment
     from brax.envs.base import Env, State
 
-from jaxtransport import noise, scenarios
+from jaxtransport import fitness, noise, scenarios
 from jaxtransport.config import MASS_PER_ROBOT, ConfigError, SimConfig, default_params, validate_params
-from jaxtransport.fitness import NEAR
 from jaxtransport.sensors import N_INPUTS, N_NOISE, observe, sensor_mask
 from jaxtransport.struct import pytree_dataclass
 from jaxtransport.world.bodies import World, to_world
@@ -158,11 +157,11 @@ class TransportEnv(Env):
         dx, dy = nw.rx - w.rx, nw.ry - w.ry
         ps = ps.replace(world=nw, fx=c * dx + s * dy, fy=-s * dx + c * dy, t=ps.t + 1)
         f = self._components(ps)
-        fitness = f[0] + f[1] - f[2]
+        fit = f[0] + f[1] - f[2]
         success = (f[1] >= p.success_distance).astype(jnp.float32)
         done = jnp.maximum(success, (ps.t >= self.episode_steps).astype(jnp.float32))
-        reward = fitness - ps.fitness
-        ps = ps.replace(fitness=fitness)
+        reward = fit - ps.fitness
+        ps = ps.replace(fitness=fit)
         metrics = {**state.metrics, "f1": f[0], "f2": f[1], "f3": f[2], "success": success}  # keep wrappers' keys
         return state.replace(pipeline_state=ps, obs=self._observe(ps), reward=reward, done=done, metrics=metrics)
 
@@ -177,12 +176,10 @@ class TransportEnv(Env):
         return x[..., 0].T.reshape(-1)  # (15, N, 1) -> robot-major (15 N,)
 
     def _components(self, ps: TransportState) -> jnp.ndarray:
-        """(f1, f2, f3) of the trial so far (fitness.fitness_components)."""
+        """(f1, f2, f3) of the trial so far (:func:`jaxtransport.fitness.components`)."""
         w = ps.world
-        d = jnp.sqrt((w.rx - w.ox) ** 2 + (w.ry - w.oy) ** 2)[:, 0]
-        f1 = jnp.sum(1.0 - jnp.where(d < NEAR, 0.0, d))
-        f2 = jnp.sqrt((w.ox[0] - ps.obj_start[0]) ** 2 + (w.oy[0] - ps.obj_start[1]) ** 2)
-        return jnp.stack([f1, f2, ps.t.astype(jnp.float32) / self.episode_steps])
+        robots = jnp.stack([w.rx[:, 0], w.ry[:, 0]], -1)  # (N, 2)
+        return fitness.components(robots, jnp.stack([w.ox[0], w.oy[0]]), ps.obj_start, ps.t, self.episode_steps)
 
 
 register_environment("jaxtransport", TransportEnv)

@@ -22,6 +22,7 @@ from typing import Any
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 from jaxtransport import noise, parallel
 from jaxtransport.config import SimConfig, SimParams
@@ -34,6 +35,11 @@ from jaxtransport.world.fastmath import fold, lead_sum, sincos
 from jaxtransport.world.step import control_step, penetration
 
 CONTACT_DISTANCE = 0.005  # m (C): a robot "touches" a body within 5 mm of it
+#: Host-side chunks (:func:`chunk_size`, :func:`chunked`): at most this many
+#: trials per compiled call (C) ...
+MAX_CHUNK = 2048
+#: ... and at most this many bytes of recorded trace per call (C)
+TRACE_BUDGET = 256 * 2**20
 
 @pytree_dataclass
 class TrialState:
@@ -355,3 +361,49 @@ def run_population(
         final = jax.lax.map(one_chunk, jax.tree_util.tree_map(split, th))
         final = jax.tree_util.tree_map(merge, final)
     return final
+
+
+# --- host-side chunks ----------------------------------------------------------
+#
+# Every batch of trials goes through one splitter: ``run_batch`` and
+# ``run_population`` place a batch across the devices (``parallel.shard``) and
+# split a large population into in-program chunks (``parallel.population_plan``);
+# callers with more trials than one compiled call should hold (recorded traces,
+# thousands of candidates) cut them into host-side chunks of a fixed size with
+# :func:`chunk_size` and :func:`chunked`, so that one program serves every chunk.
+
+
+def trace_bytes(keys, bodies, theta, params, cfg: SimConfig, policy: Policy, steps: int, record: bool | str,
+                mask=None, params_batched: bool = False) -> int:
+    """Bytes of recorded trace per trial of ``run_batch`` with these
+    arguments, read off the layout of the trace it returns (abstract
+    evaluation: nothing runs). 0 without ``record``."""
+    if not record:
+        return 0
+    first = lambda x: x[:1]  # noqa: E731
+    one = (keys[:1], jax.tree_util.tree_map(first, bodies), theta,
+           jax.tree_util.tree_map(first, params) if params_batched else params, mask)
+    _, trace = jax.eval_shape(lambda k, b, th, p, m: _batch(k, b, th, p, cfg, policy, steps, record, m,
+                                                            params_batched), *one)
+    return sum(x.size * x.dtype.itemsize for x in jax.tree_util.tree_leaves(trace))
+
+
+def chunk_size(n_items: int, trials_per_item: int = 1, trace_bytes_per_trial: int = 0) -> int:
+    """Items per host-side call: all ``n_items`` when they fit, else the most
+    that keep a call within ``MAX_CHUNK`` trials (an item is a trial, or a
+    genotype with ``trials_per_item`` trials) and ``TRACE_BUDGET`` bytes of
+    trace (at least 8 trials' worth, at least one item)."""
+    limit = max(1, MAX_CHUNK // max(1, trials_per_item))
+    if trace_bytes_per_trial:
+        per_item = trace_bytes_per_trial * max(1, trials_per_item)
+        limit = min(limit, max(max(1, 8 // max(1, trials_per_item)), TRACE_BUDGET // per_item))
+    return max(1, min(n_items, limit))
+
+
+def chunked(n_items: int, size: int):
+    """``(start, index, m)`` for each host-side chunk of ``size`` items
+    covering ``n_items``: ``index`` (size,) the items of the chunk, the last
+    chunk padded by wrapping around (so every chunk has one shape, one
+    compile), ``m`` how many of them are new (the rest are padding)."""
+    for start in range(0, n_items, size):
+        yield start, np.arange(start, start + size) % n_items, min(size, n_items - start)

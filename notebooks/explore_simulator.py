@@ -16,9 +16,10 @@ import jaxtransport
 
 jaxtransport.configure_cpu()  # one JAX device per CPU core; before any JAX computation
 
-from jaxtransport import calibration, ctrnn, policies, scenarios
+from jaxtransport import ctrnn, policies, scenarios
+from jaxtransport.analysis import calibration
 from jaxtransport.config import SimConfig, default_params
-from jaxtransport.plots import trajectory
+from jaxtransport.viz.plots import trajectory
 from jaxtransport.rollout import run_batch
 from jaxtransport.sensors import INPUT_NAMES
 

@@ -21,8 +21,11 @@ import jaxtransport
 
 jaxtransport.configure_cpu()  # one JAX device per CPU core; before any JAX computation
 
-from jaxtransport import behaviour, evaluation, plots, render
-from jaxtransport.evolution.run import PRESETS, evolve, load_stats
+from jaxtransport.analysis import behaviour, champion, grid, recording
+from jaxtransport.evolution.engine import PRESETS
+from jaxtransport.evolution.rundir import evolve, load_stats
+from jaxtransport.results import packaged_champion, select_champion
+from jaxtransport.viz import plots, render
 
 SMALL = os.environ.get("NB_SMALL", "0") == "1"
 OUT = os.environ.get("NB_OUT", "notebook-out")
@@ -37,12 +40,12 @@ STEPS = int(os.environ.get("NB_STEPS", "30" if SMALL else "1384"))
 # `jaxtransport render --groups 3`.
 
 # %%
-shipped = evaluation.packaged_champion()
+shipped = packaged_champion()
 prov = shipped["provenance"]
 print(f"packaged champion: {prov['run_dir']} run {shipped['run']}, generation {shipped['generation']} "
       f"(of {prov['generations_run']}); Fig. 2a {shipped['fig2a']['successes']}/{shipped['fig2a']['of']} trials")
-rc0 = render.RenderConfig(n_robots=3, steps=STEPS, seed=0)
-params0, final0, trace0 = render.record_trial(np.asarray(shipped["genotype"], np.float32), rc0)
+rc0 = recording.RenderConfig(n_robots=3, steps=STEPS, seed=0)
+params0, final0, trace0 = recording.record_trial(np.asarray(shipped["genotype"], np.float32), rc0)
 render.save_png(trace0, params0, rc0, os.path.join(OUT, "champion.png"))
 print(f"packaged champion, 3 robots: object displacement {np.linalg.norm(final0.bodies.obj_pos - final0.obj_start):.3f} m "
       f"in {int(final0.steps) * float(params0.dt):.0f} s")
@@ -71,8 +74,8 @@ print("best fitness per generation:", np.round(stats[0, :, 0], 3))
 # of its generations (`jaxtransport champion`).
 
 # %%
-cc = evaluation.ChampionConfig(groups=(3, 4) if SMALL else (3, 4, 5, 6), trials=2 if SMALL else 8, steps=STEPS)
-champ = evaluation.select_champion(run_dir, cc, overwrite=True)
+cc = champion.ChampionConfig(groups=(3, 4) if SMALL else (3, 4, 5, 6), trials=2 if SMALL else 8, steps=STEPS)
+champ = select_champion(run_dir, cc, overwrite=True)
 print(f"champion: run {champ['run']}, generation {champ['generation']}, score {champ['score']:.2f}")
 genotype = np.asarray(champ["genotype"], np.float32)
 
@@ -83,8 +86,8 @@ genotype = np.asarray(champ["genotype"], np.float32)
 # robot 0, and an animation.
 
 # %%
-rc = render.RenderConfig(n_robots=4, steps=STEPS, seed=0)
-params, final, trace = render.record_trial(genotype, rc)
+rc = recording.RenderConfig(n_robots=4, steps=STEPS, seed=0)
+params, final, trace = recording.record_trial(genotype, rc)
 render.save_png(trace, params, rc, os.path.join(OUT, "render.png"))
 render.save_gif(trace, params, rc, os.path.join(OUT, "render.gif"), frames=10 if SMALL else 90)
 print(f"object displacement: {np.linalg.norm(final.bodies.obj_pos - final.obj_start):.3f} m")
@@ -95,8 +98,8 @@ print(f"object displacement: {np.linalg.norm(final.bodies.obj_pos - final.obj_st
 # half at the short sides (`jaxtransport evaluate`).
 
 # %%
-results = evaluation.evaluate_grid(genotype, groups=(3, 4) if SMALL else (3, 4, 5, 6),
-                                   trials=2 if SMALL else 10, steps=STEPS)
+results = grid.evaluate_grid(genotype, groups=(3, 4) if SMALL else (3, 4, 5, 6),
+                             trials=2 if SMALL else 10, steps=STEPS)
 for r in results:
     lo, hi = r.ci
     print(f"{r.condition.label:<28} {r.successes}/{r.trials}  [{100 * lo:.0f}, {100 * hi:.0f}] %  "

@@ -19,9 +19,9 @@ import sys
 
 import numpy as np
 
-from jaxtransport import plots
+from jaxtransport.viz import plots
 from jaxtransport.config import ConfigError
-from jaxtransport.evolution.run import load_config, load_stats
+from jaxtransport.evolution.rundir import load_config, load_stats
 from jaxtransport.files import atomic_write, write_csv
 
 

@@ -19,7 +19,7 @@ import sys
 
 from jaxtransport import configure_cpu
 from jaxtransport.cli import main as cli
-from jaxtransport.evaluation import load_evaluation
+from jaxtransport.results import load_evaluation
 from jaxtransport.files import atomic_write, read_json
 
 

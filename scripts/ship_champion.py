@@ -19,7 +19,7 @@ import os
 import sys
 
 from jaxtransport.config import ConfigError
-from jaxtransport.evaluation import PACKAGED_CHAMPION, ship_champion
+from jaxtransport.results import PACKAGED_CHAMPION, ship_champion
 
 
 def main(argv=None) -> int:

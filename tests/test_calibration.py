@@ -2,7 +2,7 @@
 
 import pytest
 
-from jaxtransport import calibration
+from jaxtransport.analysis import calibration
 from jaxtransport.config import SimConfig
 
 

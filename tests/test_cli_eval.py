@@ -132,20 +132,20 @@ def test_evaluation_commands_refuse_bad_input(tmp_path, capsys, monkeypatch):
 def test_an_ablated_run_is_evaluated_without_the_sensor(tmp_path, capsys, monkeypatch):
     """A run evolved with --disable-sensor optic_flow: its champion, Fig. 2a and
     renders zero the same inputs (else the controller reads inputs it never saw)."""
-    from jaxtransport import evaluation
+    from jaxtransport.analysis import champion
 
     monkeypatch.chdir(tmp_path)
     args = ["--runs", "1", "--generations", "1", "--population", "4", "--trials", "1", "--steps", "5",
             "--robots", "2", "--no-progress", "--disable-sensor", "optic_flow", "--out", "abl"]
     assert main(["evolve", *args]) == 0
     seen = []
-    real = evaluation.rank_candidates
+    real = champion.rank_candidates
 
     def spy(genotypes, cc, sim=None, progress=None, mask=None):
         seen.append(None if mask is None else np.asarray(mask).tolist())
         return real(genotypes, cc, sim, progress, mask)
 
-    monkeypatch.setattr(evaluation, "rank_candidates", spy)
+    monkeypatch.setattr(champion, "rank_candidates", spy)
     assert main(["champion", "abl", "--groups", "3", "--trials", "1", "--steps", "5", "--no-progress"]) == 0
     assert seen == [[1.0] * 11 + [0.0] * 4]
     assert json.load(open(os.path.join("abl", "champion.json")))["disable_sensors"] == ["optic_flow"]

@@ -10,7 +10,8 @@ import numpy as np
 
 from jaxtransport.cli import main
 from jaxtransport.evolution import es
-from jaxtransport.evolution.run import EvoConfig, evolve, load_checkpoint, load_stats
+from jaxtransport.evolution.engine import EvoConfig
+from jaxtransport.evolution.rundir import evolve, load_checkpoint, load_stats
 
 
 def _script(name):

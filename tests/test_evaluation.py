@@ -8,38 +8,40 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxtransport import behaviour, ctrnn, evaluation, policies
+from jaxtransport import ctrnn, policies, results, rollout
+from jaxtransport.analysis import behaviour, champion, grid, stats
 from jaxtransport.config import ConfigError
-from jaxtransport.evolution.run import EvoConfig, RunState, prepare_run_dir, write_outputs
+from jaxtransport.evolution.engine import EvoConfig
+from jaxtransport.evolution.rundir import RunState, prepare_run_dir, write_outputs
 
 PUSH = jnp.ones(2)  # scripted pushers: both wheels at full speed
 
 
 def test_fig2a_conditions_are_the_papers_grid():
-    conds = evaluation.fig2a_conditions()
+    conds = grid.fig2a_conditions()
     assert len(conds) == 16
     assert {c.n_robots for c in conds} == {3, 4, 5, 6}
     six = [c for c in conds if c.n_robots == 6]
     assert sorted({round(c.mass, 4) for c in six}) == [0.9, 0.98]
     assert sorted({c.length for c in six}) == [0.3, 0.4]
     with pytest.raises(ConfigError):
-        evaluation.fig2a_conditions((0, 3))
+        grid.fig2a_conditions((0, 3))
     with pytest.raises(ConfigError):
-        evaluation.fig2a_conditions((17,))
+        grid.fig2a_conditions((17,))
 
 
 def test_wilson_interval_known_values():
-    lo, hi = evaluation.wilson_interval(5, 10)
+    lo, hi = stats.wilson_interval(5, 10)
     assert lo == pytest.approx(0.2366, abs=1e-4) and hi == pytest.approx(0.7634, abs=1e-4)
-    lo, hi = evaluation.wilson_interval(0, 10)
+    lo, hi = stats.wilson_interval(0, 10)
     assert lo == 0.0 and hi == pytest.approx(0.2775, abs=1e-4)
-    lo, hi = evaluation.wilson_interval(10, 10)
+    lo, hi = stats.wilson_interval(10, 10)
     assert hi == 1.0 and lo == pytest.approx(0.7225, abs=1e-4)
 
 
 def _grid(**kw):
     kw.setdefault("steps", 150)
-    return evaluation.evaluate_grid(PUSH, policy=policies.CONSTANT, **kw)
+    return grid.evaluate_grid(PUSH, policy=policies.CONSTANT, **kw)
 
 
 def test_grid_counts_successes_of_scripted_pushers():
@@ -75,11 +77,11 @@ def test_grid_is_reproducible_and_chunks_are_the_same_trials(monkeypatch):
     from jaxtransport.config import SimConfig
     from jaxtransport.rollout import run_batch
 
-    cs = evaluation.fig2a_conditions((3,), mass_per_robot=(0.01,))
-    cfg, keys, bodies, params, _ = evaluation.grid_batch(cs, 5, 0, SimConfig())
-    monkeypatch.setattr(evaluation, "MAX_CHUNK", 2)
+    cs = grid.fig2a_conditions((3,), mass_per_robot=(0.01,))
+    cfg, keys, bodies, params, _ = grid.grid_batch(cs, 5, 0, SimConfig())
+    monkeypatch.setattr(rollout, "MAX_CHUNK", 2)
     seen = []
-    got = evaluation.run_chunked(keys, bodies, PUSH, params, cfg, 60, "events", policy=policies.CONSTANT,
+    got = grid.run_chunked(keys, bodies, PUSH, params, cfg, 60, "events", policy=policies.CONSTANT,
                                  on_chunk=lambda start, f, tr: seen.append((start, f.steps.shape[0], tr.done.shape)))
     assert seen == [(0, 2, (2, 60)), (2, 2, (2, 60)), (4, 2, (2, 60)), (6, 2, (2, 60)), (8, 2, (2, 60))]
     for start in range(0, 10, 2):
@@ -92,36 +94,36 @@ def test_grid_is_reproducible_and_chunks_are_the_same_trials(monkeypatch):
 
 def test_results_load_back(tmp_path):
     res = _grid(groups=(3, 4), trials=2, steps=20, record_events=False)
-    names = evaluation.write_evaluation(str(tmp_path), res, {"seed": 0})
+    names = results.write_evaluation(str(tmp_path), res, {"seed": 0})
     assert set(names) == {"evaluation.json", "evaluation.csv", "fig2a.png", "scalability.png"}
-    meta, back = evaluation.load_evaluation(str(tmp_path))
+    meta, back = results.load_evaluation(str(tmp_path))
     assert meta["seed"] == 0
     assert [r.as_dict() for r in back] == [r.as_dict() for r in res]
     csv = (tmp_path / "evaluation.csv").read_text().splitlines()
     assert len(csv) == 1 + 8 and csv[0].startswith("n_robots,length,mass")
     (tmp_path / "evaluation.json").write_text("{not json")
     with pytest.raises(ConfigError, match="corrupt"):
-        evaluation.load_evaluation(str(tmp_path))
+        results.load_evaluation(str(tmp_path))
 
 
 def test_genotype_checks(tmp_path):
     g = np.full(ctrnn.N_GENES, 0.5, np.float32)
-    np.testing.assert_array_equal(evaluation.check_genotype(g[None]), g)
+    np.testing.assert_array_equal(ctrnn.check_genotype(g[None]), g)
     with pytest.raises(ConfigError, match="165 genes"):
-        evaluation.check_genotype(np.zeros(10))
+        ctrnn.check_genotype(np.zeros(10))
     with pytest.raises(ConfigError, match=r"\[0, 1\]"):
-        evaluation.check_genotype(np.full(ctrnn.N_GENES, 2.0))
+        ctrnn.check_genotype(np.full(ctrnn.N_GENES, 2.0))
     np.save(tmp_path / "g.npy", g)
-    got, _ = evaluation.load_genotype(str(tmp_path / "g.npy"))
+    got, _ = results.load_genotype(str(tmp_path / "g.npy"))
     np.testing.assert_array_equal(got, g)
     (tmp_path / "bad.npy").write_bytes(b"garbage")
     with pytest.raises(ConfigError, match="corrupt"):
-        evaluation.load_genotype(str(tmp_path / "bad.npy"))
+        results.load_genotype(str(tmp_path / "bad.npy"))
     with pytest.raises(ConfigError, match="does not exist"):
-        evaluation.load_genotype(str(tmp_path / "missing.npy"))
+        results.load_genotype(str(tmp_path / "missing.npy"))
     (tmp_path / "x.txt").write_text("1")
     with pytest.raises(ConfigError, match="expected"):
-        evaluation.load_genotype(str(tmp_path / "x.txt"))
+        results.load_genotype(str(tmp_path / "x.txt"))
 
 
 def _fake_run(path, runs=2, gens=3):
@@ -140,12 +142,12 @@ def _fake_run(path, runs=2, gens=3):
 def test_champion_selection_writes_and_refuses_to_overwrite(tmp_path):
     run = str(tmp_path / "run")
     best = _fake_run(run)
-    got, desc = evaluation.load_genotype(run)  # no champion yet: run 1, last generation
+    got, desc = results.load_genotype(run)  # no champion yet: run 1, last generation
     np.testing.assert_array_equal(got, best[1, 2])
     assert "no champion" in desc
-    cc = evaluation.ChampionConfig(first=1000, last=3000, groups=(3,), trials=2, steps=20)
+    cc = champion.ChampionConfig(first=1000, last=3000, groups=(3,), trials=2, steps=20)
     notes = []
-    champ = evaluation.select_champion(run, cc, log=notes.append)
+    champ = results.select_champion(run, cc, log=notes.append)
     assert notes and "none in 1000-3000" in notes[0]  # short run: every generation is a candidate
     assert champ["candidates"] == 6 and champ["trials"] == 2
     np.testing.assert_allclose(champ["genotype"], best[champ["run"], champ["generation"]], atol=1e-7)
@@ -153,20 +155,20 @@ def test_champion_selection_writes_and_refuses_to_overwrite(tmp_path):
     assert len(rows) == 7
     first = rows[1].split(",")
     assert (int(first[0]), int(first[1])) == (champ["run"], champ["generation"])
-    got, desc = evaluation.load_genotype(run)
+    got, desc = results.load_genotype(run)
     np.testing.assert_allclose(got, champ["genotype"])
     assert "champion" in desc
     with pytest.raises(ConfigError, match="already has a champion"):
-        evaluation.select_champion(run, cc)
-    assert evaluation.select_champion(run, cc, overwrite=True)["genotype"] == champ["genotype"]
+        results.select_champion(run, cc)
+    assert results.select_champion(run, cc, overwrite=True)["genotype"] == champ["genotype"]
     # a champion of the first 2 generations only, written elsewhere; the run's own is kept
     part = str(tmp_path / "first2")
-    early = evaluation.select_champion(run, dataclasses.replace(cc, first=0, last=2), out_dir=part)
+    early = results.select_champion(run, dataclasses.replace(cc, first=0, last=2), out_dir=part)
     assert early["candidates"] == 4 and early["generation"] < 2
-    assert evaluation.load_genotype(part)[1].startswith("champion of")
-    assert evaluation.load_genotype(run)[0].tolist() == champ["genotype"]
+    assert results.load_genotype(part)[1].startswith("champion of")
+    assert results.load_genotype(run)[0].tolist() == champ["genotype"]
     with pytest.raises(ConfigError):
-        evaluation.ChampionConfig(first=5, last=5).validate()
+        champion.ChampionConfig(first=5, last=5).validate()
 
 
 def test_champion_finalists_decide_the_winner(tmp_path, monkeypatch):
@@ -181,9 +183,9 @@ def test_champion_finalists_decide_the_winner(tmp_path, monkeypatch):
             return np.array([5.0, 4.0, 3.0, 0.0, 0.0, 0.0]), np.zeros(6)
         return np.array([1.0, 7.0, 2.0]), np.ones(3)  # second round over the top 3: the 2nd wins
 
-    monkeypatch.setattr(evaluation, "rank_candidates", fake_rank)
-    cc = evaluation.ChampionConfig(groups=(3,), trials=2, steps=20, finalists=3, finalist_trials=10)
-    champ = evaluation.select_champion(run, cc)
+    monkeypatch.setattr(champion, "rank_candidates", fake_rank)
+    cc = champion.ChampionConfig(groups=(3,), trials=2, steps=20, finalists=3, finalist_trials=10)
+    champ = results.select_champion(run, cc)
     assert calls == [(6, 2, 1), (3, 10, 2)]
     assert (champ["run"], champ["generation"]) == (0, 1) and champ["successes"] == 7 and champ["trials"] == 10
     assert champ["first_round"]["successes"] == 4
@@ -228,7 +230,7 @@ def test_counter_push_moves_the_object_towards_the_robot():
 def test_packaged_champion_is_a_committed_runs_best_genotype():
     """The shipped champion names its run directory, run and generation; that
     run directory (committed under results/) holds the same genotype there."""
-    from jaxtransport.evaluation import load_genotype, load_run_history, packaged_champion
+    from jaxtransport.results import load_genotype, load_run_history, packaged_champion
 
     d = packaged_champion()
     g, desc = load_genotype(None)

@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from jaxtransport import events
+from jaxtransport.analysis import events
 
 L, W = 0.30, 0.06
 

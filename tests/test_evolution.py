@@ -11,23 +11,24 @@ import numpy as np
 import pytest
 
 from jaxtransport.cli import main
-from jaxtransport.evolution import run as R
+from jaxtransport.evolution import engine as E
+from jaxtransport.evolution import rundir as R
 
-SMALL = R.EvoConfig(
+SMALL = E.EvoConfig(
     runs=2, generations=4, population=8, n_elite=2, n_parents=6, trials=2, steps=20, n_robots=2, checkpoint_every=2
 )
 
 
 def test_scan_equals_python_loop():
     cfg = SMALL
-    params = cfg.sim_params()
-    pops = R.initial_population(cfg)
-    rkeys = jnp.stack([R.run_key(cfg.seed, r) for r in range(cfg.runs)])
-    p_scan, s_scan = R.evolve_chunk(pops, jnp.int32(0), rkeys, params, cfg, 2)
+    params = E.program_inputs(cfg)
+    pops = E.initial_population(cfg)
+    rkeys = jnp.stack([E.run_key(cfg.seed, r) for r in range(cfg.runs)])
+    p_scan, s_scan = E.evolve_chunk(pops, jnp.int32(0), rkeys, params, cfg, 2)
     p = pops
     bests = []
     for g in range(2):
-        p, s = R.evolve_chunk(p, jnp.int32(g), rkeys, params, cfg, 1)
+        p, s = E.evolve_chunk(p, jnp.int32(g), rkeys, params, cfg, 1)
         bests.append(np.asarray(s[0])[:, 0])
     np.testing.assert_array_equal(np.asarray(p_scan), np.asarray(p))
     np.testing.assert_array_equal(np.asarray(s_scan[0]), np.stack(bests, 1))
@@ -81,7 +82,7 @@ def test_bad_input_exits_2_and_keeps_files(tmp_path, capsys):
 
 
 def test_short_evolution_raises_fitness(tmp_path):
-    cfg = R.EvoConfig(runs=1, generations=8, population=24, n_elite=4, n_parents=12, trials=3, steps=120,
+    cfg = E.EvoConfig(runs=1, generations=8, population=24, n_elite=4, n_parents=12, trials=3, steps=120,
                       n_robots=4, checkpoint_every=8, seed=1)
     R.evolve(str(tmp_path / "r"), cfg, progress=False)
     s = R.load_stats(str(tmp_path / "r"))[0]
@@ -92,7 +93,7 @@ def test_short_evolution_raises_fitness(tmp_path):
 @pytest.mark.slow
 def test_two_devices_match_one(tmp_path):
     code = (
-        "import sys, jax; from jaxtransport.evolution import run as R; from tests.test_evolution import SMALL; "
+        "import sys, jax; from jaxtransport.evolution import rundir as R; from tests.test_evolution import SMALL; "
         "assert len(jax.devices()) == int(sys.argv[2]); R.evolve(sys.argv[1], SMALL.replace(generations=2), progress=False)"
     )
     env = dict(os.environ)
@@ -105,29 +106,40 @@ def test_two_devices_match_one(tmp_path):
     np.testing.assert_allclose(s1, s2, rtol=1e-5, atol=1e-5)
 
 
-def test_another_seed_or_length_reuses_the_compiled_program(tmp_path):
-    cfg = R.EvoConfig(runs=1, generations=2, population=4, n_elite=1, n_parents=3, trials=1, steps=6, n_robots=2,
+def test_another_seed_rate_object_or_length_reuses_the_compiled_program(tmp_path):
+    cfg = E.EvoConfig(runs=1, generations=2, population=4, n_elite=1, n_parents=3, trials=1, steps=6, n_robots=2,
                       checkpoint_every=2, seed=0)
     a = R.evolve(str(tmp_path / "a"), cfg, progress=False)
-    n = len(R._PROGRAMS)
+    n = len(E._PROGRAMS)
     b = R.evolve(str(tmp_path / "b"), cfg.replace(seed=5, generations=4), progress=False)
-    assert len(R._PROGRAMS) == n  # nothing new compiled
+    assert len(E._PROGRAMS) == n  # nothing new compiled
     assert a["first_best_per_run"] != b["first_best_per_run"]  # and the seed took effect
+    # the GA's rates and the object are inputs of the program too
+    c = R.evolve(str(tmp_path / "c"), cfg.replace(mutation_rate=1.0, mutation_sigma=0.5, crossover=1.0), progress=False)
+    d = R.evolve(str(tmp_path / "d"), cfg.replace(obj_mass=0.9, obj_length=0.4, success_distance=1.0), progress=False)
+    assert len(E._PROGRAMS) == n
+    pa, pc = (R.load_checkpoint(str(tmp_path / x), cfg).pops for x in "ac")
+    assert not np.array_equal(pa[0, 1:], pc[0, 1:])  # the children differ: the rates took effect
+    assert c["first_best_per_run"] == a["first_best_per_run"]  # generation 0 is bred by nobody
+    assert d["first_best_per_run"] != a["first_best_per_run"]  # another object, another fitness
+    # what fixes shapes compiles anew
+    R.evolve(str(tmp_path / "e"), cfg.replace(population=6), progress=False)
+    assert len(E._PROGRAMS) == n + 1
 
 
-def test_every_generation_reports_to_the_host_and_the_bits_stay(monkeypatch):
+def test_every_generation_reports_to_the_host_and_the_bits_stay():
     """The progress bar's per-generation tick (a host callback on the loop
     counter) fires once per generation and leaves the results bit-identical."""
-    cfg = R.EvoConfig(runs=2, generations=3, population=4, n_elite=1, n_parents=3, trials=1, steps=6, n_robots=2)
-    pops = R.initial_population(cfg)
-    rkeys = jnp.stack([R.run_key(0, r) for r in range(2)])
-    params = cfg.sim_params()
+    cfg = E.EvoConfig(runs=2, generations=3, population=4, n_elite=1, n_parents=3, trials=1, steps=6, n_robots=2)
+    pops = E.initial_population(cfg)
+    rkeys = jnp.stack([E.run_key(0, r) for r in range(2)])
+    params = E.program_inputs(cfg)
     seen = []
-    monkeypatch.setattr(R, "_ON_GENERATION", seen.append)
-    p1, s1 = R.evolve_chunk(pops, jnp.int32(4), rkeys, params, cfg, 3, tick=True)
-    jax.block_until_ready(p1)
-    jax.effects_barrier()
+    with E.reporting(seen.append):
+        p1, s1 = E.evolve_chunk(pops, jnp.int32(4), rkeys, params, cfg, 3, tick=True)
+        jax.block_until_ready(p1)
+        jax.effects_barrier()
     assert sorted(set(seen)) == [4, 5, 6]
-    p0, s0 = R.evolve_chunk(pops, jnp.int32(4), rkeys, params, cfg, 3)
+    p0, s0 = E.evolve_chunk(pops, jnp.int32(4), rkeys, params, cfg, 3)
     np.testing.assert_array_equal(p0, p1)
     np.testing.assert_array_equal(s0[0], s1[0])

@@ -13,7 +13,7 @@ import pytest
 
 from jaxtransport import parallel, policies, scenarios
 from jaxtransport.config import SimConfig, default_params
-from jaxtransport.evolution import run as R
+from jaxtransport.evolution import engine as E
 from jaxtransport.rollout import run_batch
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -28,7 +28,7 @@ def _python(code: str, **env_changes) -> subprocess.CompletedProcess:
 
 DEVICES = ("import jaxtransport, jax, json; k = jaxtransport.configure_cpu(); "
            "print(json.dumps([len(jax.devices()), jaxtransport._usable_cores(), k]))")
-IMPORT_ONLY = "import jaxtransport.cli, jaxtransport.evolution.run, jax, json; print(len(jax.devices()))"
+IMPORT_ONLY = "import jaxtransport.cli, jaxtransport.evolution.rundir, jax, json; print(len(jax.devices()))"
 LATE = "import jax, jaxtransport, json; n = len(jax.devices()); print(json.dumps([n, jaxtransport.configure_cpu(4)]))"
 
 
@@ -91,12 +91,12 @@ def test_split_batch_gives_the_same_trials():
 @pytest.mark.skipif(len(jax.devices()) < 2, reason="needs two devices (two CPU cores)")
 def test_one_run_splits_its_population():
     pops = jnp.zeros((1, 8, 165))
-    placed = R.shard_population(pops)
+    placed = E.shard_population(pops)
     spec = placed.sharding.spec
     assert tuple(spec)[:2] == (None, "batch")
-    runs = R.shard_population(jnp.zeros((2 * len(jax.devices()), 8, 165)))
+    runs = E.shard_population(jnp.zeros((2 * len(jax.devices()), 8, 165)))
     assert tuple(runs.sharding.spec)[0] == "batch"
-    odd = R.shard_population(jnp.zeros((1, 7, 165))) if len(jax.devices()) == 2 else pops
+    odd = E.shard_population(jnp.zeros((1, 7, 165))) if len(jax.devices()) == 2 else pops
     assert len(odd.sharding.device_set) == 1
 
 

@@ -1,1 +1,3 @@
-"""The paper's genetic algorithm, run as compiled programs (MODEL.md section 4)."""
+"""Evolution (MODEL.md section 4): the paper's GA (``ga``), an optax
+evolution strategy (``es``), generations as compiled programs (``engine``,
+pure), and run directories with checkpoints and resume (``rundir``, files)."""

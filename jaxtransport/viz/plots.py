@@ -1,4 +1,5 @@
-"""Figures (matplotlib is imported only here, with the non-interactive Agg backend)."""
+"""Figures. matplotlib is imported only in ``jaxtransport.viz`` (here and
+``render``), with the non-interactive Agg backend, and only when a figure is drawn."""
 
 from __future__ import annotations
 
@@ -8,7 +9,8 @@ import os
 import numpy as np
 
 
-def _plt():
+def pyplot():
+    """matplotlib.pyplot with the non-interactive Agg backend."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -17,7 +19,8 @@ def _plt():
     return plt
 
 
-def _save(fig, path: str) -> None:
+def save_figure(fig, path: str) -> None:
+    """Write ``fig`` as a PNG to ``path`` atomically (a finished file or none)."""
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=150, bbox_inches="tight")
     tmp = f"{path}.tmp-{os.getpid()}"
@@ -33,7 +36,7 @@ def fitness_curves(stats: np.ndarray, path: str, title: str = "") -> None:
     (``evolution.run.STATS_COLUMNS``): then a second panel shows f2, the
     object's displacement (m), of the best genotype and the population mean:
     whether the object starts to move."""
-    plt = _plt()
+    plt = pyplot()
     runs, gens, cols = stats.shape
     comps = cols >= 9 and np.isfinite(stats[:, :, 4]).any()
     x = np.arange(1, gens + 1)
@@ -60,14 +63,14 @@ def fitness_curves(stats: np.ndarray, path: str, title: str = "") -> None:
         ax.set_title("does the object move?")
         ax.grid(alpha=0.3)
         ax.legend(loc="upper left")
-    _save(fig, path)
+    save_figure(fig, path)
     plt.close(fig)
 
 
 def trajectory(trace, params, path: str, trial: int = 0, title: str = "") -> None:
     """Top-down plot of one recorded trial: object outline every few seconds,
     robot paths, start and end poses. ``trace`` from ``run_batch(record=True)``."""
-    plt = _plt()
+    plt = pyplot()
     from matplotlib.patches import Circle, Polygon
 
     op = np.asarray(trace.obj_pos[trial])
@@ -95,14 +98,14 @@ def trajectory(trace, params, path: str, trial: int = 0, title: str = "") -> Non
     ax.set_title(title or f"trial {trial}: {len(op)} steps ({float(params.dt) * len(op):.0f} s)")
     ax.legend(fontsize=7, loc="upper right")
     ax.grid(alpha=0.3)
-    _save(fig, path)
+    save_figure(fig, path)
     plt.close(fig)
 
 
 def fig2a(results, path: str, title: str = "") -> None:
     """Success rate per condition with 95 % Wilson intervals, grouped by group
     size as in Fig. 2a: four bars per size (length x mass per robot)."""
-    plt = _plt()
+    plt = pyplot()
     groups = sorted({r.condition.n_robots for r in results})
     kinds = sorted({(r.condition.length, round(r.condition.mass / r.condition.n_robots, 4)) for r in results})
     fig, ax = plt.subplots(figsize=(max(6.4, 1.3 * len(groups) + 2), 4.0))
@@ -131,7 +134,7 @@ def fig2a(results, path: str, title: str = "") -> None:
     ax.set_title(title or f"transport success, {n_trials} trials per condition (95 % Wilson intervals)")
     ax.grid(axis="y", alpha=0.3)
     ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=min(4, len(kinds)))
-    _save(fig, path)
+    save_figure(fig, path)
     plt.close(fig)
 
 
@@ -139,7 +142,7 @@ def scalability(results, path: str, radius: float = 0.037, title: str = "") -> N
     """Success rate against group size, one line per object length (mean over
     masses), with the size at which the object length equals the summed robot
     diameters marked (beyond it, robots push robots)."""
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
     lengths = sorted({r.condition.length for r in results})
     for j, L in enumerate(lengths):
@@ -148,7 +151,7 @@ def scalability(results, path: str, radius: float = 0.037, title: str = "") -> N
         for n in groups:
             rs = [r for r in results if r.condition.n_robots == n and r.condition.length == L]
             k, t = sum(r.successes for r in rs), sum(r.trials for r in rs)
-            from jaxtransport.evaluation import wilson_interval
+            from jaxtransport.analysis.stats import wilson_interval
 
             a, b = wilson_interval(k, t)
             rate.append(100 * k / t)
@@ -166,7 +169,7 @@ def scalability(results, path: str, radius: float = 0.037, title: str = "") -> N
     ax.set_title(title or "scalability: object length / summed robot diameters marked", fontsize=10)
     ax.grid(alpha=0.3)
     ax.legend(loc="lower left")
-    _save(fig, path)
+    save_figure(fig, path)
     plt.close(fig)
 
 
@@ -184,7 +187,7 @@ def _box_panel(ax, data, labels, ylabel: str, title: str) -> None:
 def fig2b(tests: dict, path: str, title: str = "") -> None:
     """Box plot of repositioning events per trial (Fig. 2b): single-robot tests
     L, H, R, plus the static / non-static counts of Table 1 (first long side)."""
-    plt = _plt()
+    plt = pyplot()
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(8.0, 3.8), gridspec_kw={"width_ratios": [3, 2]})
     names = [n for n in ("L", "H", "R") if n in tests]
     labels = [f"{n}\n{100 * tests[n]['length']:.0f} cm / {1000 * tests[n]['mass']:.0f} g" for n in names]
@@ -196,13 +199,13 @@ def fig2b(tests: dict, path: str, title: str = "") -> None:
     if title:
         fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    _save(fig, path)
+    save_figure(fig, path)
     plt.close(fig)
 
 
 def detachments(results, path: str, title: str = "") -> None:
     """Mean detachment events per trial in every Fig. 2a condition."""
-    plt = _plt()
+    plt = pyplot()
     fig, ax = plt.subplots(figsize=(max(6.4, 0.45 * len(results) + 1.5), 4.0))
     x = np.arange(len(results))
     ax.bar(x, [r.detachments for r in results], color=[f"C{(i // 4) % 10}" for i in range(len(results))], ec="0.2",
@@ -214,7 +217,7 @@ def detachments(results, path: str, title: str = "") -> None:
     ax.set_xlabel("condition (robots: object length, mass)")
     ax.set_title(title or f"detachments, {results[0].trials} trials per condition", fontsize=10)
     ax.grid(axis="y", alpha=0.3)
-    _save(fig, path)
+    save_figure(fig, path)
     plt.close(fig)
 
 
@@ -223,7 +226,7 @@ def run_comparison(entries, path: str, title: str = "") -> None:
     env-steps, one colour per run directory; ``entries`` is a list of
     ``(label, stats (runs, generations, 9), env_steps_per_generation)``.
     Faint lines: single runs; bold: the mean over runs."""
-    plt = _plt()
+    plt = pyplot()
     fig, axes = plt.subplots(1, 2, figsize=(11.0, 4.0))
     for i, (label, stats, per_gen) in enumerate(entries):
         x = per_gen * np.arange(1, stats.shape[1] + 1)
@@ -242,5 +245,5 @@ def run_comparison(entries, path: str, title: str = "") -> None:
         ax.legend(loc=loc, fontsize=8)
     axes[0].set_title(title or "equal-budget comparison")
     axes[1].set_title("does the object move?")
-    _save(fig, path)
+    save_figure(fig, path)
     plt.close(fig)

@@ -18,9 +18,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxtransport import events, policies, scenarios
+from jaxtransport import policies, scenarios
+from jaxtransport.analysis import events
+from jaxtransport.analysis.grid import evaluate_grid
 from jaxtransport.config import SimConfig, default_params
-from jaxtransport.evaluation import check_genotype, evaluate_grid
+from jaxtransport.ctrnn import check_genotype
 from jaxtransport.rollout import run_batch
 from jaxtransport.struct import stack_trees
 

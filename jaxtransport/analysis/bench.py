@@ -17,7 +17,7 @@ import jax.numpy as jnp
 
 from jaxtransport import ctrnn, parallel, policies, scenarios
 from jaxtransport.config import SimConfig, default_params
-from jaxtransport.evolution.run import shard_population
+from jaxtransport.evolution.engine import shard_population
 from jaxtransport.rollout import run_population
 
 
@@ -101,7 +101,7 @@ def run_eval_bench(trials=10, groups=(3, 4, 5, 6), steps=1384, seed=0, record_ev
     one random genotype on the Fig. 2a grid (``groups`` x 2 lengths x 2
     masses, ``trials`` each), timed on a second call, after the first has
     compiled every group size's program."""
-    from jaxtransport.evaluation import evaluate_grid, fig2a_conditions
+    from jaxtransport.analysis.grid import evaluate_grid, fig2a_conditions
 
     g = jax.random.uniform(jax.random.key(seed), (ctrnn.N_GENES,))
     kw = dict(groups=groups, trials=trials, seed=seed, steps=steps, record_events=record_events)

@@ -1,9 +1,7 @@
-"""One recorded trial, drawn: a top-down PNG with the chosen robot's sensor
-readings over time, and a GIF animation (``jaxtransport render``).
-
-The trial follows the Fig. 2a protocol (walled 2.2 m arena, success at 1 m)
-unless told otherwise; the full trace is saved as ``trial.npz`` so it can be
-re-plotted or analysed without re-running.
+"""One recorded trial (:func:`jaxtransport.analysis.recording.record_trial`),
+drawn: a top-down PNG with the chosen robot's sensor readings over time, and a
+GIF animation (``jaxtransport render``); the full trace is saved as
+``trial.npz`` so it can be re-plotted or analysed without re-running.
 """
 
 from __future__ import annotations
@@ -11,62 +9,11 @@ from __future__ import annotations
 import dataclasses
 import os
 
-import jax
-import jax.numpy as jnp
 import numpy as np
 
-from jaxtransport import policies, scenarios
-from jaxtransport.config import ConfigError, SimConfig, default_params
-from jaxtransport.evaluation import FIG2A_STEPS, SUCCESS_DISTANCE, check_genotype
-from jaxtransport.rollout import run_batch
+from jaxtransport.analysis.recording import RenderConfig
 from jaxtransport.sensors import INPUT_NAMES
-
-
-@dataclasses.dataclass(frozen=True)
-class RenderConfig:
-    n_robots: int = 4
-    length: float = 0.30  # m
-    mass: float | None = None  # kg; default 150 g per robot
-    side: str = "long"  # start: long, short, or evolution (the circle)
-    seed: int = 0
-    steps: int = FIG2A_STEPS
-    robot: int = 0  # whose sensors are plotted
-    walls: bool = True
-
-    def validate(self) -> RenderConfig:
-        if not 1 <= self.n_robots <= 16:
-            raise ConfigError(f"--groups must be in 1..16, got {self.n_robots}")
-        if self.side not in ("long", "short", "evolution"):
-            raise ConfigError(f"--side must be long, short or evolution, got {self.side!r}")
-        if not 0 <= self.robot < self.n_robots:
-            raise ConfigError(f"--robot must be in 0..{self.n_robots - 1}, got {self.robot}")
-        if self.steps < 1:
-            raise ConfigError("--steps must be >= 1")
-        return self
-
-    @property
-    def obj_mass(self) -> float:
-        return self.mass if self.mass is not None else 0.150 * self.n_robots
-
-
-def record_trial(genotype, rc: RenderConfig, sim: SimConfig | None = None, policy=policies.CTRNN, mask=None):
-    """Run one trial with the full trace. Returns ``(params, final, trace)``
-    with the batch axis removed."""
-    rc.validate()
-    theta = jnp.asarray(check_genotype(genotype) if policy is policies.CTRNN else genotype)
-    cfg = (sim or SimConfig()).replace(n_robots=rc.n_robots, walls=rc.walls)
-    p = default_params(obj_length=rc.length, obj_mass=rc.obj_mass, success_distance=SUCCESS_DISTANCE)
-    k_trial, k_pose = jax.random.split(jax.random.key(rc.seed))
-    if rc.side == "evolution":
-        b = scenarios.evolution_start(k_pose, p, cfg)
-    else:
-        b = scenarios.side_start(k_pose, p, cfg, rc.side)
-    scenarios.validate_scene(b, p, cfg)
-    one = lambda x: x[None]  # noqa: E731
-    final, trace = run_batch(k_trial[None], jax.tree_util.tree_map(one, b), theta, p, cfg, policy, rc.steps,
-                             record=True, mask=mask)
-    first = lambda x: np.asarray(x[0])  # noqa: E731
-    return p, jax.tree_util.tree_map(first, final), jax.tree_util.tree_map(first, trace)
+from jaxtransport.viz.plots import pyplot, save_figure
 
 
 def _valid_steps(trace) -> int:
@@ -84,9 +31,7 @@ def _box(pos, theta, L, W):
 def save_png(trace, params, rc: RenderConfig, path: str, title: str = "") -> None:
     """Top-down trajectory (object outlines over time, robot paths, headings,
     contact points) next to the chosen robot's IR and optic-flow readings."""
-    from jaxtransport.plots import _plt, _save
-
-    plt = _plt()
+    plt = pyplot()
     from matplotlib.patches import Circle, Polygon, Rectangle
 
     T = _valid_steps(trace)
@@ -145,16 +90,14 @@ def save_png(trace, params, rc: RenderConfig, path: str, title: str = "") -> Non
     b2.set_ylabel("optic-flow input")
     b2.legend(fontsize=6, loc="upper right")
     b2.set_title(f"robot {rc.robot}: optic flow (forward/backward/left/right, 1 = full speed)", fontsize=9)
-    _save(fig, path)
+    save_figure(fig, path)
     plt.close(fig)
 
 
 def save_gif(trace, params, rc: RenderConfig, path: str, frames: int = 90, fps: int = 12) -> None:
     """Animation of the trial: arena, object, robots (headings, red rim while
     touching the object), and the chosen robot's 15 inputs as bars."""
-    from jaxtransport.plots import _plt
-
-    plt = _plt()
+    plt = pyplot()
     from matplotlib import animation
     from matplotlib.patches import Circle, Polygon, Rectangle
 

@@ -1,0 +1,168 @@
+"""Champion selection (MODEL.md section 5): re-evaluate the best genotype of
+every generation in a range on a varied trial set, rank, optionally
+re-evaluate the finalists on new trials, pick the best.
+
+Pure analysis over genotype arrays; reading run directories and writing
+champion.json is :func:`jaxtransport.results.select_champion`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from jaxtransport import policies, rollout, scenarios
+from jaxtransport.analysis.grid import FIG2A_STEPS, LENGTHS, SUCCESS_DISTANCE, fig2a_conditions
+from jaxtransport.config import MASS_PER_ROBOT, ConfigError, SimConfig, default_params
+from jaxtransport.struct import stack_trees
+
+
+@dataclasses.dataclass(frozen=True)
+class ChampionConfig:
+    """Re-evaluation of the best genotype of every generation in a range."""
+
+    first: int = 1000  # first generation (0-based, as in stats.csv)
+    last: int = 3000  # one past the last
+    stride: int = 1
+    groups: tuple[int, ...] = (3, 4, 5, 6)
+    trials: int = 8  # per group size, cycling over lengths, masses and both sides
+    steps: int = FIG2A_STEPS
+    seed: int = 1
+    #: (C) the best ``finalists`` of the ranking are re-evaluated on
+    #: ``finalist_trials`` new trials per group size (seed + 1) and the best of
+    #: that second round wins: with hundreds of candidates scored on 32 trials
+    #: each, the top score is inflated by luck (the winner's curse). 0: the
+    #: paper's single round.
+    finalists: int = 0
+    finalist_trials: int = 40
+
+    def validate(self) -> ChampionConfig:
+        if self.stride < 1 or self.trials < 1 or self.steps < 1 or self.finalist_trials < 1:
+            raise ConfigError("stride, trials, finalist_trials and steps must be >= 1")
+        if self.finalists < 0:
+            raise ConfigError(f"finalists must be >= 0, got {self.finalists}")
+        if self.first < 0 or self.last <= self.first:
+            raise ConfigError(f"empty generation range {self.first}-{self.last}")
+        fig2a_conditions(self.groups)
+        return self
+
+
+def candidate_generations(n_generations: int, cc: ChampionConfig) -> tuple[list[int], str]:
+    """Generations to re-evaluate; when the run is shorter than the range, all
+    of its generations (with a note saying so)."""
+    gens = list(range(cc.first, min(cc.last, n_generations), cc.stride))
+    if gens:
+        return gens, ""
+    gens = list(range(0, n_generations, cc.stride))
+    return gens, (f"the run has {n_generations} generations, none in {cc.first}-{cc.last}; "
+                  f"re-evaluating generations 0-{n_generations - 1}")
+
+
+def _champion_trials(n: int, cc: ChampionConfig, sim: SimConfig):
+    """The varied trial set of one group size: trial t uses length, mass and
+    side number t modulo 2, (t // 2) mod 2, (t // 4) mod 2."""
+    cfg = sim.replace(n_robots=n, walls=True)
+    root = jax.random.fold_in(jax.random.key(cc.seed), n)
+    keys, bodies, params = [], [], []
+    for t in range(cc.trials):
+        L = LENGTHS[t % 2]
+        m = n * MASS_PER_ROBOT[(t // 2) % 2]
+        side = ("long", "short")[(t // 4) % 2]
+        p = default_params(obj_length=L, obj_mass=m, success_distance=SUCCESS_DISTANCE)
+        k_trial, k_pose = jax.random.split(jax.random.fold_in(root, t))
+        b = scenarios.side_start(k_pose, p, cfg, side)
+        scenarios.validate_scene(b, p, cfg)
+        keys.append(k_trial)
+        bodies.append(b)
+        params.append(p)
+    return cfg, jnp.stack(keys), stack_trees(bodies), stack_trees(params)
+
+
+def rank_candidates(genotypes: np.ndarray, cc: ChampionConfig, sim: SimConfig | None = None, progress=None,
+                    mask=None):
+    """Successes (G,) and mean displacement (G,) of every genotype over the
+    varied trial set (``cc.trials`` per group size); ``mask`` (15,) zeroes the
+    inputs the genotypes were evolved without."""
+    sim = sim or SimConfig()
+    g = genotypes.shape[0]
+    succ = np.zeros(g)
+    disp = np.zeros(g)
+    size = rollout.chunk_size(g, cc.trials)
+    for n in cc.groups:
+        cfg, keys, bodies, params = _champion_trials(n, cc, sim)
+        for start, idx, m in rollout.chunked(g, size):
+            final = rollout.run_population(keys, bodies, jnp.asarray(genotypes[idx]), params, cfg, policies.CTRNN,
+                                           cc.steps, mask=mask, params_batched=True)
+            succ[start:start + m] += np.asarray(final.done)[:m].sum(1)
+            d = np.linalg.norm(np.asarray(final.bodies.obj_pos - final.obj_start), axis=-1)
+            disp[start:start + m] += d[:m].sum(1)
+            if progress is not None:
+                progress(m)
+    total = cc.trials * len(cc.groups)
+    return succ, disp / total
+
+
+@dataclasses.dataclass(frozen=True)
+class Selection:
+    """The outcome of :func:`select`: candidates best first, with both rounds' scores."""
+
+    order: list[int]  # candidate indices, the champion first
+    successes: np.ndarray  # (K,) first round
+    displacement: np.ndarray  # (K,) first round, mean per trial
+    trials: int  # first-round trials per candidate
+    final: dict  # finalist index -> (successes, mean displacement) of the second round
+    final_trials: int
+
+    @property
+    def champion(self) -> int:
+        return self.order[0]
+
+    def score(self, i: int) -> tuple[float, int, float]:
+        """``(successes, trials, mean displacement)`` that decided candidate ``i``'s place."""
+        if i in self.final:
+            return self.final[i][0], self.final_trials, self.final[i][1]
+        return self.successes[i], self.trials, self.displacement[i]
+
+    def table(self, labels: dict[str, list], extra: dict[str, list] | None = None) -> tuple[list[str], list[list]]:
+        """``(header, rows)`` of the ranking, best first: the ``labels``
+        columns (name -> one value per candidate, e.g. run, generation), the
+        first round (successes, trials, rate, displacement), the ``extra``
+        columns and, with finalists, the second round (empty for the others)."""
+        extra = extra or {}
+        head = list(labels) + ["successes", "trials", "success_rate", "mean_displacement"] + list(extra)
+        if self.final_trials:
+            head += ["final_successes", "final_trials", "final_success_rate", "final_mean_displacement"]
+        rows = []
+        for i in self.order:
+            row = [v[i] for v in labels.values()] + [int(self.successes[i]), self.trials,
+                                                     self.successes[i] / self.trials, float(self.displacement[i])]
+            row += [v[i] for v in extra.values()]
+            if self.final_trials:
+                s, d = self.final.get(i, (None, None))
+                row += ["", "", "", ""] if s is None else [int(s), self.final_trials, s / self.final_trials, float(d)]
+            rows.append(row)
+        return head, rows
+
+
+def select(genotypes: np.ndarray, cc: ChampionConfig, sim: SimConfig | None = None, progress=None,
+           mask=None) -> Selection:
+    """Rank the candidate ``genotypes`` (K, 165) by successes over the varied
+    trial set, ties broken by mean displacement, then by index; with
+    ``cc.finalists``, re-rank the best that many on ``cc.finalist_trials``
+    new trials per group size (seed + 1)."""
+    cc.validate()
+    succ, disp = rank_candidates(genotypes, cc, sim, progress, mask)
+    order = sorted(range(len(genotypes)), key=lambda i: (-succ[i], -disp[i], i))
+    final = {}
+    if cc.finalists:
+        top = order[: cc.finalists]
+        second = dataclasses.replace(cc, trials=cc.finalist_trials, seed=cc.seed + 1)
+        f_succ, f_disp = rank_candidates(genotypes[top], second, sim, None, mask)
+        final = {i: (f_succ[k], f_disp[k]) for k, i in enumerate(top)}
+        order = sorted(top, key=lambda i: (-final[i][0], -final[i][1], i)) + order[cc.finalists:]
+    n_groups = len(cc.groups)
+    return Selection(order, succ, disp, cc.trials * n_groups, final,
+                     cc.finalist_trials * n_groups if cc.finalists else 0)

@@ -1,0 +1,236 @@
+"""The Fig. 2a grid and the scalability study (MODEL.md section 5): group
+size x object length x mass, trials started at the long and the short sides.
+
+One group size is one compiled program: every condition of that size (object
+lengths x masses) and both start sides run in one batch with per-trial
+parameters (``run_batch(..., params_batched=True)``). Large batches are cut
+into host-side chunks of a fixed size (``rollout.chunk_size``, one compile)
+so that 1000 trials per condition, traces included, fit in memory.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from jaxtransport import ctrnn, policies, rollout, scenarios
+from jaxtransport.analysis import events
+from jaxtransport.config import MASS_PER_ROBOT, ConfigError, SimConfig, default_params
+from jaxtransport.analysis.stats import wilson_interval
+from jaxtransport.struct import concat_trees
+
+FIG2A_STEPS = 1384  # 180 s of 0.13 s control steps (S)
+SUCCESS_DISTANCE = 1.0  # m (S)
+LENGTHS = (0.30, 0.40)  # m (S)
+
+
+@dataclasses.dataclass(frozen=True)
+class Condition:
+    """One cell of the Fig. 2a grid."""
+
+    n_robots: int
+    length: float  # m
+    mass: float  # kg
+
+    @property
+    def label(self) -> str:
+        return f"{self.n_robots} robots / {100 * self.length:.0f} cm / {1000 * self.mass:.0f} g"
+
+    def as_dict(self) -> dict:
+        return {"n_robots": self.n_robots, "length": self.length, "mass": round(self.mass, 6), "label": self.label}
+
+
+def fig2a_conditions(groups=(3, 4, 5, 6), lengths=LENGTHS, mass_per_robot=MASS_PER_ROBOT) -> list[Condition]:
+    """Group size x object length x mass (N * 150 g and N * 163.3 g): 16
+    conditions for the paper's groups 3-6."""
+    bad = [n for n in groups if not 1 <= int(n) <= 16]
+    if bad:
+        raise ConfigError(f"group sizes must be in 1..16, got {bad}")
+    return [Condition(int(n), float(L), float(n) * m) for n in groups for L in lengths for m in mass_per_robot]
+
+
+@dataclasses.dataclass
+class ConditionResult:
+    condition: Condition
+    trials: int
+    successes: int
+    successes_long: int  # of the trials started at the long sides
+    trials_long: int
+    mean_time_s: float | None  # mean time to success over successful trials
+    mean_displacement: float  # m, over all trials (capped at the success distance by termination)
+    detachments: float | None  # mean detachment events per trial (None: not recorded)
+
+    @property
+    def rate(self) -> float:
+        return self.successes / self.trials if self.trials else 0.0
+
+    @property
+    def ci(self) -> tuple[float, float]:
+        return wilson_interval(self.successes, self.trials)
+
+    def as_dict(self) -> dict:
+        lo, hi = self.ci
+        return {
+            **self.condition.as_dict(),
+            "trials": self.trials,
+            "successes": self.successes,
+            "success_rate": self.rate,
+            "ci_low": lo,
+            "ci_high": hi,
+            "successes_long": self.successes_long,
+            "trials_long": self.trials_long,
+            "successes_short": self.successes - self.successes_long,
+            "trials_short": self.trials - self.trials_long,
+            "mean_time_s": self.mean_time_s,
+            "mean_displacement": self.mean_displacement,
+            "detachments_per_trial": self.detachments,
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict) -> ConditionResult:
+        c = Condition(int(d["n_robots"]), float(d["length"]), float(d["mass"]))
+        return cls(c, int(d["trials"]), int(d["successes"]), int(d["successes_long"]), int(d["trials_long"]),
+                   d["mean_time_s"], float(d["mean_displacement"]), d["detachments_per_trial"])
+
+
+def _take(tree, idx):
+    return jax.tree_util.tree_map(lambda x: x[idx], tree)
+
+
+def grid_batch(conditions: list[Condition], trials: int, seed: int, sim: SimConfig):
+    """Keys, start poses and per-trial parameters for the conditions of one
+    group size: ``trials`` each, the first ``ceil(trials / 2)`` in front of the
+    long sides, the rest in front of the short sides. Trial ``t`` of a
+    condition always gets the same key (for the same seed), whatever else is
+    evaluated with it."""
+    n = conditions[0].n_robots
+    cfg = sim.replace(n_robots=n, walls=True)
+    n_long = (trials + 1) // 2
+    keys, bodies, params, is_long = [], [], [], []
+    root = jax.random.key(seed)
+    for c in conditions:
+        p = default_params(obj_length=c.length, obj_mass=c.mass, success_distance=SUCCESS_DISTANCE)
+        ck = jax.random.fold_in(jax.random.fold_in(jax.random.fold_in(root, n), round(c.length * 1000)),
+                                round(c.mass * 1e6))
+        tk = jax.vmap(lambda t, ck=ck: jax.random.fold_in(ck, t))(jnp.arange(trials))
+        split = jax.vmap(lambda k: jax.random.split(k, 2))(tk)
+        k_trial, k_pose = split[:, 0], split[:, 1]
+        for side, sl in (("long", slice(0, n_long)), ("short", slice(n_long, trials))):
+            if sl.stop - sl.start <= 0:
+                continue
+            b = jax.vmap(lambda k, p=p, side=side: scenarios.side_start(k, p, cfg, side))(k_pose[sl])
+            scenarios.validate_scene(b, p, cfg)
+            bodies.append(b)
+        keys.append(k_trial)
+        params.append(jax.tree_util.tree_map(lambda x, p=p: jnp.broadcast_to(x, (trials,) + x.shape), p))
+        is_long.append(np.arange(trials) < n_long)
+    return cfg, jnp.concatenate(keys), concat_trees(bodies), concat_trees(params), np.concatenate(is_long)
+
+
+def run_chunked(keys, bodies, theta, params, cfg: SimConfig, steps: int, record, mask=None, on_chunk=None,
+                policy=policies.CTRNN, device=None):
+    """``run_batch`` over fixed-size chunks (the last one padded), with
+    ``on_chunk(start, final, trace)`` called on each chunk's unpadded result.
+    Returns the final states of all trials (numpy pytree). With ``device``,
+    a batch of one chunk is dispatched to that device and a function is
+    returned that finishes the work when called (so several batches can run
+    side by side on different devices)."""
+    n = keys.shape[0]
+    per_trial = rollout.trace_bytes(keys, bodies, theta, params, cfg, policy, steps, record, mask, True)
+    size = rollout.chunk_size(n, 1, per_trial)
+    if device is not None and size >= n:
+        pending = rollout.run_batch(keys, bodies, theta, params, cfg, policy, steps, record=record, mask=mask,
+                                    params_batched=True, device=device)
+
+        def finish():
+            final, trace = jax.tree_util.tree_map(np.asarray, pending)
+            if on_chunk is not None:
+                on_chunk(0, final, trace)
+            return final
+
+        return finish
+    finals = []
+    for start, idx, m in rollout.chunked(n, size):
+        final, trace = rollout.run_batch(keys[idx], _take(bodies, idx), theta, _take(params, idx), cfg, policy,
+                                         steps, record=record, mask=mask, params_batched=True)
+        final = jax.tree_util.tree_map(lambda x, m=m: np.asarray(x[:m]), final)
+        trace = None if trace is None else jax.tree_util.tree_map(lambda x, m=m: np.asarray(x[:m]), trace)
+        if on_chunk is not None:
+            on_chunk(start, final, trace)
+        finals.append(final)
+    out = jax.tree_util.tree_map(lambda *x: np.concatenate(x), *finals)
+    return (lambda: out) if device is not None else out
+
+
+def evaluate_grid(
+    genotype,
+    groups=(3, 4, 5, 6),
+    trials: int = 10,
+    seed: int = 0,
+    steps: int = FIG2A_STEPS,
+    record_events: bool = True,
+    sim: SimConfig | None = None,
+    mask=None,
+    lengths=LENGTHS,
+    mass_per_robot=MASS_PER_ROBOT,
+    progress=None,
+    policy=policies.CTRNN,
+) -> list[ConditionResult]:
+    """The Fig. 2a protocol for one genotype: every condition of
+    ``fig2a_conditions(groups)`` with ``trials`` trials (walled 2.2 m arena,
+    ``steps`` control steps, success at 1 m). With ``record_events`` the
+    detachment events per trial are counted too (traces are recorded chunk by
+    chunk and dropped). ``progress(n_done_trials)`` is called after each chunk.
+    ``genotype`` is any ``policy``'s parameters (default: a CTRNN genotype)."""
+    if trials < 1:
+        raise ConfigError(f"trials must be >= 1, got {trials}")
+    if steps < 1:
+        raise ConfigError(f"steps must be >= 1, got {steps}")
+    genotype = jnp.asarray(ctrnn.check_genotype(genotype) if policy is policies.CTRNN else genotype)
+    sim = sim or SimConfig()
+    conds = fig2a_conditions(groups, lengths, mass_per_robot)
+    results = []
+    # each group size is a small batch: rather than splitting each across the
+    # devices, the group sizes run side by side, one device each in turn
+    devices = jax.devices()
+    pending = []
+    for gi, n in enumerate(dict.fromkeys(c.n_robots for c in conds)):
+        cs = [c for c in conds if c.n_robots == n]
+        cfg, keys, bodies, params, is_long = grid_batch(cs, trials, seed, sim)
+        det = np.zeros(keys.shape[0])
+
+        def on_chunk(start, final, trace, det=det):
+            if trace is not None:
+                valid = np.concatenate([np.ones_like(trace.done[:, :1]), ~trace.done[:, :-1]], 1)
+                det[start:start + final.steps.shape[0]] = events.detachment_events(
+                    trace.touch_object, trace.touch_robot, trace.obj_pos, valid)
+            if progress is not None:
+                progress(final.steps.shape[0])
+
+        finish = run_chunked(keys, bodies, genotype, params, cfg, steps, "events" if record_events else False,
+                             mask, on_chunk, policy, device=devices[gi % len(devices)])
+        pending.append((cs, is_long, det, finish, float(np.asarray(params.dt)[0])))
+    for cs, is_long, det, finish, dt in pending:
+        final = finish()
+        done = np.asarray(final.done)
+        disp = np.linalg.norm(np.asarray(final.bodies.obj_pos - final.obj_start), axis=-1)
+        t = np.asarray(final.steps) * dt
+        for i, c in enumerate(cs):
+            sl = slice(i * trials, (i + 1) * trials)
+            d, lg = done[sl], is_long[sl]
+            results.append(ConditionResult(
+                condition=c,
+                trials=trials,
+                successes=int(d.sum()),
+                successes_long=int((d & lg).sum()),
+                trials_long=int(lg.sum()),
+                mean_time_s=float(t[sl][d].mean()) if d.any() else None,
+                mean_displacement=float(disp[sl].mean()),
+                detachments=float(det[sl].mean()) if record_events else None,
+            ))
+    return results
+
+

@@ -1,0 +1,373 @@
+"""Evolution as compiled programs: the configuration, one generation as a
+pure function, a chunk of generations as one jitted ``lax.scan``, runs vmapped.
+
+One generation of one run (build the generation's E trials, evaluate every
+genotype on them, breed) is a pure function; a chunk of generations is a
+``lax.scan`` over it, and independent runs are vmapped together, so the
+paper's 20 runs x K generations are one compiled call. All randomness of run
+``r`` at generation ``g`` comes from ``fold_in(fold_in(key(seed), r), g)``, so a
+resumed run ends with the same bits as an uninterrupted one.
+
+Only what fixes shapes and loop lengths is static (compiled into the
+program): runs, population, trials, steps, group size, elites and parents,
+the algorithm and its optimiser, the sensors switched off, the solver
+settings. The seed, the object (length, mass, success distance) and the
+rates of the GA and the ES are inputs of the program
+(:func:`program_inputs`), so changing them reuses the compiled program
+(:func:`compiled_chunk` keeps one per process). Run directories (files,
+resume, the progress bar) are :mod:`jaxtransport.evolution.rundir`.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+from functools import partial
+from typing import NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from jaxtransport import ctrnn, parallel, policies, scenarios
+from jaxtransport.config import ConfigError, SimConfig, SimParams, default_params
+from jaxtransport.evolution import es
+from jaxtransport.evolution.es import ESParams
+from jaxtransport.evolution.ga import GAParams, next_generation
+from jaxtransport.fitness import fitness_components
+from jaxtransport.rollout import run_population
+from jaxtransport.sensors import SENSOR_SLICES, sensor_mask
+
+#: "ga": the paper's GA (evolution/ga.py); "openai-es": evolution/es.py
+ALGORITHMS = ("ga", "openai-es")
+ES_FIELDS = ("es_sigma", "es_learning_rate", "es_weight_decay", "es_optimizer")
+
+
+@dataclasses.dataclass(frozen=True)
+class EvoConfig:
+    """Everything that defines an evolution (all of it is written to config.json)."""
+
+    runs: int = 1
+    generations: int = 10
+    population: int = 100
+    trials: int = 20
+    steps: int = 220
+    seed: int = 0
+    n_robots: int = 4
+    obj_length: float = 0.30
+    obj_mass: float = 0.600
+    success_distance: float = 2.0
+    n_elite: int = 8
+    n_parents: int = 60
+    crossover: float = 0.3
+    mutation_rate: float = 0.15
+    mutation_sigma: float = 0.1
+    disable_sensors: tuple[str, ...] = ()
+    checkpoint_every: int = 5
+    substeps: int = SimConfig.substeps
+    iterations: int = SimConfig.iterations
+    friction_nx: int = SimConfig.friction_nx
+    friction_ny: int = SimConfig.friction_ny
+    ground: str = SimConfig.ground
+    #: "ga" (the paper's) or "openai-es" (evolution/es.py, an optax optimiser
+    #: on the search mean; the es_* fields apply to it only)
+    algorithm: str = "ga"
+    es_sigma: float = ESParams().sigma
+    es_learning_rate: float = ESParams().learning_rate
+    es_weight_decay: float = ESParams().weight_decay
+    es_optimizer: str = ESParams().optimizer
+
+    def validate(self) -> "EvoConfig":
+        ints = dict(runs=1, generations=1, population=2, trials=1, steps=1, n_robots=1, checkpoint_every=1)
+        for name, lo in ints.items():
+            if getattr(self, name) < lo:
+                raise ConfigError(f"{name} must be >= {lo}, got {getattr(self, name)}")
+        if self.algorithm == "ga" and not 0 <= self.n_elite < self.population:
+            raise ConfigError(f"n_elite must be in [0, population), got {self.n_elite}")
+        if self.algorithm == "ga" and not 1 <= self.n_parents <= self.population:
+            raise ConfigError(f"n_parents must be in [1, population], got {self.n_parents}")
+        for name in ("crossover", "mutation_rate"):
+            if not 0.0 <= getattr(self, name) <= 1.0:
+                raise ConfigError(f"{name} must be in [0, 1], got {getattr(self, name)}")
+        if self.mutation_sigma < 0:
+            raise ConfigError(f"mutation_sigma must be >= 0, got {self.mutation_sigma}")
+        for s in self.disable_sensors:
+            if s not in SENSOR_SLICES:
+                raise ConfigError(f"unknown sensor {s!r}; choose from {', '.join(SENSOR_SLICES)}")
+        if self.algorithm not in ALGORITHMS:
+            raise ConfigError(f"unknown algorithm {self.algorithm!r}; choose from {', '.join(ALGORITHMS)}")
+        if self.algorithm == "ga":
+            changed = [f for f in ES_FIELDS if getattr(self, f) != getattr(EvoConfig, f)]
+            if changed:
+                raise ConfigError(f"only the evolution strategy (algorithm openai-es) takes {', '.join(changed)}; "
+                                  f"the GA does not")
+        else:
+            if self.population % 2:
+                raise ConfigError(f"openai-es samples antithetic pairs: population must be even, got {self.population}")
+            if not self.es_sigma > 0 or not self.es_learning_rate > 0 or self.es_weight_decay < 0:
+                raise ConfigError("es_sigma and es_learning_rate must be > 0 and es_weight_decay >= 0")
+            if self.es_optimizer not in es.OPTIMIZERS:
+                raise ConfigError(f"unknown es_optimizer {self.es_optimizer!r}; choose from {', '.join(es.OPTIMIZERS)}")
+        self.sim_config()
+        self.sim_params()
+        return self
+
+    def sim_config(self) -> SimConfig:
+        return SimConfig(
+            n_robots=self.n_robots,
+            substeps=self.substeps,
+            iterations=self.iterations,
+            friction_nx=self.friction_nx,
+            friction_ny=self.friction_ny,
+            ground=self.ground,
+            walls=False,
+        ).validate()
+
+    def sim_params(self):
+        return default_params(
+            obj_length=self.obj_length, obj_mass=self.obj_mass, success_distance=self.success_distance
+        )
+
+    def ga(self) -> GAParams:
+        return GAParams(self.n_elite, self.n_parents, self.crossover, self.mutation_rate, self.mutation_sigma)
+
+    def es(self) -> ESParams:
+        return ESParams(self.es_sigma, self.es_learning_rate, self.es_weight_decay, self.es_optimizer)
+
+    def to_json(self) -> dict:
+        d = dataclasses.asdict(self)
+        d["disable_sensors"] = list(self.disable_sensors)
+        return d
+
+    @classmethod
+    def from_json(cls, d: dict) -> "EvoConfig":
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = set(d) - known
+        if unknown:
+            raise ConfigError(f"unknown config field(s): {', '.join(sorted(unknown))}")
+        d = dict(d)
+        if "disable_sensors" in d:
+            d["disable_sensors"] = tuple(d["disable_sensors"])
+        return cls(**d)
+
+    def replace(self, **changes) -> "EvoConfig":
+        return dataclasses.replace(self, **changes)
+
+
+#: Named starting points; flags override any field.
+PRESETS = {
+    # a few minutes on a 2-core laptop CPU: one run of the paper's setup
+    # (100 genotypes x 12 trials of 900 steps, MODEL.md section 4) for 40
+    # generations, 43.2 M env-steps (the README gives the measured time).
+    "quick": EvoConfig(generations=40, trials=12, steps=900),
+    # MODEL.md section 4: 20 runs x 3000 generations x 100 genotypes x 12 trials x 900 steps
+    "paper": EvoConfig(
+        runs=20, generations=3000, population=100, trials=12, steps=900, n_parents=60, checkpoint_every=50
+    ),
+}
+
+
+def run_key(seed, run) -> jax.Array:
+    """The key of run ``run`` (``seed`` an int or a traced integer)."""
+    return jax.random.fold_in(jax.random.key(seed), run)
+
+
+def run_keys(cfg: EvoConfig) -> jax.Array:
+    """(R,) the keys of every run of ``cfg``."""
+    return jnp.stack([run_key(cfg.seed, r) for r in range(cfg.runs)])
+
+
+#: Columns of the per-generation statistics (stats.csv after run, generation).
+STATS_COLUMNS = ("best", "mean", "std", "best_f1", "best_f2", "best_f3", "mean_f1", "mean_f2", "mean_f3")
+
+#: The config fields that are inputs of the compiled program rather than part
+#: of it (besides the seed, which enters through the run keys, and the object,
+#: which enters through the SimParams).
+RATE_FIELDS = ("crossover", "mutation_rate", "mutation_sigma", "es_sigma", "es_learning_rate", "es_weight_decay")
+
+
+class ProgramInputs(NamedTuple):
+    """What a generation program takes besides the states and run keys."""
+
+    params: SimParams  # the world (object length and mass, success distance, ...)
+    rates: dict  # RATE_FIELDS -> float32 scalars
+
+
+def program_inputs(cfg: EvoConfig) -> ProgramInputs:
+    """The traced inputs of ``cfg``'s generation program.
+
+    ``params`` (SimParams) are passed in rather than built inside the
+    program: as traced inputs they also keep XLA from constant-folding the
+    whole simulator, which makes compilation minutes slower."""
+    return ProgramInputs(cfg.sim_params(), {f: jnp.float32(getattr(cfg, f)) for f in RATE_FIELDS})
+
+
+def _ga(cfg: EvoConfig, rates: dict) -> GAParams:
+    """The GA's parameters: the counts (they fix slice shapes) from ``cfg``, the rates traced."""
+    return GAParams(cfg.n_elite, cfg.n_parents, rates["crossover"], rates["mutation_rate"], rates["mutation_sigma"])
+
+
+def _es(cfg: EvoConfig, rates: dict) -> ESParams:
+    return ESParams(rates["es_sigma"], rates["es_learning_rate"], rates["es_weight_decay"], cfg.es_optimizer)
+
+
+def evaluate_generation(key: jax.Array, pop: jnp.ndarray, params: SimParams, cfg: EvoConfig) -> jnp.ndarray:
+    """Fitness components (P, 3) = mean f1, f2, f3 of every genotype over the
+    generation's shared trials (fitness = f1 + f2 - f3)."""
+    sim = cfg.sim_config()
+    keys = jax.random.split(key, cfg.trials)
+    bodies = jax.vmap(lambda k: scenarios.evolution_start(k, params, sim))(keys)
+    mask = sensor_mask(cfg.disable_sensors) if cfg.disable_sensors else None
+    final = run_population(keys, bodies, pop, params, sim, policies.CTRNN, cfg.steps, mask, share=cfg.runs)
+    return jnp.mean(fitness_components(final, cfg.steps), -2)
+
+
+def ask(key: jax.Array, state, cfg: EvoConfig, rates: dict | None = None) -> jnp.ndarray:
+    """The genotypes (P, 165) one run evaluates this generation: the GA's
+    state is its population; the ES samples around its mean. ``rates``:
+    :attr:`ProgramInputs.rates` (default: ``cfg``'s)."""
+    if cfg.algorithm == "ga":
+        return state
+    rates = program_inputs(cfg).rates if rates is None else rates
+    pop = es.ask(key, state, cfg.population, _es(cfg, rates))
+    # one run on several devices: split its genotypes as the GA's are
+    return pop if parallel.splits(cfg.runs) else parallel.constrain(pop, 0)
+
+
+def tell(key: jax.Array, state, fitness: jnp.ndarray, cfg: EvoConfig, rates: dict | None = None):
+    """The next state of one run from the fitness (P,) of ``ask(key, state)``."""
+    rates = program_inputs(cfg).rates if rates is None else rates
+    if cfg.algorithm == "ga":
+        return next_generation(key, state, fitness, _ga(cfg, rates))
+    return es.tell(key, state, fitness, _es(cfg, rates))
+
+
+def generation_step(state, gen: jnp.ndarray, rkey: jax.Array, inputs: ProgramInputs, cfg: EvoConfig):
+    """One generation of one run: evaluate the genotypes of ``state`` (the
+    GA: its population (P, 165)), then breed (or, the ES, move the mean).
+
+    Returns ``(next_state, (stats, best_genotype))`` with ``stats`` the
+    ``STATS_COLUMNS``."""
+    k = jax.random.fold_in(rkey, gen)
+    k_eval, k_ga = jax.random.split(k)
+    pop = ask(k_ga, state, cfg, inputs.rates)
+    comp = evaluate_generation(k_eval, pop, inputs.params, cfg)
+    fit = comp[:, 0] + comp[:, 1] - comp[:, 2]
+    best = jnp.argmax(fit)
+    row = jnp.concatenate([jnp.stack([fit[best], jnp.mean(fit), jnp.std(fit)]), comp[best], jnp.mean(comp, 0)])
+    stats = (row, pop[best])
+    return tell(k_ga, state, fit, cfg, inputs.rates), stats
+
+
+#: Listeners of finished generations (innermost last); see :func:`reporting`.
+_LISTENERS: list = []
+
+
+def _generation_done(g) -> None:
+    if _LISTENERS:
+        _LISTENERS[-1](int(g))
+
+
+@contextlib.contextmanager
+def reporting(on_generation):
+    """Within this block, programs compiled with ``tick=True`` call
+    ``on_generation(g)`` on the host as each generation ``g`` finishes (once
+    per device that runs a share of it): the progress bar of
+    ``rundir.evolve``. Outside any block the ticks do nothing."""
+    _LISTENERS.append(on_generation)
+    try:
+        yield
+    finally:
+        _LISTENERS.remove(on_generation)
+
+
+@partial(jax.jit, static_argnames=("cfg", "length", "tick"))
+def evolve_chunk(states, start: jnp.ndarray, rkeys: jax.Array, inputs: ProgramInputs, cfg: EvoConfig, length: int,
+                 tick: bool = False):
+    """``length`` generations of every run, as one program.
+
+    ``states`` every run's algorithm state (leading axis R; the GA:
+    populations (R, P, 165)), ``rkeys`` (R,) run keys, ``start`` the first
+    generation index, ``inputs`` from :func:`program_inputs`. Returns the
+    states after the chunk and per-generation stats with leading axes (R,
+    length). ``tick``: report each finished generation to the host
+    (:func:`reporting`; the loop counter only, no data, so the results are
+    the same bits)."""
+
+    def one_run(state, rkey):
+        def body(s, g):
+            out = generation_step(s, g, rkey, inputs, cfg)
+            if tick:
+                jax.debug.callback(_generation_done, g)
+            return out
+
+        return jax.lax.scan(body, state, start + jnp.arange(length))
+
+    return jax.vmap(one_run)(states, rkeys)
+
+
+#: Compiled generation programs of this process, keyed by what fixes the
+#: program: the config without the fields that are its inputs (seed, object,
+#: rates) or never enter it (generations, checkpoint_every: the chunk length
+#: is its own key), the chunk length, and the shapes and placement of the
+#: inputs. A second run with another seed, mutation rate, object mass or
+#: length reuses the program.
+_PROGRAMS: dict = {}
+
+
+def program_config(cfg: EvoConfig) -> EvoConfig:
+    """``cfg`` with every field that does not fix the compiled program set to its default."""
+    base = EvoConfig()
+    fixed = ("seed", "generations", "checkpoint_every", "obj_length", "obj_mass", "success_distance") + RATE_FIELDS
+    return cfg.replace(**{f: getattr(base, f) for f in fixed})
+
+
+def compiled_chunk(states, rkeys, inputs: ProgramInputs, cfg: EvoConfig, length: int, tick: bool = False):
+    """The compiled :func:`evolve_chunk` for these inputs (compiled once per
+    process); call it as ``program(states, start, rkeys, inputs)``."""
+    spec = lambda x: (x.shape, str(x.dtype), str(getattr(x, "sharding", None)))  # noqa: E731
+    key = (program_config(cfg), length, tick,
+           tuple(spec(x) for x in jax.tree_util.tree_leaves((states, rkeys, inputs))))
+    if key not in _PROGRAMS:
+        _PROGRAMS[key] = evolve_chunk.lower(states, jnp.int32(0), rkeys, inputs, program_config(cfg), length,
+                                            tick).compile()
+    return _PROGRAMS[key]
+
+
+def initial_population(cfg: EvoConfig) -> jnp.ndarray:
+    """(R, P, 165) uniform random genes, one independent stream per run."""
+    keys = jnp.stack([jax.random.fold_in(run_key(cfg.seed, r), 0xFFFFFFFF) for r in range(cfg.runs)])
+    return jax.vmap(lambda k: jax.random.uniform(k, (cfg.population, ctrnn.N_GENES)))(keys)
+
+
+def initial_state(cfg: EvoConfig):
+    """Every run's starting state (leading axis R): the GA's random
+    populations; the ES's mean is the first genotype of that population."""
+    pops = initial_population(cfg)
+    if cfg.algorithm == "ga":
+        return pops
+    return jax.vmap(lambda m: es.init(m, cfg.es()))(pops[:, 0])
+
+
+def shard_state(state, cfg: EvoConfig):
+    """Place the runs' states across the devices (:func:`shard_population`
+    for the GA; the ES's mean and optimiser state along the runs axis when
+    it divides, else as they are)."""
+    if cfg.algorithm == "ga":
+        return shard_population(state)
+    return parallel.shard(state, 0)
+
+
+def shard_population(x: jnp.ndarray) -> jnp.ndarray:
+    """Place the populations (R, P, 165) across all visible devices: the runs
+    axis when it divides evenly by the device count, else the genotypes axis
+    (one run on a 2-core CPU: half the population per core), else unchanged.
+
+    Runs and genotypes are independent; the GA's selection gathers one
+    run's fitness values (P floats) across devices each generation. A
+    different device count splits the batch differently, which can change
+    float rounding (not the model), so runs record their device count."""
+    if parallel.splits(x.shape[0]):
+        return parallel.shard(x, 0)
+    return parallel.shard(x, 1)
+
+

@@ -1,0 +1,274 @@
+"""Evolution run directories: create, checkpoint, resume, and the driver
+:func:`evolve` that runs the compiled generation programs of
+:mod:`jaxtransport.evolution.engine` chunk by chunk between checkpoints.
+
+Run directory layout (all files written atomically):
+
+* ``config.json``   full configuration and seed
+* ``stats.csv``     run, generation, best, mean, std of the fitness, and the
+  components f1, f2, f3 (mean over the trials) of the best genotype and
+  averaged over the population (one row per run and generation)
+* ``best_genotypes.npy``  (runs, generations, 165) best genotype of every generation
+* ``checkpoint.npz`` populations (the ES: its mean and optimiser state) and
+  generation counter, every K generations
+* ``fitness.png``   fitness curves; ``summary.json`` at the end
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import time
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from jaxtransport import ctrnn, parallel
+from jaxtransport.config import ConfigError
+from jaxtransport.evolution import engine
+from jaxtransport.evolution.engine import STATS_COLUMNS, EvoConfig
+from jaxtransport.files import atomic_write, npy_bytes, npz_bytes
+
+FORMAT_VERSION = 1
+
+
+def config_diff(a: EvoConfig, b: EvoConfig, ignore=("generations", "checkpoint_every")) -> list[str]:
+    da, db = a.to_json(), b.to_json()
+    return [k for k in da if k not in ignore and da[k] != db[k]]
+
+
+def load_config(run_dir: str) -> EvoConfig:
+    path = os.path.join(run_dir, "config.json")
+    try:
+        with open(path) as f:
+            d = json.load(f)
+    except FileNotFoundError:
+        raise ConfigError(f"{run_dir} is not a run directory (no config.json)") from None
+    except json.JSONDecodeError as e:
+        raise ConfigError(f"{path} is corrupt: {e}") from None
+    if d.get("format") != FORMAT_VERSION:
+        raise ConfigError(f"{path} has format {d.get('format')!r}, expected {FORMAT_VERSION}")
+    return EvoConfig.from_json(d["config"])
+
+
+class RunState:
+    """What a checkpoint holds: the algorithm's state of every run (the GA:
+    populations (R, P, 165)), generations done, history."""
+
+    def __init__(self, state, done, stats, best):
+        self.state = state  # GA: (R, P, 165); ES: es.ESState with leading axis R
+        self.done = done  # generations completed
+        self.stats = stats  # (R, done, len(STATS_COLUMNS))
+        self.best = best  # (R, done, 165)
+
+    @property
+    def pops(self):
+        """The GA's populations (R, P, 165)."""
+        return self.state
+
+
+def _state_arrays(state, cfg: EvoConfig) -> dict:
+    """The checkpoint entries of an algorithm state: ``pops`` for the GA (as
+    ever), ``state_0``, ``state_1``, ... (its pytree leaves) for the ES."""
+    if cfg.algorithm == "ga":
+        return {"pops": np.asarray(state)}
+    return {f"state_{i}": np.asarray(x) for i, x in enumerate(jax.tree_util.tree_leaves(state))}
+
+
+def _state_from(z, cfg: EvoConfig):
+    """The algorithm state of ``cfg`` from checkpoint entries, shapes checked."""
+    template = jax.eval_shape(lambda: engine.initial_state(cfg))
+    leaves, tree = jax.tree_util.tree_flatten(template)
+    names = ["pops"] if cfg.algorithm == "ga" else [f"state_{i}" for i in range(len(leaves))]
+    missing = [n for n in names if n not in z]
+    if missing:
+        raise ValueError(f"no {', '.join(missing)} (a checkpoint of another algorithm than {cfg.algorithm}?)")
+    out = []
+    for n, t in zip(names, leaves):
+        x = z[n]
+        if x.shape != t.shape:
+            raise ValueError(f"{n} has shape {x.shape}, config.json implies {t.shape}")
+        out.append(x.astype(t.dtype))
+    return jax.tree_util.tree_unflatten(tree, out)
+
+
+def load_checkpoint(run_dir: str, cfg: EvoConfig) -> RunState:
+    path = os.path.join(run_dir, "checkpoint.npz")
+    try:
+        with np.load(path) as z:
+            z = {k: z[k] for k in z.files}
+        done, stats, best = int(z["done"]), z["stats"], z["best"]
+        if stats.ndim == 3 and stats.shape[2] == 3:  # written before the fitness components were recorded
+            stats = np.concatenate([stats, np.full(stats.shape[:2] + (len(STATS_COLUMNS) - 3,), np.nan, np.float32)], 2)
+    except FileNotFoundError:
+        raise ConfigError(f"{run_dir} has no checkpoint.npz to resume from") from None
+    except Exception as e:  # zip/npy format errors, missing entries
+        raise ConfigError(f"{path} is corrupt: {e}") from None
+    try:
+        state = _state_from(z, cfg)
+    except ValueError as e:
+        raise ConfigError(f"{path} does not match config.json: {e}") from None
+    if stats.shape[:2] != (cfg.runs, done) or best.shape != (cfg.runs, done, ctrnn.N_GENES):
+        raise ConfigError(f"{path} does not match config.json (history {stats.shape[:2]} for {cfg.runs} runs x "
+                          f"{done} generations)")
+    return RunState(state, done, stats, best)
+
+
+def write_outputs(run_dir: str, cfg: EvoConfig, st: RunState, plot: bool = True) -> None:
+    """Checkpoint, statistics CSV, best genotypes and the fitness plot (atomic)."""
+    atomic_write(
+        os.path.join(run_dir, "checkpoint.npz"),
+        npz_bytes(**_state_arrays(st.state, cfg), done=np.asarray(st.done), stats=st.stats, best=st.best),
+    )
+    atomic_write(os.path.join(run_dir, "best_genotypes.npy"), npy_bytes(st.best))
+    lines = ["run,generation," + ",".join(STATS_COLUMNS)]
+    for r in range(st.stats.shape[0]):
+        for g in range(st.stats.shape[1]):
+            lines.append(f"{r},{g}," + ",".join(f"{x:.6f}" for x in st.stats[r, g]))
+    atomic_write(os.path.join(run_dir, "stats.csv"), ("\n".join(lines) + "\n").encode())
+    if plot and st.stats.shape[1] > 0:
+        from jaxtransport.viz.plots import fitness_curves
+
+        fitness_curves(st.stats, os.path.join(run_dir, "fitness.png"), title=f"{cfg.runs} run(s), seed {cfg.seed}")
+
+
+def run_meta(cfg: EvoConfig) -> dict:
+    """What config.json holds: the full config, and the JAX version, backend
+    and device count the run was made with (the split of its batches)."""
+    from jaxtransport import __version__
+
+    return {"format": FORMAT_VERSION, "config": cfg.to_json(), "jaxtransport": __version__, "jax": jax.__version__,
+            "backend": jax.default_backend(), "devices": parallel.n_devices()}
+
+
+def prepare_run_dir(run_dir: str, cfg: EvoConfig, overwrite: bool = False) -> None:
+    """Create a fresh run directory; refuse to replace an existing run."""
+    if os.path.exists(os.path.join(run_dir, "config.json")) and not overwrite:
+        raise ConfigError(f"{run_dir} already holds a run; use --resume {run_dir} or --overwrite")
+    os.makedirs(run_dir, exist_ok=True)
+    for name in ("checkpoint.npz", "summary.json", "stats.csv", "best_genotypes.npy", "fitness.png"):
+        if overwrite and os.path.exists(os.path.join(run_dir, name)):
+            os.remove(os.path.join(run_dir, name))
+    meta = run_meta(cfg)
+    atomic_write(os.path.join(run_dir, "config.json"), (json.dumps(meta, indent=2) + "\n").encode())
+
+
+def evolve(
+    run_dir: str,
+    cfg: EvoConfig,
+    resume: bool = False,
+    progress: bool = True,
+    overwrite: bool = False,
+    log=print,
+) -> dict:
+    """Run (or continue) an evolution in ``run_dir`` up to ``cfg.generations``.
+
+    Returns the summary dict (also written to summary.json)."""
+    if resume:
+        saved = load_config(run_dir)
+        diff = config_diff(saved, cfg)
+        if diff:
+            raise ConfigError(f"cannot resume {run_dir}: config differs in {', '.join(diff)}")
+    cfg.validate()
+    if resume:
+        st = load_checkpoint(run_dir, saved)
+        if cfg.generations != saved.generations or cfg.checkpoint_every != saved.checkpoint_every:
+            meta = run_meta(cfg)
+            atomic_write(os.path.join(run_dir, "config.json"), (json.dumps(meta, indent=2) + "\n").encode())
+    else:
+        prepare_run_dir(run_dir, cfg, overwrite)
+        st = RunState(
+            jax.tree_util.tree_map(np.asarray, engine.initial_state(cfg)),
+            0,
+            np.zeros((cfg.runs, 0, len(STATS_COLUMNS)), np.float32),
+            np.zeros((cfg.runs, 0, ctrnn.N_GENES), np.float32),
+        )
+    rkeys = engine.run_keys(cfg)
+    inputs = engine.program_inputs(cfg)
+    states = engine.shard_state(jax.tree_util.tree_map(jnp.asarray, st.state), cfg)
+    env_per_gen = cfg.runs * cfg.population * cfg.trials * cfg.steps
+    total = cfg.generations
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=total, initial=st.done, unit="gen", dynamic_ncols=True)
+
+    def on_generation(g: int) -> None:
+        # every device running a share of the runs reports; count each generation once
+        if g + 1 > bar.n:
+            bar.update(g + 1 - bar.n)
+
+    t0 = time.time()
+    run_env = 0
+    with engine.reporting(on_generation) if bar is not None else contextlib.nullcontext():
+        while st.done < total:
+            length = min(cfg.checkpoint_every - st.done % cfg.checkpoint_every, total - st.done)
+            program = engine.compiled_chunk(states, rkeys, inputs, cfg, length, tick=bar is not None)
+            tc = time.time()
+            states, (stats, best_g) = program(states, jnp.int32(st.done), rkeys, inputs)
+            stats = np.asarray(stats)
+            best, mean = stats[..., 0], stats[..., 1]
+            dt = time.time() - tc
+            run_env += env_per_gen * length
+            st = RunState(
+                jax.tree_util.tree_map(np.asarray, states),
+                st.done + length,
+                np.concatenate([st.stats, stats], 1),
+                np.concatenate([st.best, np.asarray(best_g)], 1),
+            )
+            write_outputs(run_dir, cfg, st)
+            if bar is not None:
+                bar.update(st.done - bar.n)
+                bar.set_postfix(best=f"{best[:, -1].max():.3f}", mean=f"{float(np.mean(mean[:, -1])):.3f}",
+                                env_s=f"{env_per_gen * length / dt:.3g}")
+    if bar is not None:
+        bar.close()
+    wall = time.time() - t0
+    path = os.path.join(run_dir, "summary.json")
+    previous = {}
+    if resume and os.path.exists(path):
+        try:
+            with open(path) as f:
+                previous = json.load(f)
+        except (OSError, json.JSONDecodeError):
+            previous = {}
+    if run_env == 0 and previous:  # nothing to run: nothing changes
+        return {**previous, "env_steps": 0, "wall_seconds": 0.0, "env_steps_per_second": None}
+    summary = {
+        "run_dir": run_dir,
+        "runs": cfg.runs,
+        "generations": st.done,
+        "best_fitness_per_run": [float(x) for x in st.stats[:, :, 0].max(1)],
+        "final_best_per_run": [float(x) for x in st.stats[:, -1, 0]],
+        "first_best_per_run": [float(x) for x in st.stats[:, 0, 0]],
+        "env_steps": int(run_env),
+        "wall_seconds": round(wall, 3),
+        "env_steps_per_second": round(run_env / wall, 1) if wall > 0 and run_env else None,
+        # over every invocation of this run directory (the wall time of those
+        # that wrote a summary.json before this one)
+        "total_env_steps": int(env_per_gen * st.done),
+        "total_wall_seconds": round(float(previous.get("total_wall_seconds", previous.get("wall_seconds", 0.0)))
+                                    + wall, 3),
+        "backend": jax.default_backend(),
+        "devices": len(jax.devices()),
+    }
+    atomic_write(path, (json.dumps(summary, indent=2) + "\n").encode())
+    return summary
+
+
+def load_stats(run_dir: str, components: bool = False) -> np.ndarray:
+    """(runs, generations, 3) best/mean/std from stats.csv; with
+    ``components`` every column of ``STATS_COLUMNS`` (NaN where a run older
+    than the components lacks them)."""
+    data = np.loadtxt(os.path.join(run_dir, "stats.csv"), delimiter=",", skiprows=1, ndmin=2)
+    runs = int(data[:, 0].max()) + 1
+    cols = data.shape[1] - 2
+    out = data[:, 2:].reshape(runs, -1, cols)
+    if not components:
+        return out[:, :, :3]
+    if cols < len(STATS_COLUMNS):
+        out = np.concatenate([out, np.full(out.shape[:2] + (len(STATS_COLUMNS) - cols,), np.nan)], 2)
+    return out

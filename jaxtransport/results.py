@@ -1,0 +1,251 @@
+"""Result files: where genotypes come from (run directories, champion
+files, the champion shipped with the package), champion selection written to
+a run directory, and evaluation results written and read back.
+
+The output layer: it reads and writes files and draws (through
+:mod:`jaxtransport.viz.plots`); the computations are in
+:mod:`jaxtransport.analysis`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+
+import numpy as np
+
+from jaxtransport import ctrnn
+from jaxtransport.analysis import champion
+from jaxtransport.analysis.champion import ChampionConfig, candidate_generations
+from jaxtransport.analysis.grid import ConditionResult
+from jaxtransport.config import ConfigError, SimConfig, default_params
+from jaxtransport.ctrnn import check_genotype
+from jaxtransport.evolution.rundir import load_stats
+from jaxtransport.files import atomic_write, npy_bytes, read_json, write_csv, write_json
+from jaxtransport.sensors import SENSOR_SLICES, sensor_mask
+
+#: the champion shipped with the package (``jaxtransport/data/champion.json``):
+#: genotype, provenance (run directory, run, generation, evolution config,
+#: package version) and its scores; ``scripts/ship_champion.py`` writes it.
+PACKAGED_CHAMPION = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "champion.json")
+
+
+def packaged_champion() -> dict:
+    """The shipped champion as a dict (``genotype``, ``provenance``, ``selection``, ...)."""
+    if not os.path.exists(PACKAGED_CHAMPION):
+        raise ConfigError("this installation has no packaged champion (jaxtransport/data/champion.json)")
+    d = read_json(PACKAGED_CHAMPION)
+    check_genotype(d.get("genotype"))
+    return d
+
+
+def describe_champion(d: dict, where: str) -> str:
+    prov = d.get("provenance", {})
+    src = prov.get("run_dir", where)
+    return (f"champion of {src} (run {d['run']}, generation {d['generation']}, "
+            f"selection score {d['score']:.3f})" + ("" if where == src else f" from {where}"))
+
+
+def _read_source(source: str | None) -> tuple[np.ndarray, str, tuple[str, ...]]:
+    """``(genotype, description, sensors it was evolved without)`` of any
+    genotype source (see :func:`load_genotype`); each file is read once."""
+    def evolved_without(d: dict) -> tuple[str, ...]:
+        prov = d.get("provenance") or {}
+        return tuple(d.get("disable_sensors") or (prov.get("evolution") or {}).get("disable_sensors") or ())
+
+    if source is None or (source == "champion" and not os.path.exists(source)):
+        d = packaged_champion()
+        return check_genotype(d["genotype"]), describe_champion(d, "the packaged champion"), evolved_without(d)
+    if os.path.isdir(source):
+        champ = os.path.join(source, "champion.json")
+        if os.path.exists(champ):
+            d = read_json(champ)
+            return check_genotype(d["genotype"]), describe_champion(d, source), evolved_without(d)
+        best, stats = load_run_history(source)
+        r = int(np.argmax(stats[:, -1, 0]))
+        g = best.shape[1] - 1
+        return check_genotype(best[r, g]), (f"best genotype of {source} run {r}, generation {g} "
+                                            f"(fitness {stats[r, g, 0]:.3f}; no champion selected)"), \
+            run_disabled_sensors(source)
+    if not os.path.exists(source):
+        raise ConfigError(f"{source} does not exist")
+    if source.endswith(".json"):
+        d = read_json(source)
+        if not isinstance(d, dict) or "genotype" not in d:
+            raise ConfigError(f"{source} has no 'genotype' entry")
+        return check_genotype(d["genotype"]), source, evolved_without(d)
+    if source.endswith(".npy"):
+        return check_genotype(_load_npy(source)), source, ()
+    raise ConfigError(f"{source}: expected a run directory, a .npy or a .json genotype file")
+
+
+def load_genotype(source: str | None = None) -> tuple[np.ndarray, str]:
+    """A genotype from a run directory (its champion if selected, else the best
+    genotype of the last generation of the run with the best final fitness),
+    a ``.npy`` file (165 genes), or a ``.json`` file with a ``genotype`` list
+    (e.g. champion.json). ``None`` or ``"champion"`` (when no such file
+    exists): the champion shipped with the package. Returns
+    ``(genotype, description)``."""
+    genotype, desc, _ = _read_source(source)
+    return genotype, desc
+
+def run_disabled_sensors(run_dir: str) -> tuple[str, ...]:
+    """The sensors a run directory's evolution ran without (its config.json)."""
+    path = os.path.join(run_dir, "config.json")
+    if not os.path.exists(path):
+        return ()
+    return tuple(read_json(path).get("config", {}).get("disable_sensors", ()))
+
+
+def load_controller(source: str | None = None, disable: tuple[str, ...] = ()) -> tuple[np.ndarray, str, tuple]:
+    """:func:`load_genotype` and the sensors the genotype was evolved without
+    (from a champion's ``disable_sensors``, its provenance, or the run's
+    config), together with ``disable``: ``(genotype, description,
+    disabled sensors)``. Evaluate an ablated controller with the same inputs
+    zeroed, or it reads inputs it never saw in evolution."""
+    genotype, desc, found = _read_source(source)
+    disabled = tuple(sorted(set(found) | set(disable)))
+    for name in disabled:
+        if name not in SENSOR_SLICES:
+            raise ConfigError(f"unknown sensor {name!r}; choose from {', '.join(SENSOR_SLICES)}")
+    if disabled:
+        desc += f", without {'+'.join(disabled)}"
+    return genotype, desc, disabled
+
+
+def load_run_history(run_dir: str) -> tuple[np.ndarray, np.ndarray]:
+    """``(best genotypes (R, G, 165), stats (R, G, 3))`` of a run directory, checked against each other."""
+    path = os.path.join(run_dir, "best_genotypes.npy")
+    if not os.path.exists(path):
+        raise ConfigError(f"{run_dir} is not a run directory (no best_genotypes.npy)")
+    best = _load_npy(path)
+    try:
+        stats = load_stats(run_dir)
+    except (OSError, ValueError) as e:
+        raise ConfigError(f"{run_dir}: cannot read stats.csv ({e})") from None
+    if best.ndim != 3 or best.shape[:2] != stats.shape[:2] or best.shape[2] != ctrnn.N_GENES:
+        raise ConfigError(f"{path} does not match stats.csv ({best.shape} vs {stats.shape})")
+    return best, stats
+
+
+def _load_npy(path: str) -> np.ndarray:
+    try:
+        return np.load(path, allow_pickle=False)
+    except Exception as e:  # numpy raises several types for a bad file
+        raise ConfigError(f"{path} is corrupt: {e}") from None
+
+
+
+def _provenance(run_dir: str, n_generations: int) -> dict:
+    """Where a champion comes from: the run directory as given, its evolution
+    config, how many generations it had, and the package version."""
+    from jaxtransport import __version__
+    cfg_path = os.path.join(run_dir, "config.json")
+    evo = read_json(cfg_path).get("config") if os.path.exists(cfg_path) else None
+    return {"run_dir": os.path.normpath(run_dir), "generations_run": int(n_generations), "evolution": evo,
+            "jaxtransport": __version__}
+
+
+def select_champion(run_dir: str, cc: ChampionConfig, sim: SimConfig | None = None, overwrite: bool = False,
+                    progress=None, log=print, out_dir: str | None = None) -> dict:
+    """Re-evaluate the best genotype of every generation in the range, of every
+    run in ``run_dir`` (:func:`jaxtransport.analysis.champion.select`); write
+    champion.json (genotype, run, generation, score), champion.npy and
+    champion_ranking.csv there (or in ``out_dir``). Score = success rate over
+    the varied trial set (the second round's with finalists), ties broken by
+    mean displacement."""
+    cc.validate()
+    best, stats = load_run_history(run_dir)
+    out = out_dir or run_dir  # a champion of a part of the run (e.g. its first G generations) goes elsewhere
+    if os.path.exists(os.path.join(out, "champion.json")) and not overwrite:
+        raise ConfigError(f"{out} already has a champion.json; pass --overwrite to select again")
+    os.makedirs(out, exist_ok=True)
+    gens, note = candidate_generations(best.shape[1], cc)
+    if note:
+        log(note)
+    cand = [(r, g) for r in range(best.shape[0]) for g in gens]
+    genos = np.stack([best[r, g] for r, g in cand]).astype(np.float32)
+    fitness = [float(stats[r, g, 0]) for r, g in cand]
+    disabled = run_disabled_sensors(run_dir)
+    sel = champion.select(genos, cc, sim, progress, sensor_mask(disabled) if disabled else None)
+    head, rows = sel.table({"run": [r for r, _ in cand], "generation": [g for _, g in cand]}, {"fitness": fitness})
+    write_csv(os.path.join(out, "champion_ranking.csv"), head, rows)
+    i = sel.champion
+    s_i, t_i, d_i = sel.score(i)
+    champ = {
+        "run": int(cand[i][0]),
+        "generation": int(cand[i][1]),
+        "score": float(s_i / t_i),
+        "successes": int(s_i),
+        "trials": t_i,
+        "mean_displacement": float(d_i),
+        "first_round": {"successes": int(sel.successes[i]), "trials": sel.trials,
+                        "mean_displacement": float(sel.displacement[i])},
+        "fitness": fitness[i],
+        "candidates": len(cand),
+        "config": dataclasses.asdict(cc),
+        "note": note,
+        "disable_sensors": list(disabled),
+        "provenance": _provenance(run_dir, best.shape[1]),
+        "genotype": [float(x) for x in genos[i]],
+    }
+    atomic_write(os.path.join(out, "champion.npy"), npy_bytes(genos[i]))
+    write_json(os.path.join(out, "champion.json"), champ)
+    return champ
+
+
+def ship_champion(run_dir: str, evaluation_dir: str | None = None, path: str = PACKAGED_CHAMPION) -> dict:
+    """Write ``run_dir``'s champion.json, with the Fig. 2a result of
+    ``evaluation_dir`` (rate per condition) when given, to ``path`` (by
+    default the package's own ``data/champion.json``)."""
+    src = os.path.join(run_dir, "champion.json")
+    if not os.path.exists(src):
+        raise ConfigError(f"{run_dir} has no champion.json; run `jaxtransport champion {run_dir}` first")
+    d = read_json(src)
+    check_genotype(d.get("genotype"))
+    d.setdefault("provenance", _provenance(run_dir, load_run_history(run_dir)[0].shape[1]))
+    if evaluation_dir is not None:
+        meta, results = load_evaluation(evaluation_dir)
+        d["fig2a"] = {"source": os.path.normpath(evaluation_dir), "trials": meta.get("trials"),
+                      "steps": meta.get("steps"), "seed": meta.get("seed"),
+                      "conditions": {r.condition.label: r.rate for r in results},
+                      "successes": sum(r.successes for r in results), "of": sum(r.trials for r in results)}
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    write_json(path, d)
+    return d
+
+
+
+
+# --- evaluation results ---------------------------------------------------------------
+
+
+def write_evaluation(out_dir: str, results: list[ConditionResult], meta: dict) -> list[str]:
+    """evaluation.json, evaluation.csv, fig2a.png and (more than one group
+    size) scalability.png in ``out_dir``. Returns the file names."""
+    from jaxtransport.viz import plots
+
+    rows = [r.as_dict() for r in results]
+    write_json(os.path.join(out_dir, "evaluation.json"), {**meta, "conditions": rows})
+    header = list(rows[0].keys())
+    write_csv(os.path.join(out_dir, "evaluation.csv"), header, [[("" if r[h] is None else r[h]) for h in header]
+                                                                 for r in rows])
+    names = ["evaluation.json", "evaluation.csv", "fig2a.png"]
+    plots.fig2a(results, os.path.join(out_dir, "fig2a.png"), title=meta.get("title", ""))
+    if len({r.condition.n_robots for r in results}) > 1:
+        radius = float(default_params().robot_radius)
+        plots.scalability(results, os.path.join(out_dir, "scalability.png"), radius=radius)
+        names.append("scalability.png")
+    return names
+
+
+def load_evaluation(path: str) -> tuple[dict, list[ConditionResult]]:
+    """Load an evaluation.json (or the directory holding it) back."""
+    if os.path.isdir(path):
+        path = os.path.join(path, "evaluation.json")
+    d = read_json(path)
+    try:
+        results = [ConditionResult.from_dict(c) for c in d["conditions"]]
+    except (KeyError, TypeError, ValueError) as e:
+        raise ConfigError(f"{path} is not an evaluation result: {e}") from None
+    return d, results

@@ -1,0 +1,134 @@
+"""A hand-written controller, plugged into the same simulator, evaluated on
+the Fig. 2a grid beside the packaged champion.
+
+Shows the :class:`jaxtransport.policies.Policy` interface: four pure functions
+over batch-minor arrays (inputs (15, N, *B) -> wheels (2, N, *B)), with a
+per-robot state. The controller is a scripted version of the paper's
+proximate mechanism: steer towards the object seen by the camera, push while
+the front IR sensors touch it, and when the optic flow says the robot is not
+moving although it pushes, back off and turn for a while (repositioning),
+then try again. Its three parameters (the theta pytree, traced) are the flow
+level under which the robot counts as stuck, the steps it tolerates being
+stuck, and the steps it spends repositioning.
+
+It does not transport the object: robots that re-approach steer to the
+nearest face again, so the group never settles on one side (measured with
+the default theta on 4 robots, 6 trials per condition: 0 successes, mean
+displacement 3-10 cm in 180 s, where the evolved champion succeeds in most
+trials). Agreeing on a direction from self-motion feedback alone is what
+evolution finds and a first hand design misses: a template to start from,
+not a baseline to beat.
+
+    python scripts/custom_controller.py --groups 3,4 --trials 10 --out custom
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+import jax.numpy as jnp
+import numpy as np
+
+
+def _prepare(theta, batched):
+    """theta (3,) -> (3, 1, 1), broadcasting against (N, *B); batched (T, 3) -> (3, 1, T)."""
+    th = jnp.asarray(theta, jnp.float32)
+    return th.T[:, None, :] if batched else th[:, None, None]
+
+
+def _init(th, n_robots, batch_shape):
+    """Per robot: steps stuck so far, steps of repositioning left."""
+    z = jnp.zeros((n_robots,) + tuple(batch_shape), jnp.float32)
+    return z, z
+
+
+def _act(th, state, x, rand, dt):
+    del rand, dt
+    stuck_flow, patience, backoff = th[0], th[1], th[2]
+    stuck, left = state
+    front = jnp.maximum(x[0], x[7])  # ir1, ir8: +-17 deg
+    cam_l, cam_c, cam_r = x[8], x[9], x[10]
+    forward = x[11]  # optic flow +x (forward displacement, 1 = full speed)
+    seen = jnp.maximum(jnp.maximum(cam_l, cam_c), cam_r) > 0.1  # above the camera noise
+    # steer to the object (or search by turning on the spot), full speed once in contact
+    turn = jnp.where(seen, 0.6 * (cam_r - cam_l), 0.5)
+    base = jnp.where(seen, jnp.where(front > 0.3, 1.0, 0.8), 0.0)
+    pushing = front > 0.3
+    stuck = jnp.where(pushing & (forward < stuck_flow), stuck + 1, 0.0)
+    left = jnp.where((left <= 0) & (stuck > patience), backoff, jnp.maximum(left - 1, 0.0))
+    reposition = left > 0
+    wl = jnp.where(reposition, jnp.where(left > backoff / 2, -0.6, 0.8), base + turn)
+    wr = jnp.where(reposition, jnp.where(left > backoff / 2, -0.2, -0.2), base - turn)
+    stuck = jnp.where(reposition, 0.0, stuck)
+    return (stuck, left), jnp.clip(jnp.stack([wl, wr]), -1.0, 1.0)
+
+
+def make_policy():
+    from jaxtransport.policies import Policy
+
+    return Policy("persistent-pusher", _prepare, _init, _act)
+
+
+#: stuck below 5 % of full speed forward for 20 steps (2.6 s), then 40 steps
+#: (5.2 s) of repositioning: the best of a few settings tried on 4 robots
+DEFAULT_THETA = (0.05, 20.0, 40.0)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--groups", default="3,4,5,6", help="group sizes (default 3,4,5,6)")
+    ap.add_argument("--trials", type=int, default=10, help="trials per condition (default 10)")
+    ap.add_argument("--steps", type=int, default=None, help="control steps per trial (default: Fig. 2a's 1384)")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--theta", default=",".join(str(x) for x in DEFAULT_THETA),
+                    help="stuck flow level, patience (steps), repositioning (steps)")
+    ap.add_argument("--out", default=None, help="write custom_controller.csv and .json here")
+    ap.add_argument("--overwrite", action="store_true", help="replace a result already in --out")
+    a = ap.parse_args(argv)
+
+    import jaxtransport
+
+    jaxtransport.configure_cpu()
+    from jaxtransport.analysis.grid import FIG2A_STEPS, evaluate_grid
+    from jaxtransport.config import ConfigError
+    from jaxtransport.files import prepare_out, write_csv, write_json
+    from jaxtransport.results import load_genotype
+
+    try:
+        groups = tuple(int(g) for g in a.groups.split(","))
+        theta = tuple(float(t) for t in a.theta.split(","))
+        if len(theta) != 3:
+            raise ConfigError(f"--theta takes 3 numbers, got {len(theta)}")
+        steps = a.steps or FIG2A_STEPS
+        if a.out:
+            prepare_out(a.out, "custom_controller.json", a.overwrite)
+        custom = evaluate_grid(np.asarray(theta, np.float32), groups, a.trials, a.seed, steps, record_events=False,
+                               policy=make_policy())
+        genotype, desc = load_genotype(None)
+        champ = evaluate_grid(genotype, groups, a.trials, a.seed, steps, record_events=False)
+    except (ConfigError, ValueError) as e:
+        print(f"error: {e}", file=sys.stderr)
+        return 2
+    print(f"{'condition':<28} {'scripted':>9} {'champion':>9}   (success rate, {a.trials} trials each)")
+    rows = []
+    for c, ch in zip(custom, champ):
+        print(f"{c.condition.label:<28} {100 * c.rate:>8.0f}% {100 * ch.rate:>8.0f}%")
+        rows.append([c.condition.n_robots, c.condition.length, c.condition.mass, c.successes, ch.successes, c.trials])
+    k_c, k_ch, n = sum(r.successes for r in custom), sum(r.successes for r in champ), sum(r.trials for r in custom)
+    print(f"{'all':<28} {k_c:>5}/{n:<3} {k_ch:>5}/{n:<3}   champion: {desc}")
+    if a.out:
+        out = a.out
+        write_csv(os.path.join(out, "custom_controller.csv"),
+                  ["n_robots", "length", "mass", "scripted_successes", "champion_successes", "trials"], rows)
+        write_json(os.path.join(out, "custom_controller.json"),
+                   {"theta": list(theta), "groups": list(groups), "trials": a.trials, "seed": a.seed, "steps": steps,
+                    "scripted": [r.as_dict() for r in custom], "champion": [r.as_dict() for r in champ],
+                    "champion_source": desc})
+        print(f"wrote {out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,132 @@
+"""The package's layers import only downwards (README, "Layout"):
+
+0. core: the pure model and algorithms (config, world, sensors, ctrnn,
+   policies, scenarios, rollout, fitness, evolution engine, GA, ES);
+1. analysis over the core (``analysis/``) and the brax adapter (``envs``);
+2. output: files, run directories (``evolution/rundir``), result files
+   (``results``), figures (``viz/``);
+3. the command line (``cli``).
+
+Read from the source (every ``import`` statement, including those inside
+functions), so nothing is imported to check it.
+"""
+
+from __future__ import annotations
+
+import ast
+import os
+
+ROOT = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "jaxtransport")
+
+CORE, ANALYSIS, OUTPUT, CLI = 0, 1, 2, 3
+LAYERS = {
+    "jaxtransport": CORE,
+    "jaxtransport.struct": CORE,
+    "jaxtransport.config": CORE,
+    "jaxtransport.noise": CORE,
+    "jaxtransport.parallel": CORE,
+    "jaxtransport.world": CORE,
+    "jaxtransport.sensors": CORE,
+    "jaxtransport.ctrnn": CORE,
+    "jaxtransport.policies": CORE,
+    "jaxtransport.scenarios": CORE,
+    "jaxtransport.rollout": CORE,
+    "jaxtransport.fitness": CORE,
+    "jaxtransport.evolution": CORE,
+    "jaxtransport.evolution.ga": CORE,
+    "jaxtransport.evolution.es": CORE,
+    "jaxtransport.evolution.engine": CORE,
+    "jaxtransport.analysis": ANALYSIS,
+    "jaxtransport.envs": ANALYSIS,
+    "jaxtransport.files": OUTPUT,
+    "jaxtransport.results": OUTPUT,
+    "jaxtransport.evolution.rundir": OUTPUT,
+    "jaxtransport.viz": OUTPUT,
+    "jaxtransport.cli": CLI,
+    "jaxtransport.__main__": CLI,
+}
+NAMES = {CORE: "core", ANALYSIS: "analysis", OUTPUT: "output", CLI: "cli"}
+
+
+def modules() -> dict[str, str]:
+    """Dotted module name -> file, for every module of the package."""
+    out = {}
+    base = os.path.dirname(ROOT)
+    for d, _, files in os.walk(ROOT):
+        for f in files:
+            if f.endswith(".py"):
+                rel = os.path.relpath(os.path.join(d, f), base)[:-3].replace(os.sep, ".")
+                out[rel.removesuffix(".__init__")] = os.path.join(d, f)
+    return out
+
+
+def layer(module: str) -> int:
+    """The layer of ``module``: its own entry, else its package's (world.step -> world)."""
+    parts = module.split(".")
+    for k in range(len(parts), 0, -1):
+        name = ".".join(parts[:k])
+        if name in LAYERS:
+            return LAYERS[name]
+    raise KeyError(module)
+
+
+def imports(path: str, known: dict) -> set[str]:
+    """The jaxtransport modules ``path`` imports (``from pkg import mod`` resolved to the module)."""
+    out = set()
+    for node in ast.walk(ast.parse(open(path).read())):
+        if isinstance(node, ast.Import):
+            out |= {a.name for a in node.names if a.name.split(".")[0] == "jaxtransport"}
+        elif isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] == "jaxtransport":
+            for a in node.names:
+                sub = f"{node.module}.{a.name}"
+                out.add(sub if sub in known else node.module)
+    return out
+
+
+def third_party(path: str) -> set[str]:
+    out = set()
+    for node in ast.walk(ast.parse(open(path).read())):
+        if isinstance(node, ast.Import):
+            out |= {a.name.split(".")[0] for a in node.names}
+        elif isinstance(node, ast.ImportFrom) and node.module and not node.level:
+            out.add(node.module.split(".")[0])
+    return out
+
+
+def test_every_module_has_a_layer():
+    missing = []
+    for m in modules():
+        try:
+            layer(m)
+        except KeyError:
+            missing.append(m)
+    assert not missing, f"modules without a layer (add them to LAYERS and the README): {missing}"
+
+
+def test_layers_import_only_downwards():
+    known = modules()
+    upward = []
+    for m, path in known.items():
+        for target in imports(path, known):
+            if layer(target) > layer(m):
+                upward.append(f"{m} ({NAMES[layer(m)]}) imports {target} ({NAMES[layer(target)]})")
+    assert not upward, "\n".join(upward)
+
+
+def test_only_viz_draws_and_only_envs_imports_brax():
+    known = modules()
+    for m, path in known.items():
+        used = third_party(path)
+        if not m.startswith("jaxtransport.viz"):
+            assert "matplotlib" not in used, f"{m} imports matplotlib (drawing belongs in jaxtransport.viz)"
+        if m != "jaxtransport.envs":
+            assert not used & {"brax", "flax"}, f"{m} imports brax (only jaxtransport.envs may)"
+
+
+def test_the_check_sees_an_upward_import(tmp_path):
+    """The checker itself: a core module importing the CLI is caught."""
+    bad = tmp_path / "bad.py"
+    bad.write_text("def f():\n    from jaxtransport import cli\n    from jaxtransport.analysis.grid import evaluate_grid\n")
+    got = imports(str(bad), modules())
+    assert got == {"jaxtransport.cli", "jaxtransport.analysis.grid"}
+    assert max(layer(t) for t in got) > layer("jaxtransport.rollout")
