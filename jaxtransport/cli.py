@@ -86,7 +86,34 @@ def _add_evolve(sub):
     p.add_argument("--overwrite", action="store_true", help="replace an existing run in --out")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--json", action="store_true", help="print the summary as one JSON line")
+    d = p.add_argument_group("several processes (jax.distributed)")
+    d.add_argument("--distributed", action="store_true",
+                   help="join a multi-process run: jax.distributed.initialize, the runs split over the processes, "
+                        "process 0 writes the run directory (start the same command in every process)")
+    d.add_argument("--coordinator", metavar="HOST:PORT", default=None,
+                   help="address of process 0 (default: detected from the cluster environment, e.g. SLURM)")
+    d.add_argument("--num-processes", type=int, default=None, help="number of processes (default: detected)")
+    d.add_argument("--process-id", type=int, default=None, help="this process's index, 0 .. N-1 (default: detected)")
     p.set_defaults(func=_cmd_evolve)
+
+
+def _initialize_distributed(a) -> None:
+    """``jax.distributed.initialize`` from the --distributed flags (before any JAX computation)."""
+    import jax
+
+    given = [a.coordinator is not None, a.num_processes is not None, a.process_id is not None]
+    if not a.distributed:
+        if any(given):
+            raise ConfigError("--coordinator, --num-processes and --process-id need --distributed")
+        return
+    if any(given) and not all(given):
+        raise ConfigError("give all of --coordinator, --num-processes and --process-id, or none (cluster detection)")
+    if a.num_processes is not None and not 0 <= a.process_id < a.num_processes:
+        raise ConfigError(f"--process-id must be in 0..{a.num_processes - 1}, got {a.process_id}")
+    try:
+        jax.distributed.initialize(a.coordinator, a.num_processes, a.process_id)
+    except (RuntimeError, ValueError) as e:
+        raise ConfigError(f"cannot join the distributed run: {str(e).splitlines()[0]}") from None
 
 
 def _cmd_evolve(a) -> int:
@@ -94,6 +121,7 @@ def _cmd_evolve(a) -> int:
     from jaxtransport.evolution.rundir import evolve, load_config
     from jaxtransport.files import fresh_dir
 
+    _initialize_distributed(a)
     overrides = {field: getattr(a, flag[2:].replace("-", "_")) for flag, (field, _, _) in _EVO_FLAGS.items()}
     overrides = {k: v for k, v in overrides.items() if v is not None}
     if a.disable_sensor is not None:
@@ -115,7 +143,17 @@ def _cmd_evolve(a) -> int:
         preset = a.preset or "quick"
         cfg = PRESETS[preset].replace(**overrides)
         cfg.validate()
+        if a.distributed and not a.out:
+            raise ConfigError("--distributed needs --out (every process must name the same run directory)")
         run_dir = a.out or fresh_dir(os.path.join("runs", f"{preset}-s{cfg.seed}"), "config.json")
+    import jax
+
+    if jax.process_index() > 0:  # a worker of a distributed run: process 0 reports
+        summary = evolve(run_dir, cfg, resume=bool(a.resume), progress=False, overwrite=a.overwrite)
+        k, per = jax.process_index(), cfg.runs // jax.process_count()
+        print(f"process {k} of {jax.process_count()}: runs {k * per}-{(k + 1) * per - 1} x "
+              f"{summary['generations']} generations done; process 0 wrote {run_dir}")
+        return 0
     if not a.json:
         print(f"run directory: {run_dir}")
         print(

@@ -37,7 +37,9 @@ CHUNK_TRIALS = 1500
 
 
 def n_devices() -> int:
-    return len(jax.devices())
+    """Devices of this process (under ``jax.distributed`` each process splits
+    its own batches over its own devices)."""
+    return len(jax.local_devices())
 
 
 def splits(length: int) -> bool:
@@ -65,7 +67,7 @@ def shard(tree: Any, axis: int = 0) -> Any:
 
 def batch_sharding(axis: int = 0) -> jax.sharding.NamedSharding:
     """``axis`` split across all devices, the other axes replicated."""
-    mesh = jax.sharding.Mesh(np.array(jax.devices()), ("batch",))
+    mesh = jax.sharding.Mesh(np.array(jax.local_devices()), ("batch",))
     return jax.sharding.NamedSharding(mesh, jax.sharding.PartitionSpec(*([None] * axis), "batch"))
 
 

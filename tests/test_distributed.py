@@ -53,7 +53,7 @@ def test_two_processes_split_the_runs_and_process_0_writes(tmp_path):
     run = str(tmp_path / "dist")
     p0, p1 = _processes(["--runs", "2", "--out", run, *TINY])
     assert p0.returncode == 0 and p1.returncode == 0, p0.stderr[-2000:] + p1.stderr[-2000:]
-    assert "process 1 of 2: 1 runs x 2 generations done" in p1.stdout
+    assert "process 1 of 2: runs 1-1 x 2 generations done" in p1.stdout
     assert "best fitness per run" in p0.stdout
     meta = json.load(open(os.path.join(run, "config.json")))
     assert meta["processes"] == 2 and meta["devices"] == 1

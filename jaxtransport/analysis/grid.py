@@ -195,7 +195,7 @@ def evaluate_grid(
     results = []
     # each group size is a small batch: rather than splitting each across the
     # devices, the group sizes run side by side, one device each in turn
-    devices = jax.devices()
+    devices = jax.local_devices()
     pending = []
     for gi, n in enumerate(dict.fromkeys(c.n_robots for c in conds)):
         cs = [c for c in conds if c.n_robots == n]

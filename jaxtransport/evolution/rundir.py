@@ -140,7 +140,7 @@ def run_meta(cfg: EvoConfig) -> dict:
     from jaxtransport import __version__
 
     return {"format": FORMAT_VERSION, "config": cfg.to_json(), "jaxtransport": __version__, "jax": jax.__version__,
-            "backend": jax.default_backend(), "devices": parallel.n_devices()}
+            "backend": jax.default_backend(), "devices": parallel.n_devices(), "processes": jax.process_count()}
 
 
 def prepare_run_dir(run_dir: str, cfg: EvoConfig, overwrite: bool = False) -> None:
@@ -155,6 +155,55 @@ def prepare_run_dir(run_dir: str, cfg: EvoConfig, overwrite: bool = False) -> No
     atomic_write(os.path.join(run_dir, "config.json"), (json.dumps(meta, indent=2) + "\n").encode())
 
 
+class Processes:
+    """This process's part of a multi-process evolution (``jax.distributed``).
+
+    With ``jax.process_count() == P`` processes, process ``k`` evolves the
+    runs ``k * R / P`` to ``(k + 1) * R / P - 1`` on its own devices (runs are
+    independent: nothing crosses processes inside a generation); after every
+    chunk the processes gather the chunk's statistics, best genotypes and
+    states (``multihost_utils.process_allgather``, a few kB per run), and
+    process 0 alone writes the run directory. One process: everything is
+    local and nothing is gathered."""
+
+    def __init__(self, runs: int):
+        self.count, self.index = jax.process_count(), jax.process_index()
+        if runs % self.count:
+            raise ConfigError(f"{runs} runs cannot be split over {self.count} processes; use a multiple of "
+                              f"{self.count} runs")
+        self.per = runs // self.count
+        self.mine = range(self.index * self.per, (self.index + 1) * self.per)
+        self.lead = self.index == 0
+
+    def local(self, tree):
+        """This process's runs of a pytree with a leading runs axis."""
+        if self.count == 1:
+            return tree
+        return jax.tree_util.tree_map(lambda x: x[self.mine.start:self.mine.stop], tree)
+
+    def gather(self, tree):
+        """Every process's runs (leading axis) of ``tree``, in run order, as numpy arrays."""
+        tree = jax.tree_util.tree_map(np.asarray, tree)
+        if self.count == 1:
+            return tree
+        from jax.experimental import multihost_utils
+
+        return jax.tree_util.tree_map(lambda x: x.reshape((-1,) + x.shape[2:]),
+                                      multihost_utils.process_allgather(tree))
+
+    def agree(self, error: Exception | None) -> None:
+        """Raise ``error`` on every process if any process has one (so that no
+        process waits for a gather that will never come)."""
+        if self.count > 1:
+            from jax.experimental import multihost_utils
+
+            failed = np.asarray(multihost_utils.process_allgather(np.int32(error is not None)))
+            if error is None and failed.any():
+                error = ConfigError(f"process {int(np.argmax(failed))} of {self.count} failed (see its output)")
+        if error is not None:
+            raise error
+
+
 def evolve(
     run_dir: str,
     cfg: EvoConfig,
@@ -165,33 +214,45 @@ def evolve(
 ) -> dict:
     """Run (or continue) an evolution in ``run_dir`` up to ``cfg.generations``.
 
-    Returns the summary dict (also written to summary.json)."""
-    if resume:
-        saved = load_config(run_dir)
-        diff = config_diff(saved, cfg)
-        if diff:
-            raise ConfigError(f"cannot resume {run_dir}: config differs in {', '.join(diff)}")
-    cfg.validate()
-    if resume:
-        st = load_checkpoint(run_dir, saved)
-        if cfg.generations != saved.generations or cfg.checkpoint_every != saved.checkpoint_every:
-            meta = run_meta(cfg)
-            atomic_write(os.path.join(run_dir, "config.json"), (json.dumps(meta, indent=2) + "\n").encode())
-    else:
-        prepare_run_dir(run_dir, cfg, overwrite)
-        st = RunState(
-            jax.tree_util.tree_map(np.asarray, engine.initial_state(cfg)),
-            0,
-            np.zeros((cfg.runs, 0, len(STATS_COLUMNS)), np.float32),
-            np.zeros((cfg.runs, 0, ctrnn.N_GENES), np.float32),
-        )
-    rkeys = engine.run_keys(cfg)
+    Returns the summary dict (also written to summary.json). Under
+    ``jax.distributed`` with several processes, the runs are split over the
+    processes (:class:`Processes`) and only process 0 writes ``run_dir``;
+    ``resume`` then needs ``run_dir`` readable by every process."""
+    procs = Processes(cfg.runs)
+    error, st = None, None
+    try:
+        if resume:
+            saved = load_config(run_dir)
+            diff = config_diff(saved, cfg)
+            if diff:
+                raise ConfigError(f"cannot resume {run_dir}: config differs in {', '.join(diff)}")
+        cfg.validate()
+        if resume:
+            st = load_checkpoint(run_dir, saved)
+            if procs.lead and (cfg.generations != saved.generations or cfg.checkpoint_every != saved.checkpoint_every):
+                meta = run_meta(cfg)
+                atomic_write(os.path.join(run_dir, "config.json"), (json.dumps(meta, indent=2) + "\n").encode())
+        else:
+            if procs.lead:
+                prepare_run_dir(run_dir, cfg, overwrite)
+            st = RunState(
+                jax.tree_util.tree_map(np.asarray, engine.initial_state(cfg)),
+                0,
+                np.zeros((cfg.runs, 0, len(STATS_COLUMNS)), np.float32),
+                np.zeros((cfg.runs, 0, ctrnn.N_GENES), np.float32),
+            )
+    except ConfigError as e:
+        error = e
+    procs.agree(error)
+    # this process's runs: the program is the one of a config with that many runs
+    local_cfg = cfg.replace(runs=procs.per)
+    rkeys = jnp.stack([engine.run_key(cfg.seed, r) for r in procs.mine])
     inputs = engine.program_inputs(cfg)
-    states = engine.shard_state(jax.tree_util.tree_map(jnp.asarray, st.state), cfg)
+    states = engine.shard_state(jax.tree_util.tree_map(jnp.asarray, procs.local(st.state)), local_cfg)
     env_per_gen = cfg.runs * cfg.population * cfg.trials * cfg.steps
     total = cfg.generations
     bar = None
-    if progress:
+    if progress and procs.lead:
         from tqdm.auto import tqdm
 
         bar = tqdm(total=total, initial=st.done, unit="gen", dynamic_ncols=True)
@@ -206,20 +267,21 @@ def evolve(
     with engine.reporting(on_generation) if bar is not None else contextlib.nullcontext():
         while st.done < total:
             length = min(cfg.checkpoint_every - st.done % cfg.checkpoint_every, total - st.done)
-            program = engine.compiled_chunk(states, rkeys, inputs, cfg, length, tick=bar is not None)
+            program = engine.compiled_chunk(states, rkeys, inputs, local_cfg, length, tick=bar is not None)
             tc = time.time()
             states, (stats, best_g) = program(states, jnp.int32(st.done), rkeys, inputs)
-            stats = np.asarray(stats)
+            all_states, stats, best_g = procs.gather((states, stats, best_g))
             best, mean = stats[..., 0], stats[..., 1]
             dt = time.time() - tc
             run_env += env_per_gen * length
             st = RunState(
-                jax.tree_util.tree_map(np.asarray, states),
+                all_states,
                 st.done + length,
                 np.concatenate([st.stats, stats], 1),
-                np.concatenate([st.best, np.asarray(best_g)], 1),
+                np.concatenate([st.best, best_g], 1),
             )
-            write_outputs(run_dir, cfg, st)
+            if procs.lead:
+                write_outputs(run_dir, cfg, st)
             if bar is not None:
                 bar.update(st.done - bar.n)
                 bar.set_postfix(best=f"{best[:, -1].max():.3f}", mean=f"{float(np.mean(mean[:, -1])):.3f}",
@@ -253,9 +315,11 @@ def evolve(
         "total_wall_seconds": round(float(previous.get("total_wall_seconds", previous.get("wall_seconds", 0.0)))
                                     + wall, 3),
         "backend": jax.default_backend(),
-        "devices": len(jax.devices()),
+        "devices": parallel.n_devices(),
+        "processes": procs.count,
     }
-    atomic_write(path, (json.dumps(summary, indent=2) + "\n").encode())
+    if procs.lead:
+        atomic_write(path, (json.dumps(summary, indent=2) + "\n").encode())
     return summary
 
 
