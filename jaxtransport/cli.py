@@ -447,7 +447,25 @@ def _gen_range(text: str) -> tuple[int, int]:
         raise argparse.ArgumentTypeError(f"expected FIRST-LAST like 1000-3000, got {text!r}") from None
 
 
+def _controller_args(p, name: str, printed: str, progress: bool = True) -> None:
+    """The arguments every command on one controller takes: the genotype
+    source, seed, ablated sensors, output directory, --overwrite, --json."""
+    p.add_argument("source", nargs="?", default=None,
+                   help="run directory, genotype .npy, or .json with a 'genotype' list (default: the champion "
+                   "shipped with the package)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--disable-sensor", action="append", choices=["optic_flow", "camera", "ir"], default=None,
+                   help="zero these inputs too (those a run was evolved without are zeroed anyway)")
+    p.add_argument("--out", default=None, help=f"output directory (default: SOURCE/{name} or {name}s/NAME)")
+    p.add_argument("--overwrite", action="store_true", help="replace a result in --out")
+    if progress:
+        p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--json", action="store_true", help=f"print {printed} as one JSON line")
+
+
 def _add_evaluation(sub) -> None:
+    from jaxtransport.analysis.grid import FIG2A_STEPS
+
     c = sub.add_parser("champion", help="select the champion: re-evaluate each generation's best genotype",
                        description="Re-evaluate the best genotype of every generation in a range, of every run, on "
                        "varied group sizes, object lengths, masses and start sides (Fig. 2a protocol); write "
@@ -458,7 +476,7 @@ def _add_evaluation(sub) -> None:
     c.add_argument("--stride", type=int, default=1, help="every K-th generation")
     c.add_argument("--groups", type=_int_list, default=(3, 4, 5, 6), help="group sizes (1-16)")
     c.add_argument("--trials", type=int, default=8, help="trials per group size per genotype")
-    c.add_argument("--steps", type=int, default=1384, help="control steps per trial (1384 = 180 s)")
+    c.add_argument("--steps", type=int, default=FIG2A_STEPS, help=f"control steps per trial ({FIG2A_STEPS} = 180 s)")
     c.add_argument("--seed", type=int, default=1)
     c.add_argument("--finalists", type=int, default=0,
                    help="re-evaluate the best K of the ranking on new trials and pick the best of those "
@@ -473,65 +491,39 @@ def _add_evaluation(sub) -> None:
     e = sub.add_parser("evaluate", help="the Fig. 2a grid: success rates per group size, length and mass",
                        description="Evaluate a genotype (a run directory's champion or best, a .npy or a .json "
                        "file) on the Fig. 2a grid: group sizes x 30/40 cm x N*150/N*163.3 g, half the trials at the "
-                       "long sides, half at the short sides, walled 2.2 m arena, 1384 steps, success at 1 m. "
+                       f"long sides, half at the short sides, walled 2.2 m arena, {FIG2A_STEPS} steps, success at 1 m. "
                        "--groups 3-16 is the scalability study.")
-    e.add_argument("source", nargs="?", default=None,
-                   help="run directory, genotype .npy, or .json with a 'genotype' list (default: the champion "
-                   "shipped with the package)")
     e.add_argument("--trials", type=int, default=10, help="trials per condition")
     e.add_argument("--groups", type=_int_list, default=(3, 4, 5, 6), help="group sizes, e.g. 3,4,5,6 or 3-16")
-    e.add_argument("--steps", type=int, default=1384, help="control steps per trial (1384 = 180 s)")
-    e.add_argument("--seed", type=int, default=0)
-    e.add_argument("--disable-sensor", action="append", choices=["optic_flow", "camera", "ir"], default=None,
-                   help="zero these inputs too (those a run was evolved without are zeroed anyway)")
+    e.add_argument("--steps", type=int, default=FIG2A_STEPS, help=f"control steps per trial ({FIG2A_STEPS} = 180 s)")
     e.add_argument("--no-events", action="store_true", help="skip the detachment counts (no traces)")
-    e.add_argument("--out", default=None, help="output directory (default: SOURCE/evaluation or evaluations/NAME)")
-    e.add_argument("--overwrite", action="store_true", help="replace a result in --out")
-    e.add_argument("--no-progress", action="store_true")
-    e.add_argument("--json", action="store_true", help="print every condition as one JSON line")
+    _controller_args(e, "evaluation", "every condition")
     e.set_defaults(func=_cmd_evaluate)
 
     b = sub.add_parser("behaviour", help="single-robot tests L/H/R (Fig. 2b), static vs non-static (Table 1), "
                        "detachments", description="Repositioning events of one robot pushing the L, H, R objects "
                        "(Fig. 2b) and the static / non-static 30 cm / 600 g object (Table 1), and detachment events "
                        "of groups in every Fig. 2a condition.")
-    b.add_argument("source", nargs="?", default=None,
-                   help="run directory, genotype .npy, or .json with a 'genotype' list (default: the champion "
-                   "shipped with the package)")
     b.add_argument("--trials", type=int, default=10, help="trials per single-robot test")
     b.add_argument("--grid-trials", type=int, default=10, help="trials per Fig. 2a condition for detachments (0: skip)")
     b.add_argument("--groups", type=_int_list, default=(3, 4, 5, 6), help="group sizes for the detachment counts")
-    b.add_argument("--seed", type=int, default=0)
-    b.add_argument("--disable-sensor", action="append", choices=["optic_flow", "camera", "ir"], default=None,
-                   help="zero these inputs too (those a run was evolved without are zeroed anyway)")
-    b.add_argument("--out", default=None, help="output directory (default: SOURCE/behaviour or behaviours/NAME)")
-    b.add_argument("--overwrite", action="store_true", help="replace a result in --out")
-    b.add_argument("--no-progress", action="store_true")
-    b.add_argument("--json", action="store_true", help="print the summary as one JSON line")
+    _controller_args(b, "behaviour", "the summary")
     b.set_defaults(func=_cmd_behaviour)
 
     r = sub.add_parser("render", help="draw one trial: top-down PNG with sensor readings, and a GIF",
                        description="Run one trial (Fig. 2a protocol by default) and draw it: trajectory, object "
                        "outlines, contacts, the IR and optic-flow readings of one robot (PNG), an animation (GIF), "
                        "and the full trace (trial.npz).")
-    r.add_argument("source", nargs="?", default=None,
-                   help="run directory, genotype .npy, or .json with a 'genotype' list (default: the champion "
-                   "shipped with the package)")
     r.add_argument("--groups", type=int, default=4, help="group size N (1-16)")
     r.add_argument("--length", type=float, default=0.30, help="object length (m)")
     r.add_argument("--mass", type=float, default=None, help="object mass (kg; default N * 0.150)")
     r.add_argument("--side", choices=["long", "short", "evolution"], default="long", help="start placement")
-    r.add_argument("--seed", type=int, default=0)
-    r.add_argument("--disable-sensor", action="append", choices=["optic_flow", "camera", "ir"], default=None,
-                   help="zero these inputs too (those a run was evolved without are zeroed anyway)")
-    r.add_argument("--steps", type=int, default=1384, help="control steps (the trial stops at 1 m)")
+    r.add_argument("--steps", type=int, default=FIG2A_STEPS, help="control steps (the trial stops at 1 m)")
     r.add_argument("--robot", type=int, default=0, help="robot whose readings are plotted")
     r.add_argument("--frames", type=int, default=90, help="GIF frames")
     r.add_argument("--no-gif", action="store_true")
     r.add_argument("--no-walls", action="store_true", help="unbounded plane instead of the 2.2 m arena")
-    r.add_argument("--out", default=None, help="output directory (default: SOURCE/render or renders/NAME)")
-    r.add_argument("--overwrite", action="store_true", help="replace a result in --out")
-    r.add_argument("--json", action="store_true", help="print the outcome as one JSON line")
+    _controller_args(r, "render", "the outcome", progress=False)
     r.set_defaults(func=_cmd_render)
 
     f = sub.add_parser("figures", help="redraw every figure from saved results (stats, evaluation, behaviour)",
@@ -574,7 +566,9 @@ def _cmd_bench(a) -> int:
             raise ConfigError(f"--{name} must be >= 1")
     if a.workload == "evaluate":
         trials = a.trials or 10
-        r = run_eval_bench(trials=trials, groups=a.groups, steps=a.steps or 1384)
+        from jaxtransport.analysis.grid import FIG2A_STEPS
+
+        r = run_eval_bench(trials=trials, groups=a.groups, steps=a.steps or FIG2A_STEPS)
         if not a.json:
             print(f"workload: one genotype on the Fig. 2a grid, {r['conditions']} conditions x {trials} trials of "
                   f"{r['steps']} steps (detachment events recorded)")
