@@ -239,3 +239,12 @@ def test_packaged_champion_is_a_committed_runs_best_genotype():
     best, stats = load_run_history(os.path.join(root, d["provenance"]["run_dir"]))
     assert np.array_equal(best[d["run"], d["generation"]], g)
     assert d["provenance"]["evolution"]["n_robots"] == 4 and 0 < d["score"] <= 1
+
+
+def test_group_sizes_are_balanced_over_the_devices():
+    """Largest first to the least loaded device (cost ~N^2 + 8N per trial)."""
+    assert grid.place_groups([3, 4, 5, 6], 2) == {6: 0, 5: 1, 4: 1, 3: 0}
+    assert set(grid.place_groups([3, 4, 5, 6], 1).values()) == {0}
+    many = grid.place_groups(list(range(3, 17)), 2)
+    loads = [sum(n * n + 8 * n for n, d in many.items() if d == k) for k in (0, 1)]
+    assert abs(loads[0] - loads[1]) <= 16 * 16 + 8 * 16  # within one group's cost

@@ -165,6 +165,21 @@ def run_chunked(keys, bodies, theta, params, cfg: SimConfig, steps: int, record,
     return (lambda: out) if device is not None else out
 
 
+def place_groups(sizes, n_devices: int) -> dict[int, int]:
+    """Device index for each group size, balancing the work: largest first,
+    each to the least loaded device, a trial of N robots costing ~N^2 + 8N
+    (the robot pairs, then the robots). On 2 devices, 3-6 robots go as
+    {6, 3} and {5, 4} (loads 117 and 113) rather than {3, 5} and {4, 6} (98
+    and 132). Which device runs a batch does not change its result."""
+    load = [0] * max(1, n_devices)
+    out = {}
+    for n in sorted(sizes, reverse=True):
+        d = min(range(len(load)), key=lambda i: (load[i], i))
+        out[n] = d
+        load[d] += n * n + 8 * n
+    return out
+
+
 def evaluate_grid(
     genotype,
     groups=(3, 4, 5, 6),
@@ -194,10 +209,11 @@ def evaluate_grid(
     conds = fig2a_conditions(groups, lengths, mass_per_robot)
     results = []
     # each group size is a small batch: rather than splitting each across the
-    # devices, the group sizes run side by side, one device each in turn
-    devices = jax.local_devices()
+    # devices, the group sizes run side by side, one device each
+    sizes = list(dict.fromkeys(c.n_robots for c in conds))
+    placed = place_groups(sizes, len(jax.local_devices()))
     pending = []
-    for gi, n in enumerate(dict.fromkeys(c.n_robots for c in conds)):
+    for n in sizes:
         cs = [c for c in conds if c.n_robots == n]
         cfg, keys, bodies, params, is_long = grid_batch(cs, trials, seed, sim)
         det = np.zeros(keys.shape[0])
@@ -211,7 +227,7 @@ def evaluate_grid(
                 progress(final.steps.shape[0])
 
         finish = run_chunked(keys, bodies, genotype, params, cfg, steps, "events" if record_events else False,
-                             mask, on_chunk, policy, device=devices[gi % len(devices)])
+                             mask, on_chunk, policy, device=jax.local_devices()[placed[n]])
         pending.append((cs, is_long, det, finish, float(np.asarray(params.dt)[0])))
     for cs, is_long, det, finish, dt in pending:
         final = finish()
