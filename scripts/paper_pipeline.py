@@ -9,6 +9,10 @@ name (same outputs, same refusal to overwrite; a stage whose output exists is
 reused, so an interrupted pipeline continues where it stopped).
 
     python scripts/paper_pipeline.py results/paper-r2-s0 --generations 202-605 --trials 100
+
+With ``--out DIR`` every stage writes under DIR instead (champion.json there,
+then DIR/evaluation, DIR/scalability, DIR/behaviour, DIR/paper_summary.md):
+a second post-evaluation of a run that has evolved further keeps the first.
 """
 
 from __future__ import annotations
@@ -73,14 +77,16 @@ def main(argv=None) -> int:
     p.add_argument("--behaviour-trials", type=int, default=20, help="trials per single-robot test")
     p.add_argument("--grid-trials", type=int, default=20, help="trials per Fig. 2a condition for detachments")
     p.add_argument("--steps", type=int, default=1384, help="control steps per group trial (1384 = 180 s)")
+    p.add_argument("--out", default=None, help="write every stage under this directory (default: RUN_DIR)")
     p.add_argument("--no-progress", action="store_true")
     a = p.parse_args(argv)
     configure_cpu()
-    run = a.run_dir.rstrip("/")
+    src = a.run_dir.rstrip("/")
+    run = (a.out or src).rstrip("/")  # where the champion and every stage go
     quiet = ["--no-progress"] if a.no_progress else []
     if not os.path.exists(os.path.join(run, "champion.json")):
-        _run(["champion", run, "--generations", a.generations, "--finalists", str(a.finalists), "--steps",
-              str(a.steps), *quiet])
+        _run(["champion", src, "--generations", a.generations, "--finalists", str(a.finalists), "--steps",
+              str(a.steps), *quiet] + (["--out", run] if run != src else []))
     fig2a, scal, beh = (os.path.join(run, n) for n in ("evaluation", "scalability", "behaviour"))
     if not os.path.exists(os.path.join(fig2a, "evaluation.json")):
         _run(["evaluate", run, "--trials", str(a.trials), "--steps", str(a.steps), "--out", fig2a, *quiet])
@@ -91,7 +97,7 @@ def main(argv=None) -> int:
         _run(["behaviour", run, "--trials", str(a.behaviour_trials), "--grid-trials", str(a.grid_trials), "--out", beh,
               *quiet])
     champ = read_json(os.path.join(run, "champion.json"))
-    lines = [f"# Post-evaluation of {run}", "",
+    lines = [f"# Post-evaluation of {src}" + (f" (in {run})" if run != src else ""), "",
              f"Champion: run {champ['run']}, generation {champ['generation']} of {champ['candidates']} candidates "
              f"(selection score {champ['score']:.3f}: {champ['successes']}/{champ['trials']} trials).", "",
              "## Fig. 2a", "", *grid_table(fig2a), "", "## Scalability", "", *grid_table(scal), "",

@@ -81,6 +81,14 @@ def test_evaluation_commands_on_a_tiny_run(tmp_path, capsys, monkeypatch):
     assert os.path.exists(os.path.join("run", "scalability", "scalability.png"))
     meta = json.load(open(os.path.join("run", "scalability", "evaluation.json")))
     assert meta["command"].startswith("jaxtransport evaluate run --trials 1 --groups 3,4")  # the stage, not the script
+    # a second post-evaluation elsewhere keeps the first
+    assert pipeline(["run", "--generations", "0-2", "--scalability", "3", "--scalability-trials", "1",
+                     "--behaviour-trials", "1", "--grid-trials", "0", "--trials", "1", "--steps", "20", "--no-progress",
+                     "--out", "again"]) == 0
+    assert os.path.exists(os.path.join("again", "champion.json")) and summary == open(
+        os.path.join("run", "paper_summary.md")).read()
+    assert json.load(open(os.path.join("again", "evaluation", "evaluation.json")))["command"].startswith(
+        "jaxtransport evaluate again --trials 1")
     capsys.readouterr()
 
     # every figure redrawn from the saved results
