@@ -33,8 +33,8 @@ def test_bench_prints_a_json_line(capsys):
     assert st["stage_trials"] == 8
     for key in ("physics", "sensors", "random", "ctrnn", "rollout_total", "ga_ns_per_genotype"):
         assert st[key] > 0
-    # the whole control step costs at least its physics
-    assert st["rollout_total"] > 0.5 * st["physics"]
+    # (no comparison of the stages' times: timings are measured, never asserted;
+    # on a loaded machine 8 trials give any order)
     assert main(["bench", "--runs", "1", "--genotypes", "2", "--trials", "2", "--steps", "3", "--json",
                  "--no-stages"]) == 0
     assert "stages_ns_per_env_step" not in json.loads(capsys.readouterr().out.strip().splitlines()[-1])
