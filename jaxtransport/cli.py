@@ -38,7 +38,7 @@ _EVO_FLAGS = {
     # flag: (EvoConfig field, type, help)
     "--runs": ("runs", int, "independent runs (vmapped together)"),
     "--generations": ("generations", int, "generations in total (with --resume: continue up to this)"),
-    "--population": ("population", int, "genotypes per run (the GA: elites and parents 8 % and 60 % of it unless given)"),
+    "--population": ("population", int, "genotypes per run (the GA: elites and parents 8 %% and 60 %% of it unless given)"),
     "--trials": ("trials", int, "trials per genotype (E)"),
     "--steps": ("steps", int, "control steps per trial (of SimParams.dt = 0.13 s each)"),
     "--seed": ("seed", int, "master seed"),

@@ -16,6 +16,21 @@ def test_help_lists_commands(capsys):
         assert cmd in out
 
 
+def test_every_command_has_help(capsys):
+    """argparse formats help lazily: a stray '%' in one option's help only fails when --help is asked for."""
+    import argparse
+
+    from jaxtransport.cli import build_parser
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    assert len(sub.choices) >= 7
+    for name in sub.choices:
+        with pytest.raises(SystemExit) as e:
+            main([name, "--help"])
+        assert e.value.code == 0, name
+        assert "usage:" in capsys.readouterr().out, name
+
+
 def test_group_lists():
     assert _int_list("3,4,5,6") == (3, 4, 5, 6)
     assert _int_list("3-6,8") == (3, 4, 5, 6, 8)
