@@ -227,14 +227,19 @@ def _cmd_champion(a) -> int:
     first, last = a.generations
     cc = ChampionConfig(first=first, last=last, stride=a.stride, groups=a.groups, trials=a.trials, steps=a.steps,
                         seed=a.seed, finalists=a.finalists, finalist_trials=a.finalist_trials).validate()
-    if not os.path.isdir(a.run_dir):
-        raise ConfigError(f"{a.run_dir} is not a directory")
-    runs, n_gen = load_run_history(a.run_dir)[1].shape[:2]
-    gens, _ = candidate_generations(n_gen, cc)
-    total = runs * len(gens) * len(cc.groups)
+    for d in a.run_dir:
+        if not os.path.isdir(d):
+            raise ConfigError(f"{d} is not a directory")
+    if len(a.run_dir) > 1 and not a.out:
+        raise ConfigError("pooling several run directories needs --out DIR for the champion files")
+    total = 0
+    for d in a.run_dir:
+        runs, n_gen = load_run_history(d)[1].shape[:2]
+        total += runs * len(candidate_generations(n_gen, cc)[0]) * len(cc.groups)
     bar = _bar(total, "genotype x group", not a.no_progress and not a.json)
     log = (lambda m: None) if a.json else print
-    champ = select_champion(a.run_dir, cc, overwrite=a.overwrite, progress=bar.update if bar else None, log=log,
+    dirs = a.run_dir[0] if len(a.run_dir) == 1 else a.run_dir
+    champ = select_champion(dirs, cc, overwrite=a.overwrite, progress=bar.update if bar else None, log=log,
                             out_dir=a.out)
     if bar:
         bar.close()
@@ -242,10 +247,11 @@ def _cmd_champion(a) -> int:
         print(json.dumps({k: v for k, v in champ.items() if k != "genotype"}))
     else:
         rnd = " in the second round" if a.finalists else ""
-        print(f"champion: run {champ['run']}, generation {champ['generation']}: {champ['successes']}/"
+        where = f"{champ['run_dir']} " if "run_dir" in champ else ""
+        print(f"champion: {where}run {champ['run']}, generation {champ['generation']}: {champ['successes']}/"
               f"{champ['trials']} successful trials{rnd} ({100 * champ['score']:.0f} %), mean displacement "
               f"{champ['mean_displacement']:.3f} m, of {champ['candidates']} candidates")
-        print(f"wrote {a.out or a.run_dir}/: champion.json champion.npy champion_ranking.csv")
+        print(f"wrote {a.out or a.run_dir[0]}/: champion.json champion.npy champion_ranking.csv")
     return 0
 
 
@@ -469,8 +475,10 @@ def _add_evaluation(sub) -> None:
     c = sub.add_parser("champion", help="select the champion: re-evaluate each generation's best genotype",
                        description="Re-evaluate the best genotype of every generation in a range, of every run, on "
                        "varied group sizes, object lengths, masses and start sides (Fig. 2a protocol); write "
-                       "champion.json, champion.npy and champion_ranking.csv into the run directory.")
-    c.add_argument("run_dir")
+                       "champion.json, champion.npy and champion_ranking.csv into the run directory. Several run "
+                       "directories (e.g. other seeds) are pooled into one selection, as the paper pools its runs; "
+                       "--out is then required.")
+    c.add_argument("run_dir", nargs="+", help="run directory (several: pooled)")
     c.add_argument("--generations", type=_gen_range, default=(1000, 3000),
                    help="FIRST-LAST generations (0-based, LAST excluded; default 1000-3000; a shorter run: all)")
     c.add_argument("--stride", type=int, default=1, help="every K-th generation")

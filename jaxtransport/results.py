@@ -146,35 +146,63 @@ def _provenance(run_dir: str, n_generations: int) -> dict:
             "jaxtransport": __version__}
 
 
-def select_champion(run_dir: str, cc: ChampionConfig, sim: SimConfig | None = None, overwrite: bool = False,
-                    progress=None, log=print, out_dir: str | None = None) -> dict:
+def select_champion(run_dir: str | list[str], cc: ChampionConfig, sim: SimConfig | None = None,
+                    overwrite: bool = False, progress=None, log=print, out_dir: str | None = None) -> dict:
     """Re-evaluate the best genotype of every generation in the range, of every
     run in ``run_dir`` (:func:`jaxtransport.analysis.champion.select`); write
     champion.json (genotype, run, generation, score), champion.npy and
     champion_ranking.csv there (or in ``out_dir``). Score = success rate over
     the varied trial set (the second round's with finalists), ties broken by
-    mean displacement."""
+    mean displacement.
+
+    ``run_dir`` may be a list of run directories (e.g. evolutions with other
+    seeds): their runs are pooled into one selection, as the paper pools its
+    20 runs; ``out_dir`` is then required, the ranking gets a ``run_dir``
+    column and the champion's ``run_dir`` / provenance name the directory it
+    came from. The directories must have been evolved with the same sensors."""
     cc.validate()
-    best, stats = load_run_history(run_dir)
-    out = out_dir or run_dir  # a champion of a part of the run (e.g. its first G generations) goes elsewhere
+    dirs = [run_dir] if isinstance(run_dir, str) else list(run_dir)
+    if not dirs:
+        raise ConfigError("no run directory given")
+    if len(set(map(os.path.normpath, dirs))) < len(dirs):
+        raise ConfigError("a run directory is given twice")
+    if len(dirs) > 1 and out_dir is None:
+        raise ConfigError("pooling several run directories needs an output directory (--out)")
+    out = out_dir or dirs[0]  # a champion of a part of the run (e.g. its first G generations) goes elsewhere
     if os.path.exists(os.path.join(out, "champion.json")) and not overwrite:
         raise ConfigError(f"{out} already has a champion.json; pass --overwrite to select again")
+    histories = [load_run_history(d) for d in dirs]
+    disabled = run_disabled_sensors(dirs[0])
+    for d in dirs[1:]:
+        if run_disabled_sensors(d) != disabled:
+            raise ConfigError(f"{d} was evolved without {list(run_disabled_sensors(d))}, {dirs[0]} without "
+                              f"{list(disabled)}: pool runs of one sensor set")
+    cand, genos, fitness = [], [], []  # cand: (directory index, run, generation)
+    note = ""
+    for k, (best, stats) in enumerate(histories):
+        gens, n = candidate_generations(best.shape[1], cc)
+        if n:
+            note = f"{dirs[k]}: {n}" if len(dirs) > 1 else n
+            log(note)
+        for r in range(best.shape[0]):
+            for g in gens:
+                cand.append((k, r, g))
+                genos.append(best[r, g])
+                fitness.append(float(stats[r, g, 0]))
+    genos = np.stack(genos).astype(np.float32)
     os.makedirs(out, exist_ok=True)
-    gens, note = candidate_generations(best.shape[1], cc)
-    if note:
-        log(note)
-    cand = [(r, g) for r in range(best.shape[0]) for g in gens]
-    genos = np.stack([best[r, g] for r, g in cand]).astype(np.float32)
-    fitness = [float(stats[r, g, 0]) for r, g in cand]
-    disabled = run_disabled_sensors(run_dir)
     sel = champion.select(genos, cc, sim, progress, sensor_mask(disabled) if disabled else None)
-    head, rows = sel.table({"run": [r for r, _ in cand], "generation": [g for _, g in cand]}, {"fitness": fitness})
+    labels = {"run": [r for _, r, _ in cand], "generation": [g for _, _, g in cand]}
+    if len(dirs) > 1:
+        labels = {"run_dir": [os.path.normpath(dirs[k]) for k, _, _ in cand], **labels}
+    head, rows = sel.table(labels, {"fitness": fitness})
     write_csv(os.path.join(out, "champion_ranking.csv"), head, rows)
     i = sel.champion
+    k, run, gen = cand[i]
     s_i, t_i, d_i = sel.score(i)
     champ = {
-        "run": int(cand[i][0]),
-        "generation": int(cand[i][1]),
+        "run": int(run),
+        "generation": int(gen),
         "score": float(s_i / t_i),
         "successes": int(s_i),
         "trials": t_i,
@@ -186,9 +214,13 @@ def select_champion(run_dir: str, cc: ChampionConfig, sim: SimConfig | None = No
         "config": dataclasses.asdict(cc),
         "note": note,
         "disable_sensors": list(disabled),
-        "provenance": _provenance(run_dir, best.shape[1]),
+        "provenance": _provenance(dirs[k], histories[k][0].shape[1]),
         "genotype": [float(x) for x in genos[i]],
     }
+    if len(dirs) > 1:
+        champ["run_dir"] = os.path.normpath(dirs[k])
+        champ["pooled"] = [{"run_dir": os.path.normpath(d), "runs": int(h[0].shape[0]),
+                            "generations_run": int(h[0].shape[1])} for d, h in zip(dirs, histories)]
     atomic_write(os.path.join(out, "champion.npy"), npy_bytes(genos[i]))
     write_json(os.path.join(out, "champion.json"), champ)
     return champ

@@ -13,6 +13,13 @@ reused, so an interrupted pipeline continues where it stopped).
 With ``--out DIR`` every stage writes under DIR instead (champion.json there,
 then DIR/evaluation, DIR/scalability, DIR/behaviour, DIR/paper_summary.md):
 a second post-evaluation of a run that has evolved further keeps the first.
+
+Several run directories (evolutions with other seeds) are pooled into one
+champion selection, as the paper pools its 20 runs; ``--out`` is then
+required:
+
+    python scripts/paper_pipeline.py results/paper-r2-s0 results/paper-r4-s1 \
+        --generations 1000-3000 --out results/pooled
 """
 
 from __future__ import annotations
@@ -68,7 +75,7 @@ def behaviour_table(path: str) -> list[str]:
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("run_dir")
+    p.add_argument("run_dir", nargs="+", help="run directory (several: pooled in the champion selection)")
     p.add_argument("--generations", default="1000-3000", help="champion range FIRST-LAST (as `champion`)")
     p.add_argument("--finalists", type=int, default=10, help="champion: second round for the best K")
     p.add_argument("--trials", type=int, default=100, help="Fig. 2a trials per condition")
@@ -81,12 +88,16 @@ def main(argv=None) -> int:
     p.add_argument("--no-progress", action="store_true")
     a = p.parse_args(argv)
     configure_cpu()
-    src = a.run_dir.rstrip("/")
-    run = (a.out or src).rstrip("/")  # where the champion and every stage go
+    srcs = [d.rstrip("/") for d in a.run_dir]
+    if len(srcs) > 1 and not a.out:
+        print("error: pooling several run directories needs --out DIR", file=sys.stderr)
+        return 2
+    src = " + ".join(srcs)
+    run = (a.out or srcs[0]).rstrip("/")  # where the champion and every stage go
     quiet = ["--no-progress"] if a.no_progress else []
     if not os.path.exists(os.path.join(run, "champion.json")):
-        _run(["champion", src, "--generations", a.generations, "--finalists", str(a.finalists), "--steps",
-              str(a.steps), *quiet] + (["--out", run] if run != src else []))
+        _run(["champion", *srcs, "--generations", a.generations, "--finalists", str(a.finalists), "--steps",
+              str(a.steps), *quiet] + (["--out", run] if run != srcs[0] else []))
     fig2a, scal, beh = (os.path.join(run, n) for n in ("evaluation", "scalability", "behaviour"))
     if not os.path.exists(os.path.join(fig2a, "evaluation.json")):
         _run(["evaluate", run, "--trials", str(a.trials), "--steps", str(a.steps), "--out", fig2a, *quiet])
@@ -97,8 +108,10 @@ def main(argv=None) -> int:
         _run(["behaviour", run, "--trials", str(a.behaviour_trials), "--grid-trials", str(a.grid_trials), "--out", beh,
               *quiet])
     champ = read_json(os.path.join(run, "champion.json"))
+    where = f"{champ['run_dir']}, " if "run_dir" in champ else ""
     lines = [f"# Post-evaluation of {src}" + (f" (in {run})" if run != src else ""), "",
-             f"Champion: run {champ['run']}, generation {champ['generation']} of {champ['candidates']} candidates "
+             f"Champion: {where}run {champ['run']}, generation {champ['generation']} of {champ['candidates']} "
+             "candidates "
              f"(selection score {champ['score']:.3f}: {champ['successes']}/{champ['trials']} trials).", "",
              "## Fig. 2a", "", *grid_table(fig2a), "", "## Scalability", "", *grid_table(scal), "",
              "## Fig. 2b and Table 1", "", *behaviour_table(beh), ""]

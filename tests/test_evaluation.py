@@ -1,6 +1,7 @@
 """The Fig. 2a grid, champion selection, genotype loading, behaviour tests."""
 
 import dataclasses
+import json
 import os
 
 import jax
@@ -169,6 +170,45 @@ def test_champion_selection_writes_and_refuses_to_overwrite(tmp_path):
     assert results.load_genotype(run)[0].tolist() == champ["genotype"]
     with pytest.raises(ConfigError):
         champion.ChampionConfig(first=5, last=5).validate()
+
+
+def test_champion_pooled_over_run_directories(tmp_path, capsys):
+    """Several run directories (other seeds) in one selection: every run of
+    each is a candidate, and the champion names the directory it came from."""
+    a, b = str(tmp_path / "s0"), str(tmp_path / "s1")
+    best_a = _fake_run(a, runs=2, gens=3)
+    best_b = _fake_run(b, runs=1, gens=2)
+    best_b[0, 1] = best_a[0, 0]  # a duplicate genotype: the tie goes to the first directory
+    np.save(os.path.join(b, "best_genotypes.npy"), best_b)
+    cc = champion.ChampionConfig(first=0, last=3, groups=(3,), trials=2, steps=20)
+    out = str(tmp_path / "pooled")
+    champ = results.select_champion([a, b], cc, out_dir=out)
+    assert champ["candidates"] == 2 * 3 + 1 * 2
+    assert [p["runs"] for p in champ["pooled"]] == [2, 1]
+    src = {os.path.normpath(a): best_a, os.path.normpath(b): best_b}[champ["run_dir"]]
+    np.testing.assert_allclose(champ["genotype"], src[champ["run"], champ["generation"]], atol=1e-7)
+    assert champ["provenance"]["run_dir"] == champ["run_dir"]
+    rows = [r.split(",") for r in (tmp_path / "pooled" / "champion_ranking.csv").read_text().splitlines()]
+    assert rows[0][:3] == ["run_dir", "run", "generation"] and len(rows) == 9
+    assert {r[0] for r in rows[1:]} == {os.path.normpath(a), os.path.normpath(b)}
+    # scores of a genotype do not depend on which directory holds it
+    by_key = {(r[0], r[1], r[2]): r[3:5] for r in rows[1:]}
+    assert by_key[(os.path.normpath(a), "0", "0")] == by_key[(os.path.normpath(b), "0", "1")]
+    assert results.load_genotype(out)[0].tolist() == champ["genotype"]
+    with pytest.raises(ConfigError, match="needs an output directory"):
+        results.select_champion([a, b], cc)
+    with pytest.raises(ConfigError, match="given twice"):
+        results.select_champion([a, a + "/"], cc, out_dir=str(tmp_path / "x"))
+    with pytest.raises(ConfigError, match="already has a champion"):
+        results.select_champion([a, b], cc, out_dir=out)
+    cfg = json.loads((tmp_path / "s1" / "config.json").read_text())
+    cfg["config"]["disable_sensors"] = ["optic_flow"]
+    (tmp_path / "s1" / "config.json").write_text(json.dumps(cfg))
+    with pytest.raises(ConfigError, match="one sensor set"):
+        results.select_champion([a, b], cc, out_dir=str(tmp_path / "y"))
+    from jaxtransport.cli import main
+    assert main(["champion", a, b, "--no-progress"]) == 2
+    assert "needs --out" in capsys.readouterr().err
 
 
 def test_champion_finalists_decide_the_winner(tmp_path, monkeypatch):
