@@ -89,7 +89,8 @@ def test_evaluation_commands_on_a_tiny_run(tmp_path, capsys, monkeypatch):
         os.path.join("run", "paper_summary.md")).read()
     assert json.load(open(os.path.join("again", "evaluation", "evaluation.json")))["command"].startswith(
         "jaxtransport evaluate again --trials 1")
-    capsys.readouterr()
+    assert pipeline(["run", "again", "--no-progress"]) == 2  # pooling needs --out
+    assert "needs --out" in capsys.readouterr().err
 
     # every figure redrawn from the saved results
     os.remove(os.path.join("run", "evaluation", "fig2a.png"))
