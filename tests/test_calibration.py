@@ -16,3 +16,11 @@ def test_all_calibration_checks_pass():
 
 def test_pivot_constant():
     assert abs(calibration.PIVOT - 0.41421356) < 1e-6
+
+
+def test_robots_push_robots():
+    """A second row behind the first passes its force on (the 5-6 robots /
+    30 cm conditions need it); the front row alone cannot move the mass."""
+    c = calibration.check_chains(SimConfig())
+    assert len(c) == 3 and all(x.passed for x in c), c
+    assert c[0].measured > 1.0 and c[1].measured < 0.01

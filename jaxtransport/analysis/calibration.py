@@ -140,6 +140,37 @@ def least_moving_force(base: SimConfig, length: float, mass: float, at_end: bool
     return float(factors[np.argmax(moved)]) if moved.any() else float("nan")
 
 
+def _two_rows(front: int, back: int, mass: float, length: float):
+    """``front`` robots touching the lower long face side by side, ``back``
+    robots right behind them (touching the front row), all facing the object."""
+    n = front + back
+    cfg = SimConfig(n_robots=n)
+    params = noiseless(default_params(obj_length=length, obj_mass=mass, success_distance=100.0))
+    r = float(params.robot_radius)
+    pitch = 2 * r + 0.002
+    y0 = -(float(params.obj_width) / 2 + r + 0.001)
+    xs = [(np.arange(k) - (k - 1) / 2) * pitch for k in (front, back)]
+    pos = [(x, y0) for x in xs[0]] + [(x, y0 - pitch) for x in xs[1]]
+    return params, scenarios.explicit_start(np.asarray(pos), np.full(n, np.pi / 2), params, cfg)
+
+
+def check_chains(base: SimConfig) -> list[Check]:
+    """(C, beyond MODEL.md) Robots push robots: on a 30 cm face only 3-4
+    robots fit side by side, so the Fig. 2a conditions 5-6 robots / 30 cm and
+    every group above 5 need robots pushing robots. A second row right behind
+    the first passes its force on: 3 + 3 move 6 robots' mass (980 g), 4 + 4
+    move 8 robots' (1307 g), while the front row alone cannot."""
+    m6, m8 = 6 * MASS_PER_ROBOT[1], 8 * MASS_PER_ROBOT[1]
+    jobs = [_two_rows(3, 3, m6, 0.30), _two_rows(3, 0, 6 * MASS_PER_ROBOT[0], 0.30), _two_rows(4, 4, m8, 0.30)]
+    (d6, _), (d3, _), (d8, _) = _push_many(jobs, base)
+    return [
+        Check(f"robots push robots: 3 + 3 behind move {m6:.3f} kg on 30 cm (m)", d6, ">= 0.5", d6 >= 0.5),
+        Check(f"robots push robots: the 3 in front leave {6 * MASS_PER_ROBOT[0]:.3f} kg still (m)", d3, "< 0.01",
+              d3 < 0.01),
+        Check(f"robots push robots: 4 + 4 behind move {m8:.3f} kg on 30 cm (m)", d8, ">= 0.5", d8 >= 0.5),
+    ]
+
+
 def check_thresholds(base: SimConfig) -> list[Check]:
     """Check 3 (second part): the least force that moves a bar."""
     c = least_moving_force(base, 0.40, 0.400, False, np.round(np.arange(0.90, 1.10001, 0.005), 4))
@@ -187,6 +218,7 @@ def check_random_scenes(base: SimConfig, n_scenes: int = 64, steps: int = 200, n
 
 
 def run_all(base: SimConfig | None = None, groups=(3, 4, 5, 6)) -> list[Check]:
-    """Every check of MODEL.md section 6."""
+    """Every check of MODEL.md section 6, and robots pushing robots (:func:`check_chains`)."""
     base = base or SimConfig()
-    return check_pushers(base, groups) + check_thresholds(base) + check_optic_flow(base) + check_random_scenes(base)
+    return (check_pushers(base, groups) + check_chains(base) + check_thresholds(base) + check_optic_flow(base)
+            + check_random_scenes(base))
