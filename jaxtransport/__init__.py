@@ -75,4 +75,4 @@ def configure_cpu(devices: int | None = None) -> int:
     return k
 
 
-__version__ = "0.6.0"
+__version__ = "0.7.0"

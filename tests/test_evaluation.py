@@ -93,6 +93,21 @@ def test_grid_is_reproducible_and_chunks_are_the_same_trials(monkeypatch):
         np.testing.assert_array_equal(got.bodies.robot_pos[idx], np.asarray(want.bodies.robot_pos))
 
 
+def test_blind_pushers_end_in_stalemates():
+    """Scripted pushers started half on each side drive into opposite faces
+    and push against each other: the grid counts those failed trials as
+    stalemates (never more than the failures); an evaluation written before
+    the field existed loads with None."""
+    res = grid.evaluate_grid(PUSH, groups=(4,), trials=4, steps=300, policy=policies.CONSTANT)
+    assert all(r.stalemates <= r.trials - r.successes for r in res)
+    assert sum(r.stalemates for r in res) >= 8
+    old = res[0].as_dict()
+    del old["stalemates"]
+    assert grid.ConditionResult.from_dict(old).stalemates is None
+    assert grid.evaluate_grid(PUSH, groups=(4,), trials=2, steps=20, policy=policies.CONSTANT,
+                              record_events=False)[0].stalemates is None
+
+
 def test_results_load_back(tmp_path):
     res = _grid(groups=(3, 4), trials=2, steps=20, record_events=False)
     names = results.write_evaluation(str(tmp_path), res, {"seed": 0})

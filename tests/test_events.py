@@ -122,3 +122,26 @@ def test_detachments_count_losses_while_the_object_moves():
     # batched over trials
     batch = events.detachment_events(np.stack([to, to3, to3]), np.stack([rr, rr, rr2]), np.stack([moving] * 3))
     np.testing.assert_array_equal(batch, [2, 1, 0])
+
+
+def test_opposite_faces_by_hand():
+    """Robots touching both long faces (or both short faces) = opposed; the
+    faces follow the object's rotation; a robot not touching does not count."""
+    y = W / 2 + 0.037
+    x = L / 2 + 0.037
+    pos = np.array([[[0.0, -y], [0.05, y]],  # faces 0 and 2: opposed
+                    [[0.0, -y], [0.05, -y]],  # both on face 0
+                    [[x, 0.0], [-x, 0.0]],  # faces 1 and 3: opposed
+                    [[0.0, -y], [0.05, y]]])  # as the first, but robot 1 not touching
+    touch = np.array([[True, True], [True, True], [True, True], [True, False]])
+    got = events.opposite_faces(touch, pos, np.zeros((4, 2)), np.zeros(4), L, W)
+    assert got.tolist() == [True, False, True, False]
+    # the object turned by 90 deg: a robot at +x of the world is beyond its face y < 0 (face 0)
+    rot = events.opposite_faces(np.array([True, True]), np.array([[y, 0.0], [-y, 0.0]]), np.zeros(2),
+                                np.array(np.pi / 2), L, W)
+    assert bool(rot)
+    # per-trial lengths: robots at (+-0.17, -0.045) lie beyond the two short faces of a 30 cm object
+    # (0.02 beyond x, 0.015 beyond y) but beyond the lower long face of a 40 cm one
+    two = events.opposite_faces(np.ones((2, 2), bool), np.array([[[0.17, -0.045], [-0.17, -0.045]]] * 2),
+                                np.zeros((2, 2)), np.zeros(2), np.array([0.30, 0.40]), W)
+    assert two.tolist() == [True, False]

@@ -17,6 +17,9 @@ MODEL.md section 5 defines them in words; here they are made precise (C):
 * **Table 1 count**: repositioning events on the first long face the robot
   touches, counting events whose new episode starts before the robot first
   touches the opposite long face (or the trial ends).
+* **Stalemate** (groups): a trial that ends without success with robots
+  touching two opposite faces of the object at its last step: the two sides
+  push against each other and neither alone can move the object.
 * **Detachment event** (groups): a robot is *engaged* when it touches the
   object or touches an engaged robot (chains of pushers, transitively). A
   detachment is a step at which an engaged robot stops being engaged while
@@ -137,3 +140,15 @@ def detachment_events(touch_object, touch_robot, obj_pos, valid=None, moving_ste
     if valid is not None:
         lost = lost & np.asarray(valid, bool)[..., 1:, None]
     return lost.sum(axis=(-1, -2))
+
+
+def opposite_faces(touch_object, robot_pos, obj_pos, obj_theta, length, width: float) -> np.ndarray:
+    """Whether robots touch two opposite faces (both long or both short) at
+    one step: (...,) bool from ``touch_object`` (..., N), ``robot_pos``
+    (..., N, 2), ``obj_pos`` (..., 2), ``obj_theta`` (...,) and the object
+    ``length`` (scalar or (...,))."""
+    length = np.asarray(length, np.float64)[..., None]
+    face, _ = faces(robot_pos, obj_pos, obj_theta, length, width)
+    touch = np.asarray(touch_object, bool)
+    on = [np.any(touch & (face == f), axis=-1) for f in range(4)]
+    return (on[0] & on[2]) | (on[1] & on[3])

@@ -62,6 +62,9 @@ class ConditionResult:
     mean_time_s: float | None  # mean time to success over successful trials
     mean_displacement: float  # m, over all trials (capped at the success distance by termination)
     detachments: float | None  # mean detachment events per trial (None: not recorded)
+    #: failed trials that end with robots touching opposite faces
+    #: (:func:`jaxtransport.analysis.events.opposite_faces`; None: not recorded)
+    stalemates: int | None = None
 
     @property
     def rate(self) -> float:
@@ -87,13 +90,15 @@ class ConditionResult:
             "mean_time_s": self.mean_time_s,
             "mean_displacement": self.mean_displacement,
             "detachments_per_trial": self.detachments,
+            "stalemates": self.stalemates,
         }
 
     @classmethod
     def from_dict(cls, d: dict) -> ConditionResult:
         c = Condition(int(d["n_robots"]), float(d["length"]), float(d["mass"]))
         return cls(c, int(d["trials"]), int(d["successes"]), int(d["successes_long"]), int(d["trials_long"]),
-                   d["mean_time_s"], float(d["mean_displacement"]), d["detachments_per_trial"])
+                   d["mean_time_s"], float(d["mean_displacement"]), d["detachments_per_trial"],
+                   d.get("stalemates"))  # absent from evaluations written before 0.7
 
 
 def _take(tree, idx):
@@ -217,19 +222,26 @@ def evaluate_grid(
         cs = [c for c in conds if c.n_robots == n]
         cfg, keys, bodies, params, is_long = grid_batch(cs, trials, seed, sim)
         det = np.zeros(keys.shape[0])
+        opposed = np.zeros(keys.shape[0], bool)
+        lengths_n = np.asarray(params.obj_length)
+        width = float(np.asarray(params.obj_width)[0])
 
-        def on_chunk(start, final, trace, det=det):
+        def on_chunk(start, final, trace, det=det, opposed=opposed, lengths_n=lengths_n, width=width):
             if trace is not None:
+                m = final.steps.shape[0]
                 valid = np.concatenate([np.ones_like(trace.done[:, :1]), ~trace.done[:, :-1]], 1)
-                det[start:start + final.steps.shape[0]] = events.detachment_events(
+                det[start:start + m] = events.detachment_events(
                     trace.touch_object, trace.touch_robot, trace.obj_pos, valid)
+                opposed[start:start + m] = events.opposite_faces(
+                    trace.touch_object[:, -1], trace.robot_pos[:, -1], trace.obj_pos[:, -1], trace.obj_theta[:, -1],
+                    lengths_n[start:start + m], width)
             if progress is not None:
                 progress(final.steps.shape[0])
 
         finish = run_chunked(keys, bodies, genotype, params, cfg, steps, "events" if record_events else False,
                              mask, on_chunk, policy, device=jax.local_devices()[placed[n]])
-        pending.append((cs, is_long, det, finish, float(np.asarray(params.dt)[0])))
-    for cs, is_long, det, finish, dt in pending:
+        pending.append((cs, is_long, det, opposed, finish, float(np.asarray(params.dt)[0])))
+    for cs, is_long, det, opposed, finish, dt in pending:
         final = finish()
         done = np.asarray(final.done)
         disp = np.linalg.norm(np.asarray(final.bodies.obj_pos - final.obj_start), axis=-1)
@@ -246,6 +258,7 @@ def evaluate_grid(
                 mean_time_s=float(t[sl][d].mean()) if d.any() else None,
                 mean_displacement=float(disp[sl].mean()),
                 detachments=float(det[sl].mean()) if record_events else None,
+                stalemates=int((opposed[sl] & ~d).sum()) if record_events else None,
             ))
     return results
 
