@@ -14,7 +14,7 @@ import sys
 from jaxtransport.config import ConfigError
 
 
-def _int_list(text: str) -> tuple[int, ...]:
+def int_list(text: str) -> tuple[int, ...]:
     """'3,4,5,6' or '3-16' or '2,4-6' -> (3, 4, 5, 6)."""
     out = []
     try:
@@ -483,7 +483,7 @@ def _add_evaluation(sub) -> None:
     c.add_argument("--generations", type=_gen_range, default=(1000, 3000),
                    help="FIRST-LAST generations (0-based, LAST excluded; default 1000-3000; a shorter run: all)")
     c.add_argument("--stride", type=int, default=1, help="every K-th generation")
-    c.add_argument("--groups", type=_int_list, default=(3, 4, 5, 6), help="group sizes (1-16)")
+    c.add_argument("--groups", type=int_list, default=(3, 4, 5, 6), help="group sizes (1-16)")
     c.add_argument("--trials", type=int, default=8, help="trials per group size per genotype")
     c.add_argument("--steps", type=int, default=FIG2A_STEPS, help=f"control steps per trial ({FIG2A_STEPS} = 180 s)")
     c.add_argument("--seed", type=int, default=1)
@@ -503,7 +503,7 @@ def _add_evaluation(sub) -> None:
                        f"long sides, half at the short sides, walled 2.2 m arena, {FIG2A_STEPS} steps, success at 1 m. "
                        "--groups 3-16 is the scalability study.")
     e.add_argument("--trials", type=int, default=10, help="trials per condition")
-    e.add_argument("--groups", type=_int_list, default=(3, 4, 5, 6), help="group sizes, e.g. 3,4,5,6 or 3-16")
+    e.add_argument("--groups", type=int_list, default=(3, 4, 5, 6), help="group sizes, e.g. 3,4,5,6 or 3-16")
     e.add_argument("--steps", type=int, default=FIG2A_STEPS, help=f"control steps per trial ({FIG2A_STEPS} = 180 s)")
     e.add_argument("--no-events", action="store_true", help="skip the detachment counts (no traces)")
     _controller_args(e, "evaluation", "every condition")
@@ -515,7 +515,7 @@ def _add_evaluation(sub) -> None:
                        "of groups in every Fig. 2a condition.")
     b.add_argument("--trials", type=int, default=10, help="trials per single-robot test")
     b.add_argument("--grid-trials", type=int, default=10, help="trials per Fig. 2a condition for detachments (0: skip)")
-    b.add_argument("--groups", type=_int_list, default=(3, 4, 5, 6), help="group sizes for the detachment counts")
+    b.add_argument("--groups", type=int_list, default=(3, 4, 5, 6), help="group sizes for the detachment counts")
     _controller_args(b, "behaviour", "the summary")
     b.set_defaults(func=_cmd_behaviour)
 
@@ -627,7 +627,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_evaluation(sub)
     c = sub.add_parser("calibrate", help="run the calibration checks of MODEL.md section 6",
                        description="Scripted pushers against the paper's facts; exit 0 only when all pass.")
-    c.add_argument("--groups", type=_int_list, default=(3, 4, 5, 6), help="group sizes for the force checks (2-16)")
+    c.add_argument("--groups", type=int_list, default=(3, 4, 5, 6), help="group sizes for the force checks (2-16)")
     c.add_argument("--json", action="store_true", help="print one JSON object")
     c.set_defaults(func=_cmd_calibrate)
     b = sub.add_parser("bench", help="time a workload after compilation (prints a JSON line)",
@@ -639,7 +639,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--genotypes", type=int, default=100)
     b.add_argument("--trials", type=int, default=None, help="trials per genotype (12) or per condition (10)")
     b.add_argument("--steps", type=int, default=None, help="steps per trial (900; evaluate: 1384)")
-    b.add_argument("--groups", type=_int_list, default=(3, 4, 5, 6), help="evaluate: group sizes")
+    b.add_argument("--groups", type=int_list, default=(3, 4, 5, 6), help="evaluate: group sizes")
     b.add_argument("--no-stages", action="store_true", help="skip the per-stage split (physics, sensors, ...)")
     b.add_argument("--stage-trials", type=int, default=3000, help="trials on one device for the per-stage split")
     b.add_argument("--json", action="store_true", help="print only the JSON line")

@@ -31,6 +31,8 @@ import sys
 import jax.numpy as jnp
 import numpy as np
 
+from jaxtransport.cli import int_list
+
 
 def _prepare(theta, batched):
     """theta (3,) -> (3, 1, 1), broadcasting against (N, *B); batched (T, 3) -> (3, 1, T)."""
@@ -78,7 +80,7 @@ DEFAULT_THETA = (0.05, 20.0, 40.0)
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--groups", default="3,4,5,6", help="group sizes (default 3,4,5,6)")
+    ap.add_argument("--groups", type=int_list, default=(3, 4, 5, 6), help="group sizes, e.g. 3,4 or 3-6 (default 3-6)")
     ap.add_argument("--trials", type=int, default=10, help="trials per condition (default 10)")
     ap.add_argument("--steps", type=int, default=None, help="control steps per trial (default: Fig. 2a's 1384)")
     ap.add_argument("--seed", type=int, default=0)
@@ -97,7 +99,7 @@ def main(argv=None) -> int:
     from jaxtransport.results import load_genotype
 
     try:
-        groups = tuple(int(g) for g in a.groups.split(","))
+        groups = a.groups
         theta = tuple(float(t) for t in a.theta.split(","))
         if len(theta) != 3:
             raise ConfigError(f"--theta takes 3 numbers, got {len(theta)}")

@@ -19,12 +19,14 @@ import sys
 
 import numpy as np
 
+from jaxtransport.cli import int_list
+
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("source", nargs="?", default=None,
                     help="run directory, champion.json or .npy genotype (default: the packaged champion)")
-    ap.add_argument("--groups", default="3,4,5,6", help="group sizes (default 3,4,5,6)")
+    ap.add_argument("--groups", type=int_list, default=(3, 4, 5, 6), help="group sizes, e.g. 3,4 or 3-6 (default 3-6)")
     ap.add_argument("--masses", default="0.10,0.125,0.15,0.163,0.175,0.20,0.25",
                     help="object mass per robot, kg (default 0.10-0.25; the paper's are 0.15 and 0.163)")
     ap.add_argument("--lengths", default="0.30,0.40", help="object lengths, m (default 0.30,0.40)")
@@ -46,7 +48,7 @@ def main(argv=None) -> int:
     from jaxtransport.viz.plots import pyplot, save_figure
 
     try:
-        groups = tuple(int(g) for g in a.groups.split(","))
+        groups = a.groups
         masses = tuple(float(m) for m in a.masses.split(","))
         lengths = tuple(float(x) for x in a.lengths.split(","))
         if min(masses) <= 0 or min(lengths) <= 0:

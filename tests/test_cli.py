@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from jaxtransport.cli import _int_list, main
+from jaxtransport.cli import int_list, main
 
 
 def test_help_lists_commands(capsys):
@@ -32,8 +32,8 @@ def test_every_command_has_help(capsys):
 
 
 def test_group_lists():
-    assert _int_list("3,4,5,6") == (3, 4, 5, 6)
-    assert _int_list("3-6,8") == (3, 4, 5, 6, 8)
+    assert int_list("3,4,5,6") == (3, 4, 5, 6)
+    assert int_list("3-6,8") == (3, 4, 5, 6, 8)
 
 
 def test_bench_prints_a_json_line(capsys):
