@@ -373,19 +373,28 @@ def run_population(
 # :func:`chunk_size` and :func:`chunked`, so that one program serves every chunk.
 
 
+_TRACE_BYTES: dict = {}  # (cfg, policy, steps, record, params_batched, input layout) -> bytes per trial
+
+
 def trace_bytes(keys, bodies, theta, params, cfg: SimConfig, policy: Policy, steps: int, record: bool | str,
                 mask=None, params_batched: bool = False) -> int:
     """Bytes of recorded trace per trial of ``run_batch`` with these
     arguments, read off the layout of the trace it returns (abstract
-    evaluation: nothing runs). 0 without ``record``."""
+    evaluation: nothing runs; ~0.15 s of tracing, so the answer is kept per
+    config and input layout). 0 without ``record``."""
     if not record:
         return 0
     first = lambda x: x[:1]  # noqa: E731
     one = (keys[:1], jax.tree_util.tree_map(first, bodies), theta,
            jax.tree_util.tree_map(first, params) if params_batched else params, mask)
-    _, trace = jax.eval_shape(lambda k, b, th, p, m: _batch(k, b, th, p, cfg, policy, steps, record, m,
-                                                            params_batched), *one)
-    return sum(x.size * x.dtype.itemsize for x in jax.tree_util.tree_leaves(trace))
+    leaves, tree = jax.tree_util.tree_flatten(one)
+    key = (cfg, policy, steps, record, params_batched, tree,
+           tuple((tuple(np.shape(x)), str(getattr(x, "dtype", type(x)))) for x in leaves))
+    if key not in _TRACE_BYTES:
+        _, trace = jax.eval_shape(lambda k, b, th, p, m: _batch(k, b, th, p, cfg, policy, steps, record, m,
+                                                                params_batched), *one)
+        _TRACE_BYTES[key] = sum(x.size * x.dtype.itemsize for x in jax.tree_util.tree_leaves(trace))
+    return _TRACE_BYTES[key]
 
 
 def chunk_size(n_items: int, trials_per_item: int = 1, trace_bytes_per_trial: int = 0) -> int:

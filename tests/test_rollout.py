@@ -84,6 +84,22 @@ def test_trace_shapes():
     assert tr.robot_pos.shape == (2, 12, 4, 2)
 
 
+def test_trace_bytes_matches_the_recorded_trace():
+    """The chunk planner's per-trial trace size equals what run_batch records,
+    for each record mode and group size, including answers kept from before."""
+    g = jax.random.uniform(jax.random.key(5), (ctrnn.N_GENES,))
+    for n in (2, 4, 2):
+        cfg = SimConfig(n_robots=n)
+        keys, b = _batch(3, cfg=cfg)
+        for record in ("events", True):
+            want = rollout.trace_bytes(keys, b, g, P, cfg, policies.CTRNN, 7, record)
+            _, tr = rollout.run_batch(keys, b, g, P, cfg, policies.CTRNN, 7, record=record)
+            got = sum(x.size * x.dtype.itemsize for x in jax.tree_util.tree_leaves(tr)) // 3
+            assert want == got, (n, record)
+    assert rollout.trace_bytes(keys, b, g, P, cfg, policies.CTRNN, 7, False) == 0
+    assert rollout.trace_bytes(keys, b, g, P, cfg, policies.CTRNN, 14, True) > want  # steps are part of the key
+
+
 def test_params_vmapped_over_trials():
     """Object mass is a traced parameter: one batch, light and heavy objects."""
     cfg = SimConfig(n_robots=1)
