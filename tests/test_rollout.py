@@ -84,20 +84,31 @@ def test_trace_shapes():
     assert tr.robot_pos.shape == (2, 12, 4, 2)
 
 
-def test_trace_bytes_matches_the_recorded_trace():
-    """The chunk planner's per-trial trace size equals what run_batch records,
-    for each record mode and group size, including answers kept from before."""
+def test_trace_bytes_matches_the_recorded_trace(monkeypatch):
+    """The chunk planner's per-trial trace size equals what run_batch records
+    (the programs of test_trace_shapes, so nothing new compiles), and an
+    answer kept from before equals a fresh one for each group size and mode."""
+    keys, b = _batch(2)
     g = jax.random.uniform(jax.random.key(5), (ctrnn.N_GENES,))
+    for record in (True, "events"):
+        want = rollout.trace_bytes(keys, b, g, P, CFG, policies.CTRNN, 12, record)
+        _, tr = rollout.run_batch(keys, b, g, P, CFG, policies.CTRNN, 12, record=record)
+        assert want == sum(x.size * x.dtype.itemsize for x in jax.tree_util.tree_leaves(tr)) // 2, record
+    kept = {}
     for n in (2, 4, 2):
         cfg = SimConfig(n_robots=n)
-        keys, b = _batch(3, cfg=cfg)
+        k, bn = _batch(3, cfg=cfg)
         for record in ("events", True):
-            want = rollout.trace_bytes(keys, b, g, P, cfg, policies.CTRNN, 7, record)
-            _, tr = rollout.run_batch(keys, b, g, P, cfg, policies.CTRNN, 7, record=record)
-            got = sum(x.size * x.dtype.itemsize for x in jax.tree_util.tree_leaves(tr)) // 3
-            assert want == got, (n, record)
-    assert rollout.trace_bytes(keys, b, g, P, cfg, policies.CTRNN, 7, False) == 0
-    assert rollout.trace_bytes(keys, b, g, P, cfg, policies.CTRNN, 14, True) > want  # steps are part of the key
+            kept.setdefault((n, record), rollout.trace_bytes(k, bn, g, P, cfg, policies.CTRNN, 7, record))
+            assert rollout.trace_bytes(k, bn, g, P, cfg, policies.CTRNN, 7, record) == kept[(n, record)]
+    monkeypatch.setattr(rollout, "_TRACE_BYTES", {})  # fresh answers
+    for (n, record), v in kept.items():
+        cfg = SimConfig(n_robots=n)
+        k, bn = _batch(3, cfg=cfg)
+        assert rollout.trace_bytes(k, bn, g, P, cfg, policies.CTRNN, 7, record) == v
+    assert kept[(4, True)] > kept[(2, True)] > kept[(2, "events")]
+    assert rollout.trace_bytes(k, bn, g, P, cfg, policies.CTRNN, 14, True) > kept[(2, True)]  # steps are in the key
+    assert rollout.trace_bytes(k, bn, g, P, cfg, policies.CTRNN, 7, False) == 0
 
 
 def test_params_vmapped_over_trials():
