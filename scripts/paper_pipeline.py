@@ -35,10 +35,16 @@ from jaxtransport.files import atomic_write, read_json
 
 
 def _run(args: list[str]) -> None:
+    import jax
+
     print("$ jaxtransport " + " ".join(args), flush=True)
     rc = cli(args)
     if rc != 0:
         raise SystemExit(rc)
+    # each stage compiles its own programs; XLA's CPU backend maps each
+    # program's code in hundreds of memory regions and a process may hold at
+    # most vm.max_map_count (65,530) of them, so drop them between stages
+    jax.clear_caches()
 
 
 def grid_table(path: str) -> list[str]:
