@@ -34,10 +34,10 @@ STEPS = int(os.environ.get("NB_STEPS", "30" if SMALL else "1384"))
 
 # %% [markdown]
 # ## 0. The packaged champion
-# The package ships the champion of the project's long evolution
-# (`results/paper-r2-s0`, RESULTS.md): genotype, provenance and its Fig. 2a
-# rates. Three robots push the 30 cm / 450 g object; the same trial is
-# `jaxtransport render --groups 3`.
+# The package ships the champion of the project's long evolutions (the run
+# directory it names under `results/`, RESULTS.md): genotype, provenance and
+# its Fig. 2a rates. Here three robots and the 30 cm / 450 g object; the same
+# trial is `jaxtransport render --groups 3`.
 
 # %%
 shipped = packaged_champion()
