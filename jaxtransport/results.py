@@ -235,7 +235,8 @@ def ship_champion(run_dir: str, evaluation_dir: str | None = None, path: str = P
         raise ConfigError(f"{run_dir} has no champion.json; run `jaxtransport champion {run_dir}` first")
     d = read_json(src)
     check_genotype(d.get("genotype"))
-    d.setdefault("provenance", _provenance(run_dir, load_run_history(run_dir)[0].shape[1]))
+    if "provenance" not in d:  # a champion file from before provenance was recorded
+        d["provenance"] = _provenance(run_dir, load_run_history(run_dir)[0].shape[1])
     if evaluation_dir is not None:
         meta, results = load_evaluation(evaluation_dir)
         d["fig2a"] = {"source": os.path.normpath(evaluation_dir), "trials": meta.get("trials"),

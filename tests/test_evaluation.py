@@ -210,6 +210,9 @@ def test_champion_pooled_over_run_directories(tmp_path, capsys):
     by_key = {(r[0], r[1], r[2]): r[3:5] for r in rows[1:]}
     assert by_key[(os.path.normpath(a), "0", "0")] == by_key[(os.path.normpath(b), "0", "1")]
     assert results.load_genotype(out)[0].tolist() == champ["genotype"]
+    # a champion directory that is not itself a run directory ships too
+    shipped = results.ship_champion(out, path=str(tmp_path / "shipped.json"))
+    assert shipped["provenance"]["run_dir"] == champ["run_dir"] and shipped["genotype"] == champ["genotype"]
     with pytest.raises(ConfigError, match="needs an output directory"):
         results.select_champion([a, b], cc)
     with pytest.raises(ConfigError, match="given twice"):
