@@ -238,8 +238,7 @@ def _cmd_champion(a) -> int:
         total += runs * len(candidate_generations(n_gen, cc)[0]) * len(cc.groups)
     bar = _bar(total, "genotype x group", not a.no_progress and not a.json)
     log = (lambda m: None) if a.json else print
-    dirs = a.run_dir[0] if len(a.run_dir) == 1 else a.run_dir
-    champ = select_champion(dirs, cc, overwrite=a.overwrite, progress=bar.update if bar else None, log=log,
+    champ = select_champion(a.run_dir, cc, overwrite=a.overwrite, progress=bar.update if bar else None, log=log,
                             out_dir=a.out)
     if bar:
         bar.close()
