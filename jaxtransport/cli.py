@@ -57,6 +57,11 @@ _EVO_FLAGS = {
     "--es-learning-rate": ("es_learning_rate", float, "openai-es: optimiser learning rate (default 0.02)"),
     "--es-weight-decay": ("es_weight_decay", float, "openai-es: L2 pull of the mean towards 0 (default 0)"),
     "--es-optimizer": ("es_optimizer", str, "openai-es: adam (default) or sgd"),
+    "--trial-set": ("trial_set", str, "paper (MODEL.md section 4, default) or fig2a: a named deviation, every "
+                    "generation's trials drawn from the Fig. 2a grid (group sizes, objects, start sides)"),
+    "--group-sizes": ("group_sizes", int_list, "--trial-set fig2a: group sizes, trials / len each (default 3-6)"),
+    "--init-from": ("init_from", str, "start from the last populations of this run directory (its first --runs "
+                    "runs) instead of random genes"),
     "--substeps": ("substeps", int, "physics substeps per control step"),
     "--iterations": ("iterations", int, "solver passes per substep"),
 }
@@ -156,12 +161,19 @@ def _cmd_evolve(a) -> int:
         return 0
     if not a.json:
         print(f"run directory: {run_dir}")
+        if cfg.trial_set == "paper":
+            scene = f"{cfg.n_robots} robots, object {100 * cfg.obj_length:.0f} cm / {1000 * cfg.obj_mass:.0f} g"
+        else:
+            sizes = cfg.trial_groups()
+            scene = (f"trial set {cfg.trial_set} (a deviation from the paper): {cfg.trials // len(sizes)} trials "
+                     f"per group size {', '.join(map(str, sizes))}, Fig. 2a objects and start sides")
         print(
             f"{cfg.runs} run(s) x {cfg.generations} generations x {cfg.population} genotypes x "
-            f"{cfg.trials} trials x {cfg.steps} steps, {cfg.n_robots} robots, "
-            f"object {100 * cfg.obj_length:.0f} cm / {1000 * cfg.obj_mass:.0f} g"
+            f"{cfg.trials} trials x {cfg.steps} steps, {scene}"
             + (f", disabled: {', '.join(cfg.disable_sensors)}" if cfg.disable_sensors else "")
         )
+        if cfg.init_from:
+            print(f"starting from the populations of {cfg.init_from}")
     summary = evolve(run_dir, cfg, resume=bool(a.resume), progress=not a.no_progress, overwrite=a.overwrite)
     if a.json:
         print(json.dumps(summary))

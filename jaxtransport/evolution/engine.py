@@ -29,7 +29,7 @@ import jax
 import jax.numpy as jnp
 
 from jaxtransport import ctrnn, parallel, policies, scenarios
-from jaxtransport.config import ConfigError, SimConfig, SimParams, default_params
+from jaxtransport.config import MASS_PER_ROBOT, ConfigError, SimConfig, SimParams, default_params
 from jaxtransport.evolution import es
 from jaxtransport.evolution.es import ESParams
 from jaxtransport.evolution.ga import GAParams, next_generation
@@ -39,6 +39,14 @@ from jaxtransport.sensors import SENSOR_SLICES, sensor_mask
 
 #: "ga": the paper's GA (evolution/ga.py); "openai-es": evolution/es.py
 ALGORITHMS = ("ga", "openai-es")
+#: The trials a genotype is scored on (``EvoConfig.trial_set``): "paper" is
+#: MODEL.md section 4 (``n_robots`` robots on a circle around one object);
+#: "fig2a" is a named deviation from the paper: every generation's trials are
+#: drawn from the Fig. 2a grid (:func:`fig2a_trials`).
+TRIAL_SETS = ("paper", "fig2a")
+#: The Fig. 2a grid's group sizes, object lengths (m) and masses per robot (kg).
+FIG2A_GROUPS = (3, 4, 5, 6)
+FIG2A_LENGTHS = (0.30, 0.40)
 ES_FIELDS = ("es_sigma", "es_learning_rate", "es_weight_decay", "es_optimizer")
 
 
@@ -75,6 +83,19 @@ class EvoConfig:
     es_learning_rate: float = ESParams().learning_rate
     es_weight_decay: float = ESParams().weight_decay
     es_optimizer: str = ESParams().optimizer
+    #: "paper" (MODEL.md section 4) or "fig2a" (a named deviation: the trials
+    #: of every generation drawn from the Fig. 2a grid, :func:`fig2a_trials`)
+    trial_set: str = "paper"
+    #: "fig2a": the group sizes, ``trials / len(group_sizes)`` trials each
+    #: (empty: the grid's 3, 4, 5, 6)
+    group_sizes: tuple[int, ...] = ()
+    #: start from the last populations of this run directory instead of
+    #: random genes (its first ``runs`` runs); "" = random (the paper)
+    init_from: str = ""
+    #: the generations that run directory had done when this run started
+    #: from it (filled in by ``rundir.evolve``; its populations are saved as
+    #: ``init_populations.npy`` in the new run directory)
+    init_generations: int = 0
 
     def validate(self) -> "EvoConfig":
         ints = dict(runs=1, generations=1, population=2, trials=1, steps=1, n_robots=1, checkpoint_every=1)
@@ -107,9 +128,28 @@ class EvoConfig:
                 raise ConfigError("es_sigma and es_learning_rate must be > 0 and es_weight_decay >= 0")
             if self.es_optimizer not in es.OPTIMIZERS:
                 raise ConfigError(f"unknown es_optimizer {self.es_optimizer!r}; choose from {', '.join(es.OPTIMIZERS)}")
+        if self.trial_set not in TRIAL_SETS:
+            raise ConfigError(f"unknown trial_set {self.trial_set!r}; choose from {', '.join(TRIAL_SETS)}")
+        if self.group_sizes and self.trial_set != "fig2a":
+            raise ConfigError("group_sizes apply to trial_set fig2a only")
+        if self.trial_set == "fig2a":
+            sizes = self.trial_groups()
+            if len(set(sizes)) != len(sizes) or not all(1 <= n <= 16 for n in sizes):
+                raise ConfigError(f"group_sizes must be distinct sizes in 1..16, got {list(sizes)}")
+            if self.trials % len(sizes):
+                raise ConfigError(f"trial_set fig2a: trials ({self.trials}) must be a multiple of the "
+                                  f"{len(sizes)} group sizes")
+        if self.init_from and self.algorithm != "ga":
+            raise ConfigError("init_from starts the GA from saved populations; the ES has no population")
         self.sim_config()
         self.sim_params()
         return self
+
+    def trial_groups(self) -> tuple[int, ...]:
+        """The group sizes of the trials: ``(n_robots,)`` for the paper's set."""
+        if self.trial_set == "paper":
+            return (self.n_robots,)
+        return tuple(self.group_sizes) or FIG2A_GROUPS
 
     def sim_config(self) -> SimConfig:
         return SimConfig(
@@ -136,6 +176,7 @@ class EvoConfig:
     def to_json(self) -> dict:
         d = dataclasses.asdict(self)
         d["disable_sensors"] = list(self.disable_sensors)
+        d["group_sizes"] = list(self.group_sizes)
         return d
 
     @classmethod
@@ -147,6 +188,8 @@ class EvoConfig:
         d = dict(d)
         if "disable_sensors" in d:
             d["disable_sensors"] = tuple(d["disable_sensors"])
+        if "group_sizes" in d:
+            d["group_sizes"] = tuple(d["group_sizes"])
         return cls(**d)
 
     def replace(self, **changes) -> "EvoConfig":
@@ -213,12 +256,61 @@ def _es(cfg: EvoConfig, rates: dict) -> ESParams:
 def evaluate_generation(key: jax.Array, pop: jnp.ndarray, params: SimParams, cfg: EvoConfig) -> jnp.ndarray:
     """Fitness components (P, 3) = mean f1, f2, f3 of every genotype over the
     generation's shared trials (fitness = f1 + f2 - f3)."""
+    mask = sensor_mask(cfg.disable_sensors) if cfg.disable_sensors else None
+    if cfg.trial_set == "fig2a":
+        comps = []
+        for n, (keys, bodies, trial_params) in fig2a_trials(key, params, cfg).items():
+            sim = cfg.sim_config().replace(n_robots=n)
+            final = run_population(keys, bodies, pop, trial_params, sim, policies.CTRNN, cfg.steps, mask,
+                                   share=cfg.runs, params_batched=True)
+            comp = fitness_components(final, cfg.steps)
+            # f1 sums over the robots: scaled to the reference group (n_robots)
+            # so that every trial weighs as one of the paper's
+            comps.append(comp * jnp.array([cfg.n_robots / n, 1.0, 1.0]))
+        return jnp.mean(jnp.concatenate(comps, -2), -2)
     sim = cfg.sim_config()
     keys = jax.random.split(key, cfg.trials)
     bodies = jax.vmap(lambda k: scenarios.evolution_start(k, params, sim))(keys)
-    mask = sensor_mask(cfg.disable_sensors) if cfg.disable_sensors else None
     final = run_population(keys, bodies, pop, params, sim, policies.CTRNN, cfg.steps, mask, share=cfg.runs)
     return jnp.mean(fitness_components(final, cfg.steps), -2)
+
+
+def fig2a_trials(key: jax.Array, params: SimParams, cfg: EvoConfig) -> dict:
+    """The trials of one generation under ``trial_set`` "fig2a" (a named
+    deviation from the paper's evolution, MODEL.md section 4): for every
+    group size N of :meth:`EvoConfig.trial_groups`, ``trials / len(sizes)``
+    trials, each with an object drawn from the Fig. 2a grid (length 30 or
+    40 cm, mass N x 150 g or N x 163.3 g, each with probability 1/2) and the
+    grid's start (half the group in front of each long side, or of each
+    short side, with probability 1/2; :func:`scenarios.side_start`).
+    Everything else is the evolution's: the boundless plane, ``cfg.steps``
+    steps, the trial ends at ``success_distance``.
+
+    Returns ``{N: (keys (E_N,), bodies, params with leading axis E_N)}``.
+    ``params`` supplies everything but the object length and mass."""
+    sizes = cfg.trial_groups()
+    per = cfg.trials // len(sizes)
+    out = {}
+    for n in sizes:
+        sim = cfg.sim_config().replace(n_robots=n)
+        split = jax.vmap(lambda k: jax.random.split(k, 5))(jax.random.split(jax.random.fold_in(key, n), per))
+        keys, k_len, k_mass, k_side, k_pose = (split[:, i] for i in range(5))
+        draw = jax.vmap(jax.random.bernoulli)
+        length = jnp.where(draw(k_len), FIG2A_LENGTHS[1], FIG2A_LENGTHS[0])
+        mass = n * jnp.where(draw(k_mass), MASS_PER_ROBOT[1], MASS_PER_ROBOT[0])
+        trial_params = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (per,) + x.shape), params)
+        trial_params = trial_params.replace(obj_length=length.astype(jnp.float32), obj_mass=mass.astype(jnp.float32))
+
+        def start(k, p, side, sim=sim):
+            return scenarios.side_start(k, p, sim, side)
+
+        along = jax.vmap(partial(start, side="long"))(k_pose, trial_params)
+        across = jax.vmap(partial(start, side="short"))(k_pose, trial_params)
+        on_long = draw(k_side)
+        bodies = jax.tree_util.tree_map(
+            lambda a, b: jnp.where(on_long.reshape((per,) + (1,) * (a.ndim - 1)), a, b), along, across)
+        out[n] = (keys, bodies, trial_params)
+    return out
 
 
 def ask(key: jax.Array, state, cfg: EvoConfig, rates: dict | None = None) -> jnp.ndarray:
@@ -317,7 +409,8 @@ _PROGRAMS: dict = {}
 def program_config(cfg: EvoConfig) -> EvoConfig:
     """``cfg`` with every field that does not fix the compiled program set to its default."""
     base = EvoConfig()
-    fixed = ("seed", "generations", "checkpoint_every", "obj_length", "obj_mass", "success_distance") + RATE_FIELDS
+    fixed = ("seed", "generations", "checkpoint_every", "obj_length", "obj_mass", "success_distance",
+             "init_from", "init_generations") + RATE_FIELDS
     return cfg.replace(**{f: getattr(base, f) for f in fixed})
 
 

@@ -12,6 +12,8 @@ Run directory layout (all files written atomically):
 * ``checkpoint.npz`` populations (the ES: its mean and optimiser state) and
   generation counter, every K generations
 * ``fitness.png``   fitness curves; ``summary.json`` at the end
+* ``init_populations.npy`` (runs, population, 165) the populations a run
+  started with ``init_from`` began from (copied from that run directory)
 """
 
 from __future__ import annotations
@@ -116,6 +118,25 @@ def load_checkpoint(run_dir: str, cfg: EvoConfig) -> RunState:
     return RunState(state, done, stats, best)
 
 
+def initial_populations(cfg: EvoConfig) -> tuple[np.ndarray, int]:
+    """The populations (R, P, 165) that ``cfg.init_from`` holds (the last
+    checkpoint of its first ``cfg.runs`` runs) and its generations done."""
+    src = cfg.init_from
+    try:
+        src_cfg = load_config(src)
+    except ConfigError as e:
+        raise ConfigError(f"--init-from: {e}") from None
+    if src_cfg.algorithm != "ga":
+        raise ConfigError(f"--init-from: {src} is a run of {src_cfg.algorithm}, not of the GA")
+    if src_cfg.population != cfg.population:
+        raise ConfigError(f"--init-from: {src} has {src_cfg.population} genotypes per run, this run "
+                          f"{cfg.population}")
+    if src_cfg.runs < cfg.runs:
+        raise ConfigError(f"--init-from: {src} has {src_cfg.runs} run(s), fewer than the {cfg.runs} asked for")
+    st = load_checkpoint(src, src_cfg)
+    return np.asarray(st.pops[: cfg.runs], np.float32), st.done
+
+
 def write_outputs(run_dir: str, cfg: EvoConfig, st: RunState, plot: bool = True) -> None:
     """Checkpoint, statistics CSV, best genotypes and the fitness plot (atomic)."""
     atomic_write(
@@ -148,7 +169,8 @@ def prepare_run_dir(run_dir: str, cfg: EvoConfig, overwrite: bool = False) -> No
     if os.path.exists(os.path.join(run_dir, "config.json")) and not overwrite:
         raise ConfigError(f"{run_dir} already holds a run; use --resume {run_dir} or --overwrite")
     os.makedirs(run_dir, exist_ok=True)
-    for name in ("checkpoint.npz", "summary.json", "stats.csv", "best_genotypes.npy", "fitness.png"):
+    for name in ("checkpoint.npz", "summary.json", "stats.csv", "best_genotypes.npy", "fitness.png",
+                 "init_populations.npy"):
         if overwrite and os.path.exists(os.path.join(run_dir, name)):
             os.remove(os.path.join(run_dir, name))
     meta = run_meta(cfg)
@@ -233,10 +255,15 @@ def evolve(
                 meta = run_meta(cfg)
                 atomic_write(os.path.join(run_dir, "config.json"), (json.dumps(meta, indent=2) + "\n").encode())
         else:
+            if cfg.init_from:
+                init, done = initial_populations(cfg)
+                cfg = cfg.replace(init_generations=done)
             if procs.lead:
                 prepare_run_dir(run_dir, cfg, overwrite)
+                if cfg.init_from:
+                    atomic_write(os.path.join(run_dir, "init_populations.npy"), npy_bytes(init))
             st = RunState(
-                jax.tree_util.tree_map(np.asarray, engine.initial_state(cfg)),
+                init if cfg.init_from else jax.tree_util.tree_map(np.asarray, engine.initial_state(cfg)),
                 0,
                 np.zeros((cfg.runs, 0, len(STATS_COLUMNS)), np.float32),
                 np.zeros((cfg.runs, 0, ctrnn.N_GENES), np.float32),

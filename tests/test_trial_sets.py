@@ -1,0 +1,123 @@
+"""The named deviations of evolution: the Fig. 2a trial set and starting
+from the populations of another run (``trial_set``, ``init_from``)."""
+
+import json
+import os
+
+import jax
+import numpy as np
+import pytest
+
+from jaxtransport import scenarios
+from jaxtransport.cli import main
+from jaxtransport.config import MASS_PER_ROBOT, ConfigError
+from jaxtransport.evolution import engine as E
+from jaxtransport.evolution import rundir as R
+
+FIG2A = E.EvoConfig(runs=1, generations=2, population=4, n_elite=1, n_parents=3, trials=8, steps=1,
+                    trial_set="fig2a", group_sizes=(3, 6), checkpoint_every=1)
+
+
+def test_fig2a_trials_are_grid_conditions_and_valid_scenes():
+    params = FIG2A.sim_params()
+    trials = E.fig2a_trials(jax.random.key(5), params, FIG2A.replace(trials=40))
+    assert sorted(trials) == [3, 6]
+    seen_long = seen_short = 0
+    for n, (keys, bodies, p) in trials.items():
+        assert keys.shape == (20,) and bodies.robot_pos.shape == (20, n, 2)
+        length, mass = np.asarray(p.obj_length), np.asarray(p.obj_mass)
+        np.testing.assert_allclose(sorted(set(length.tolist())), [0.3, 0.4], rtol=1e-6)
+        np.testing.assert_allclose(sorted(set(mass.tolist())), sorted(n * np.array(MASS_PER_ROBOT)), rtol=1e-6)
+        # the rest of the world is the evolution's, trial for trial
+        np.testing.assert_array_equal(np.asarray(p.push_force), np.full(20, np.asarray(params.push_force)))
+        for t in range(20):
+            one = jax.tree_util.tree_map(lambda x, t=t: x[t], p)
+            b = jax.tree_util.tree_map(lambda x, t=t: x[t], bodies)
+            scenarios.validate_scene(b, one, FIG2A.sim_config().replace(n_robots=n))
+            pos = np.asarray(b.robot_pos)
+            # half the group (ceil) on one side, the rest opposite, 0.5 m out (+- the 2 cm jitter)
+            if np.all(np.abs(np.abs(pos[:, 1]) - 0.5) < 0.021):
+                seen_long += 1
+                assert np.sum(pos[:, 1] < 0) == (n + 1) // 2
+            else:
+                assert np.all(np.abs(np.abs(pos[:, 0]) - 0.5) < 0.021)
+                seen_short += 1
+                assert np.sum(pos[:, 0] < 0) == (n + 1) // 2
+    assert seen_long > 5 and seen_short > 5
+    # every group size draws its own trials
+    a, b = trials[3][2].obj_length, trials[6][2].obj_length
+    assert not np.array_equal(np.asarray(a), np.asarray(b))
+
+
+def test_fig2a_f1_is_scaled_to_the_reference_group():
+    """After one control step every robot is still ~its start distance d from
+    the object: f1 = (4 / N) * sum(1 - d) per trial, whatever N (unscaled, the
+    6-robot trials would weigh 1.5 times the 4-robot ones)."""
+    cfg = FIG2A
+    params = cfg.sim_params()
+    key = jax.random.key(11)
+    pop = jax.random.uniform(jax.random.key(0), (cfg.population, 165))
+    comp = np.asarray(E.evaluate_generation(key, pop, params, cfg))
+    expect = []
+    for n, (_, bodies, _) in E.fig2a_trials(key, params, cfg).items():
+        d = np.linalg.norm(np.asarray(bodies.robot_pos), axis=-1)  # object at the origin
+        expect.append(4 / n * np.sum(1 - d, -1))
+    f1 = np.mean(np.concatenate(expect))
+    # one step moves a robot at most v_max * dt = 1.7 cm
+    np.testing.assert_allclose(comp[:, 0], f1, atol=4 * 0.017)
+    unscaled = np.mean(np.concatenate([e * n / 4 for e, n in zip(expect, (3, 6))]))
+    assert abs(unscaled - f1) > 0.15
+    np.testing.assert_allclose(comp[:, 2], 1.0)  # f3: no trial ended early
+    assert np.all(comp[:, 1] < 0.01)
+
+
+@pytest.mark.parametrize("changes, message", [
+    (dict(trial_set="fig3"), "unknown trial_set"),
+    (dict(trials=7), "multiple of the 2 group sizes"),
+    (dict(group_sizes=(3, 3)), "distinct"),
+    (dict(group_sizes=(0, 4)), "distinct sizes in 1..16"),
+    (dict(trial_set="paper"), "group_sizes apply to trial_set fig2a only"),
+    (dict(init_from="x", algorithm="openai-es", n_elite=8, n_parents=60), "init_from"),
+])
+def test_bad_trial_set_configs_are_refused(changes, message):
+    with pytest.raises(ConfigError, match=message):
+        FIG2A.replace(**changes).validate()
+
+
+def test_default_fig2a_groups_and_json_round_trip():
+    cfg = FIG2A.replace(group_sizes=(), trials=12)
+    assert cfg.validate().trial_groups() == (3, 4, 5, 6)
+    assert E.EvoConfig().trial_groups() == (4,)
+    back = E.EvoConfig.from_json(json.loads(json.dumps(FIG2A.to_json())))
+    assert back == FIG2A and back.group_sizes == (3, 6)
+
+
+def test_init_from_starts_from_the_saved_populations(tmp_path, capsys):
+    src, dst, again = (str(tmp_path / x) for x in ("src", "dst", "again"))
+    R.evolve(src, FIG2A.replace(runs=2), progress=False)
+    with np.load(os.path.join(src, "checkpoint.npz")) as z:
+        pops = z["pops"]
+    cfg = FIG2A.replace(init_from=src, seed=3)
+    R.evolve(dst, cfg, progress=False)
+    np.testing.assert_array_equal(np.load(os.path.join(dst, "init_populations.npy")), pops[:1])
+    saved = R.load_config(dst)
+    assert saved.init_from == src and saved.init_generations == 2
+    # the elite of the first generation comes from the source population
+    best0 = np.load(os.path.join(dst, "best_genotypes.npy"))[0, 0]
+    assert np.any(np.all(pops[0] == best0, -1))
+    # the same command, the same bits; and it resumes like any run
+    R.evolve(again, cfg, progress=False)
+    np.testing.assert_array_equal(R.load_stats(again), R.load_stats(dst))
+    R.evolve(dst, saved.replace(generations=3), resume=True, progress=False)
+    assert R.load_stats(dst).shape[1] == 3
+    # bad sources: a clear message, exit code 2, nothing written
+    for args, message in (
+        (["--init-from", str(tmp_path / "none")], "not a run directory"),
+        (["--init-from", src, "--runs", "3"], "fewer than the 3"),
+        (["--init-from", src, "--population", "6"], "4 genotypes per run"),
+    ):
+        out = str(tmp_path / "bad")
+        rc = main(["evolve", "--trial-set", "fig2a", "--group-sizes", "3,6", "--population", "4", "--trials", "8",
+                   "--steps", "1", "--generations", "1", "--out", out, "--no-progress"] + args)
+        assert rc == 2 and message in capsys.readouterr().err
+        assert not os.path.exists(os.path.join(out, "config.json"))
