@@ -22,6 +22,13 @@ device, correct but slower.
 
 XLA's CPU fusion emitters stay on (XLA's default): with the batch-minor world
 step they are faster at every batch size measured.
+
+A long session that compiles many distinct programs (a notebook or script
+running several evaluations, group sizes, evolutions) should call
+:func:`release_compiled` between stages: XLA's CPU backend maps every
+compiled program's code in ~550 memory regions, and a process may hold at
+most ``vm.max_map_count`` (65,530 by default) of them; past ~100 programs
+XLA's compiler crashes with a segmentation fault.
 """
 
 from __future__ import annotations
@@ -75,4 +82,19 @@ def configure_cpu(devices: int | None = None) -> int:
     return k
 
 
-__version__ = "0.7.0"
+def release_compiled() -> None:
+    """Drop every compiled program this process holds (the evolution's
+    :data:`jaxtransport.evolution.engine._PROGRAMS` and JAX's caches); the
+    next call of each recompiles it. Results do not change."""
+    import gc
+
+    import jax
+
+    from jaxtransport.evolution import engine
+
+    engine._PROGRAMS.clear()
+    jax.clear_caches()
+    gc.collect()
+
+
+__version__ = "0.8.0"

@@ -35,7 +35,7 @@ from jaxtransport.files import atomic_write, read_json
 
 
 def _run(args: list[str]) -> None:
-    import jax
+    import jaxtransport
 
     print("$ jaxtransport " + " ".join(args), flush=True)
     rc = cli(args)
@@ -44,7 +44,7 @@ def _run(args: list[str]) -> None:
     # each stage compiles its own programs; XLA's CPU backend maps each
     # program's code in hundreds of memory regions and a process may hold at
     # most vm.max_map_count (65,530) of them, so drop them between stages
-    jax.clear_caches()
+    jaxtransport.release_compiled()
 
 
 def grid_table(path: str) -> list[str]:

@@ -10,8 +10,6 @@ jaxtransport.configure_cpu()  # one CPU device per core, as the command line use
 
 jax.config.update("jax_platforms", "cpu")
 
-import gc  # noqa: E402
-
 import pytest  # noqa: E402
 
 
@@ -26,8 +24,4 @@ def _release_compiled_programs():
     with a segmentation fault at the ~107th test. Clearing the caches between
     modules keeps the count to one module's programs."""
     yield
-    from jaxtransport.evolution import engine
-
-    engine._PROGRAMS.clear()
-    jax.clear_caches()
-    gc.collect()
+    jaxtransport.release_compiled()
