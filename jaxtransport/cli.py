@@ -7,6 +7,7 @@ directories) print one line ``jaxtransport: error: ...`` and exit with code 2.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
@@ -239,19 +240,30 @@ def _cmd_champion(a) -> int:
     first, last = a.generations
     cc = ChampionConfig(first=first, last=last, stride=a.stride, groups=a.groups, trials=a.trials, steps=a.steps,
                         seed=a.seed, finalists=a.finalists, finalist_trials=a.finalist_trials).validate()
-    for d in a.run_dir:
+    dirs, ranges = [], []
+    for arg in a.run_dir:
+        d, r = arg, None
+        if not os.path.isdir(arg) and ":" in arg:  # DIR:FIRST-LAST, this directory's own range
+            d, text = arg.rsplit(":", 1)
+            try:
+                r = _gen_range(text)
+            except argparse.ArgumentTypeError as e:
+                raise ConfigError(f"{arg}: {e}") from None
         if not os.path.isdir(d):
             raise ConfigError(f"{d} is not a directory")
-    if len(a.run_dir) > 1 and not a.out:
+        dirs.append(d)
+        ranges.append(r)
+    if len(dirs) > 1 and not a.out:
         raise ConfigError("pooling several run directories needs --out DIR for the champion files")
     total = 0
-    for d in a.run_dir:
+    for d, r in zip(dirs, ranges):
         runs, n_gen = load_run_history(d)[1].shape[:2]
-        total += runs * len(candidate_generations(n_gen, cc)[0]) * len(cc.groups)
+        c = cc if r is None else dataclasses.replace(cc, first=r[0], last=r[1]).validate()
+        total += runs * len(candidate_generations(n_gen, c)[0]) * len(cc.groups)
     bar = _bar(total, "genotype x group", not a.no_progress and not a.json)
     log = (lambda m: None) if a.json else print
-    champ = select_champion(a.run_dir, cc, overwrite=a.overwrite, progress=bar.update if bar else None, log=log,
-                            out_dir=a.out)
+    champ = select_champion(dirs, cc, overwrite=a.overwrite, progress=bar.update if bar else None, log=log,
+                            out_dir=a.out, ranges=ranges)
     if bar:
         bar.close()
     if a.json:
@@ -262,7 +274,7 @@ def _cmd_champion(a) -> int:
         print(f"champion: {where}run {champ['run']}, generation {champ['generation']}: {champ['successes']}/"
               f"{champ['trials']} successful trials{rnd} ({100 * champ['score']:.0f} %), mean displacement "
               f"{champ['mean_displacement']:.3f} m, of {champ['candidates']} candidates")
-        print(f"wrote {a.out or a.run_dir[0]}/: champion.json champion.npy champion_ranking.csv")
+        print(f"wrote {a.out or dirs[0]}/: champion.json champion.npy champion_ranking.csv")
     return 0
 
 
@@ -490,7 +502,8 @@ def _add_evaluation(sub) -> None:
                        "champion.json, champion.npy and champion_ranking.csv into the run directory. Several run "
                        "directories (e.g. other seeds) are pooled into one selection, as the paper pools its runs; "
                        "--out is then required.")
-    c.add_argument("run_dir", nargs="+", help="run directory (several: pooled)")
+    c.add_argument("run_dir", nargs="+", help="run directory (several: pooled); DIR:FIRST-LAST gives that "
+                   "directory its own generation range instead of --generations")
     c.add_argument("--generations", type=_gen_range, default=(1000, 3000),
                    help="FIRST-LAST generations (0-based, LAST excluded; default 1000-3000; a shorter run: all)")
     c.add_argument("--stride", type=int, default=1, help="every K-th generation")

@@ -147,7 +147,8 @@ def _provenance(run_dir: str, n_generations: int) -> dict:
 
 
 def select_champion(run_dir: str | list[str], cc: ChampionConfig, sim: SimConfig | None = None,
-                    overwrite: bool = False, progress=None, log=print, out_dir: str | None = None) -> dict:
+                    overwrite: bool = False, progress=None, log=print, out_dir: str | None = None,
+                    ranges: list[tuple[int, int] | None] | None = None) -> dict:
     """Re-evaluate the best genotype of every generation in the range, of every
     run in ``run_dir`` (:func:`jaxtransport.analysis.champion.select`); write
     champion.json (genotype, run, generation, score), champion.npy and
@@ -159,11 +160,19 @@ def select_champion(run_dir: str | list[str], cc: ChampionConfig, sim: SimConfig
     seeds): their runs are pooled into one selection, as the paper pools its
     20 runs; ``out_dir`` is then required, the ranking gets a ``run_dir``
     column and the champion's ``run_dir`` / provenance name the directory it
-    came from. The directories must have been evolved with the same sensors."""
+    came from. The directories must have been evolved with the same sensors.
+
+    ``ranges``: one (first, last) generation range per directory, or None
+    for ``cc``'s (runs of different lengths: e.g. the last two thirds of
+    each, as the paper's 1000-3000 of 3000)."""
     cc.validate()
     dirs = [run_dir] if isinstance(run_dir, str) else list(run_dir)
     if not dirs:
         raise ConfigError("no run directory given")
+    ranges = [None] * len(dirs) if ranges is None else list(ranges)
+    if len(ranges) != len(dirs):
+        raise ConfigError(f"{len(ranges)} generation ranges for {len(dirs)} run directories")
+    ccs = [cc if r is None else dataclasses.replace(cc, first=r[0], last=r[1]).validate() for r in ranges]
     if len(set(map(os.path.normpath, dirs))) < len(dirs):
         raise ConfigError("a run directory is given twice")
     if len(dirs) > 1 and out_dir is None:
@@ -180,7 +189,7 @@ def select_champion(run_dir: str | list[str], cc: ChampionConfig, sim: SimConfig
     cand, genos, fitness = [], [], []  # cand: (directory index, run, generation)
     note = ""
     for k, (best, stats) in enumerate(histories):
-        gens, n = candidate_generations(best.shape[1], cc)
+        gens, n = candidate_generations(best.shape[1], ccs[k])
         if n:
             note = f"{dirs[k]}: {n}" if len(dirs) > 1 else n
             log(note)
@@ -220,7 +229,8 @@ def select_champion(run_dir: str | list[str], cc: ChampionConfig, sim: SimConfig
     if len(dirs) > 1:
         champ["run_dir"] = os.path.normpath(dirs[k])
         champ["pooled"] = [{"run_dir": os.path.normpath(d), "runs": int(h[0].shape[0]),
-                            "generations_run": int(h[0].shape[1])} for d, h in zip(dirs, histories)]
+                            "generations_run": int(h[0].shape[1]), "generations": [c.first, c.last]}
+                           for d, h, c in zip(dirs, histories, ccs)]
     atomic_write(os.path.join(out, "champion.npy"), npy_bytes(genos[i]))
     write_json(os.path.join(out, "champion.json"), champ)
     return champ

@@ -229,6 +229,32 @@ def test_champion_pooled_over_run_directories(tmp_path, capsys):
     assert "needs --out" in capsys.readouterr().err
 
 
+def test_champion_pooled_with_a_range_per_directory(tmp_path, capsys):
+    """DIR:FIRST-LAST gives a directory its own generation range (runs of
+    different lengths); the others keep --generations."""
+    a, b = str(tmp_path / "s0"), str(tmp_path / "s1")
+    _fake_run(a, runs=2, gens=3)
+    _fake_run(b, runs=1, gens=4)
+    cc = champion.ChampionConfig(first=1, last=3, groups=(3,), trials=2, steps=20)
+    champ = results.select_champion([a, b], cc, out_dir=str(tmp_path / "p"), ranges=[None, (2, 4)])
+    assert champ["candidates"] == 2 * 2 + 1 * 2
+    assert [p["generations"] for p in champ["pooled"]] == [[1, 3], [2, 4]]
+    rows = [r.split(",") for r in (tmp_path / "p" / "champion_ranking.csv").read_text().splitlines()[1:]]
+    gens = {(os.path.basename(r[0]), int(r[2])) for r in rows}
+    assert gens == {("s0", 1), ("s0", 2), ("s1", 2), ("s1", 3)}
+    with pytest.raises(ConfigError, match="1 generation ranges for 2"):
+        results.select_champion([a, b], cc, out_dir=str(tmp_path / "q"), ranges=[None])
+    from jaxtransport.cli import main
+    assert main(["champion", a, b + ":2-4", "--generations", "1-3", "--groups", "3", "--trials", "2",
+                 "--steps", "20", "--no-progress", "--json", "--out", str(tmp_path / "c")]) == 0
+    line = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert line["candidates"] == 6 and line["pooled"][1]["generations"] == [2, 4]
+    for bad, message in ((b + ":4-2", "empty generation range"), (b + ":x", "FIRST-LAST"),
+                         (str(tmp_path / "none") + ":1-2", "is not a directory")):
+        assert main(["champion", a, bad, "--out", str(tmp_path / "d"), "--no-progress"]) == 2
+        assert message in capsys.readouterr().err
+
+
 def test_champion_finalists_decide_the_winner(tmp_path, monkeypatch):
     """With finalists, the second round's scores (new trials) order the top K."""
     run = str(tmp_path / "run")
