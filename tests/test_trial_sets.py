@@ -77,6 +77,7 @@ def test_fig2a_f1_is_scaled_to_the_reference_group():
     (dict(group_sizes=(3, 3)), "distinct"),
     (dict(group_sizes=(0, 4)), "distinct sizes in 1..16"),
     (dict(trial_set="paper"), "group_sizes apply to trial_set fig2a only"),
+    (dict(obj_mass=0.9), "do not apply"),
     (dict(init_from="x", algorithm="openai-es", n_elite=8, n_parents=60), "init_from"),
 ])
 def test_bad_trial_set_configs_are_refused(changes, message):

@@ -136,6 +136,9 @@ class EvoConfig:
             sizes = self.trial_groups()
             if len(set(sizes)) != len(sizes) or not all(1 <= n <= 16 for n in sizes):
                 raise ConfigError(f"group_sizes must be distinct sizes in 1..16, got {list(sizes)}")
+            if (self.obj_length, self.obj_mass) != (EvoConfig.obj_length, EvoConfig.obj_mass):
+                raise ConfigError("trial_set fig2a draws every trial's object from the Fig. 2a grid; "
+                                  "obj_length and obj_mass (--length, --mass) do not apply")
             if self.trials % len(sizes):
                 raise ConfigError(f"trial_set fig2a: trials ({self.trials}) must be a multiple of the "
                                   f"{len(sizes)} group sizes")
