@@ -29,6 +29,9 @@ GRAVITY = 9.81  # m/s^2
 PUSH_FORCE_RATIO = 0.175
 #: Object mass per robot for the evaluation grid (D): 600 g / 4 and 980 g / 6.
 MASS_PER_ROBOT = (0.150, 0.980 / 6.0)
+#: Object lengths of the evaluation grid in m (S); the Fig. 2a trial set of
+#: evolution draws from them too, so they live here, below both.
+OBJECT_LENGTHS = (0.30, 0.40)
 
 
 #: Ground-friction models of the object (``SimConfig.ground``).

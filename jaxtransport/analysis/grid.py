@@ -18,13 +18,13 @@ import numpy as np
 
 from jaxtransport import ctrnn, policies, rollout, scenarios
 from jaxtransport.analysis import events
-from jaxtransport.config import MASS_PER_ROBOT, ConfigError, SimConfig, default_params
+from jaxtransport.config import MASS_PER_ROBOT, OBJECT_LENGTHS, ConfigError, SimConfig, default_params
 from jaxtransport.analysis.stats import wilson_interval
 from jaxtransport.struct import concat_trees
 
 FIG2A_STEPS = 1384  # 180 s of 0.13 s control steps (S)
 SUCCESS_DISTANCE = 1.0  # m (S)
-LENGTHS = (0.30, 0.40)  # m (S)
+LENGTHS = OBJECT_LENGTHS  # m (S), defined in config
 
 
 @dataclasses.dataclass(frozen=True)

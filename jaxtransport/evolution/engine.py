@@ -29,8 +29,7 @@ import jax
 import jax.numpy as jnp
 
 from jaxtransport import ctrnn, parallel, policies, scenarios
-from jaxtransport.analysis.grid import LENGTHS
-from jaxtransport.config import MASS_PER_ROBOT, ConfigError, SimConfig, SimParams, default_params
+from jaxtransport.config import MASS_PER_ROBOT, OBJECT_LENGTHS, ConfigError, SimConfig, SimParams, default_params
 from jaxtransport.evolution import es
 from jaxtransport.evolution.es import ESParams
 from jaxtransport.evolution.ga import GAParams, next_generation
@@ -46,7 +45,7 @@ ALGORITHMS = ("ga", "openai-es")
 #: drawn from the Fig. 2a grid (:func:`fig2a_trials`).
 TRIAL_SETS = ("paper", "fig2a")
 #: The Fig. 2a grid's group sizes (its lengths and masses per robot are
-#: ``analysis.grid.LENGTHS`` and ``config.MASS_PER_ROBOT``).
+#: ``config.OBJECT_LENGTHS`` and ``config.MASS_PER_ROBOT``).
 FIG2A_GROUPS = (3, 4, 5, 6)
 ES_FIELDS = ("es_sigma", "es_learning_rate", "es_weight_decay", "es_optimizer")
 
@@ -300,7 +299,7 @@ def fig2a_trials(key: jax.Array, params: SimParams, cfg: EvoConfig) -> dict:
         split = jax.vmap(lambda k: jax.random.split(k, 5))(jax.random.split(jax.random.fold_in(key, n), per))
         keys, k_len, k_mass, k_side, k_pose = (split[:, i] for i in range(5))
         draw = jax.vmap(jax.random.bernoulli)
-        length = jnp.where(draw(k_len), LENGTHS[1], LENGTHS[0])
+        length = jnp.where(draw(k_len), OBJECT_LENGTHS[1], OBJECT_LENGTHS[0])
         mass = n * jnp.where(draw(k_mass), MASS_PER_ROBOT[1], MASS_PER_ROBOT[0])
         trial_params = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (per,) + x.shape), params)
         trial_params = trial_params.replace(obj_length=length.astype(jnp.float32), obj_mass=mass.astype(jnp.float32))
