@@ -58,9 +58,13 @@ _EVO_FLAGS = {
     "--es-learning-rate": ("es_learning_rate", float, "openai-es: optimiser learning rate (default 0.02)"),
     "--es-weight-decay": ("es_weight_decay", float, "openai-es: L2 pull of the mean towards 0 (default 0)"),
     "--es-optimizer": ("es_optimizer", str, "openai-es: adam (default) or sgd"),
-    "--trial-set": ("trial_set", str, "paper (MODEL.md section 4, default) or fig2a: a named deviation, every "
-                    "generation's trials drawn from the Fig. 2a grid (group sizes, objects, start sides)"),
-    "--group-sizes": ("group_sizes", int_list, "--trial-set fig2a: group sizes, trials / len each (default 3-6)"),
+    "--trial-set": ("trial_set", str, "paper (MODEL.md section 4, default); fig2a: a named deviation, every "
+                    "generation's trials drawn from the Fig. 2a grid (group sizes, objects, start sides); mixed: "
+                    "--paper-trials of the paper's trials, the rest from the grid"),
+    "--group-sizes": ("group_sizes", int_list, "--trial-set fig2a/mixed: group sizes of the grid trials, split "
+                      "evenly (default 3-6)"),
+    "--paper-trials": ("paper_trials", int, "--trial-set mixed: how many of --trials are the paper's (--robots "
+                       "on a circle around the --length/--mass object)"),
     "--init-from": ("init_from", str, "start from the last populations of this run directory (its first --runs "
                     "runs) instead of random genes"),
     "--substeps": ("substeps", int, "physics substeps per control step"),
@@ -166,8 +170,11 @@ def _cmd_evolve(a) -> int:
             scene = f"{cfg.n_robots} robots, object {100 * cfg.obj_length:.0f} cm / {1000 * cfg.obj_mass:.0f} g"
         else:
             sizes = cfg.trial_groups()
-            scene = (f"trial set {cfg.trial_set} (a deviation from the paper): {cfg.trials // len(sizes)} trials "
-                     f"per group size {', '.join(map(str, sizes))}, Fig. 2a objects and start sides")
+            scene = (f"trial set {cfg.trial_set} (a deviation from the paper): {cfg.grid_trials() // len(sizes)} "
+                     f"trials per group size {', '.join(map(str, sizes))}, Fig. 2a objects and start sides")
+            if cfg.paper_trials:
+                scene += (f"; {cfg.paper_trials} paper trials ({cfg.n_robots} robots, object "
+                          f"{100 * cfg.obj_length:.0f} cm / {1000 * cfg.obj_mass:.0f} g)")
         print(
             f"{cfg.runs} run(s) x {cfg.generations} generations x {cfg.population} genotypes x "
             f"{cfg.trials} trials x {cfg.steps} steps, {scene}"

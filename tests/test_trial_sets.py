@@ -1,5 +1,6 @@
-"""The named deviations of evolution: the Fig. 2a trial set and starting
-from the populations of another run (``trial_set``, ``init_from``)."""
+"""The named deviations of evolution: the Fig. 2a and mixed trial sets and
+starting from the populations of another run (``trial_set``,
+``paper_trials``, ``init_from``)."""
 
 import json
 import os
@@ -16,6 +17,7 @@ from jaxtransport.evolution import rundir as R
 
 FIG2A = E.EvoConfig(runs=1, generations=2, population=4, n_elite=1, n_parents=3, trials=8, steps=1,
                     trial_set="fig2a", group_sizes=(3, 6), checkpoint_every=1)
+MIXED = FIG2A.replace(trial_set="mixed", trials=7, paper_trials=3, obj_length=0.4, obj_mass=0.5)
 
 
 def test_fig2a_trials_are_grid_conditions_and_valid_scenes():
@@ -71,12 +73,57 @@ def test_fig2a_f1_is_scaled_to_the_reference_group():
     assert np.all(comp[:, 1] < 0.01)
 
 
+def test_mixed_scores_paper_and_grid_trials_together():
+    """"mixed" = the mean over its 3 paper trials (4 robots on a 0.5 m circle
+    around the configured 40 cm / 500 g object) and its 4 grid trials (2 per
+    group size, f1 scaled to 4 robots): after one step f1 is the hand-computed
+    sum(1 - d) over the start distances, weighted 3 : 4."""
+    cfg = MIXED.validate()
+    assert cfg.grid_trials() == 4 and cfg.trial_groups() == (3, 6)
+    params = cfg.sim_params()
+    key = jax.random.key(12)
+    pop = jax.random.uniform(jax.random.key(1), (cfg.population, 165))
+    comp = np.asarray(E.evaluate_generation(key, pop, params, cfg))
+    grid = E.fig2a_trials(key, params, cfg)
+    assert {n: k.shape for n, (k, _, _) in grid.items()} == {3: (2,), 6: (2,)}
+    expect = [4 / n * np.sum(1 - np.linalg.norm(np.asarray(b.robot_pos), axis=-1), -1) for n, (_, b, _) in grid.items()]
+    sim = cfg.sim_config()
+    keys = jax.random.split(jax.random.fold_in(key, 0), 3)
+    paper = [scenarios.evolution_start(k, params, sim) for k in keys]
+    for b in paper:  # the configured object, the paper's circle start
+        assert np.asarray(b.robot_pos).shape == (4, 2)
+        np.testing.assert_allclose(np.linalg.norm(np.asarray(b.robot_pos), axis=-1), 0.5, atol=0.03)
+    assert float(params.obj_length) == pytest.approx(0.4) and float(params.obj_mass) == pytest.approx(0.5)
+    expect.append(np.array([np.sum(1 - np.linalg.norm(np.asarray(b.robot_pos), axis=-1)) for b in paper]))
+    f1 = np.mean(np.concatenate(expect))
+    np.testing.assert_allclose(comp[:, 0], f1, atol=4 * 0.017)
+    np.testing.assert_allclose(comp[:, 2], 1.0)
+    # exactly the 3 : 4 weighted mean of the two sets evaluated on their own
+    # (the grid trials with the same key, the paper's with fold_in(key, 0))
+    grid_only = np.asarray(E.evaluate_generation(key, pop, params, FIG2A.replace(trials=4)))
+    paper_cfg = FIG2A.replace(trial_set="paper", group_sizes=(), trials=3, obj_length=0.4, obj_mass=0.5)
+    paper_only = np.asarray(E.evaluate_generation(jax.random.fold_in(key, 0), pop, params, paper_cfg))
+    np.testing.assert_allclose(comp, (4 * grid_only + 3 * paper_only) / 7, rtol=2e-6, atol=1e-7)
+    assert np.max(np.abs(comp - (grid_only + paper_only) / 2)) > 1e-4
+
+
+@pytest.mark.parametrize("changes, message", [
+    (dict(paper_trials=0), "paper_trials must be in 1..trials-1"),
+    (dict(paper_trials=7), "paper_trials must be in 1..trials-1"),
+    (dict(paper_trials=2), "grid trials \\(5\\) must be a multiple of the 2 group sizes"),
+    (dict(trial_set="fig2a", obj_length=0.3, obj_mass=0.6), "paper_trials applies to trial_set mixed only"),
+])
+def test_bad_mixed_configs_are_refused(changes, message):
+    with pytest.raises(ConfigError, match=message):
+        MIXED.replace(**changes).validate()
+
+
 @pytest.mark.parametrize("changes, message", [
     (dict(trial_set="fig3"), "unknown trial_set"),
-    (dict(trials=7), "multiple of the 2 group sizes"),
+    (dict(trials=7), "grid trials \\(7\\) must be a multiple of the 2 group sizes"),
     (dict(group_sizes=(3, 3)), "distinct"),
     (dict(group_sizes=(0, 4)), "distinct sizes in 1..16"),
-    (dict(trial_set="paper"), "group_sizes apply to trial_set fig2a only"),
+    (dict(trial_set="paper"), "group_sizes apply to trial_set fig2a or mixed only"),
     (dict(obj_mass=0.9), "do not apply"),
     (dict(init_from="x", algorithm="openai-es", n_elite=8, n_parents=60), "init_from"),
 ])
@@ -91,6 +138,10 @@ def test_default_fig2a_groups_and_json_round_trip():
     assert E.EvoConfig().trial_groups() == (4,)
     back = E.EvoConfig.from_json(json.loads(json.dumps(FIG2A.to_json())))
     assert back == FIG2A and back.group_sizes == (3, 6)
+    assert E.EvoConfig.from_json(json.loads(json.dumps(MIXED.to_json()))) == MIXED
+    # a config.json written before "mixed" existed reads back (paper_trials 0)
+    old = {k: v for k, v in FIG2A.to_json().items() if k != "paper_trials"}
+    assert E.EvoConfig.from_json(old) == FIG2A
 
 
 def test_init_from_starts_from_the_saved_populations(tmp_path, capsys):

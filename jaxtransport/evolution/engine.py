@@ -42,8 +42,12 @@ ALGORITHMS = ("ga", "openai-es")
 #: The trials a genotype is scored on (``EvoConfig.trial_set``): "paper" is
 #: MODEL.md section 4 (``n_robots`` robots on a circle around one object);
 #: "fig2a" is a named deviation from the paper: every generation's trials are
-#: drawn from the Fig. 2a grid (:func:`fig2a_trials`).
-TRIAL_SETS = ("paper", "fig2a")
+#: drawn from the Fig. 2a grid (:func:`fig2a_trials`); "mixed" (another
+#: named deviation) scores on ``paper_trials`` of the paper's trials and the
+#: rest from the Fig. 2a grid.
+TRIAL_SETS = ("paper", "fig2a", "mixed")
+#: The trial sets that draw (some of) their trials from the Fig. 2a grid.
+GRID_TRIAL_SETS = ("fig2a", "mixed")
 #: The Fig. 2a grid's group sizes (its lengths and masses per robot are
 #: ``config.OBJECT_LENGTHS`` and ``config.MASS_PER_ROBOT``).
 FIG2A_GROUPS = (3, 4, 5, 6)
@@ -86,9 +90,13 @@ class EvoConfig:
     #: "paper" (MODEL.md section 4) or "fig2a" (a named deviation: the trials
     #: of every generation drawn from the Fig. 2a grid, :func:`fig2a_trials`)
     trial_set: str = "paper"
-    #: "fig2a": the group sizes, ``trials / len(group_sizes)`` trials each
-    #: (empty: the grid's 3, 4, 5, 6)
+    #: "fig2a" / "mixed": the group sizes of the grid trials, split evenly
+    #: over them (empty: the grid's 3, 4, 5, 6)
     group_sizes: tuple[int, ...] = ()
+    #: "mixed": how many of the ``trials`` are the paper's (``n_robots`` on a
+    #: circle around the ``obj_length`` / ``obj_mass`` object); the rest are
+    #: Fig. 2a grid trials. 0 for the other trial sets.
+    paper_trials: int = 0
     #: start from the last populations of this run directory instead of
     #: random genes (its first ``runs`` runs); "" = random (the paper)
     init_from: str = ""
@@ -130,18 +138,24 @@ class EvoConfig:
                 raise ConfigError(f"unknown es_optimizer {self.es_optimizer!r}; choose from {', '.join(es.OPTIMIZERS)}")
         if self.trial_set not in TRIAL_SETS:
             raise ConfigError(f"unknown trial_set {self.trial_set!r}; choose from {', '.join(TRIAL_SETS)}")
-        if self.group_sizes and self.trial_set != "fig2a":
-            raise ConfigError("group_sizes apply to trial_set fig2a only")
-        if self.trial_set == "fig2a":
+        if self.group_sizes and self.trial_set not in GRID_TRIAL_SETS:
+            raise ConfigError("group_sizes apply to trial_set fig2a or mixed only")
+        if self.paper_trials and self.trial_set != "mixed":
+            raise ConfigError("paper_trials applies to trial_set mixed only")
+        if self.trial_set == "mixed" and not 1 <= self.paper_trials < self.trials:
+            raise ConfigError(f"trial_set mixed: paper_trials must be in 1..trials-1 ({self.trials - 1}), "
+                              f"got {self.paper_trials}")
+        if self.trial_set in GRID_TRIAL_SETS:
             sizes = self.trial_groups()
             if len(set(sizes)) != len(sizes) or not all(1 <= n <= 16 for n in sizes):
                 raise ConfigError(f"group_sizes must be distinct sizes in 1..16, got {list(sizes)}")
-            if (self.obj_length, self.obj_mass) != (EvoConfig.obj_length, EvoConfig.obj_mass):
+            if self.trial_set == "fig2a" and (self.obj_length, self.obj_mass) != (EvoConfig.obj_length,
+                                                                                  EvoConfig.obj_mass):
                 raise ConfigError("trial_set fig2a draws every trial's object from the Fig. 2a grid; "
                                   "obj_length and obj_mass (--length, --mass) do not apply")
-            if self.trials % len(sizes):
-                raise ConfigError(f"trial_set fig2a: trials ({self.trials}) must be a multiple of the "
-                                  f"{len(sizes)} group sizes")
+            if self.grid_trials() % len(sizes):
+                raise ConfigError(f"trial_set {self.trial_set}: the grid trials ({self.grid_trials()}) must be "
+                                  f"a multiple of the {len(sizes)} group sizes")
         if self.init_from and self.algorithm != "ga":
             raise ConfigError("init_from starts the GA from saved populations; the ES has no population")
         self.sim_config()
@@ -153,6 +167,12 @@ class EvoConfig:
         if self.trial_set == "paper":
             return (self.n_robots,)
         return tuple(self.group_sizes) or FIG2A_GROUPS
+
+    def grid_trials(self) -> int:
+        """How many of the generation's trials come from the Fig. 2a grid."""
+        if self.trial_set == "paper":
+            return 0
+        return self.trials - self.paper_trials
 
     def sim_config(self) -> SimConfig:
         return SimConfig(
@@ -260,8 +280,8 @@ def evaluate_generation(key: jax.Array, pop: jnp.ndarray, params: SimParams, cfg
     """Fitness components (P, 3) = mean f1, f2, f3 of every genotype over the
     generation's shared trials (fitness = f1 + f2 - f3)."""
     mask = sensor_mask(cfg.disable_sensors) if cfg.disable_sensors else None
-    if cfg.trial_set == "fig2a":
-        comps = []
+    comps = []
+    if cfg.trial_set in GRID_TRIAL_SETS:
         for n, (keys, bodies, trial_params) in fig2a_trials(key, params, cfg).items():
             sim = cfg.sim_config().replace(n_robots=n)
             final = run_population(keys, bodies, pop, trial_params, sim, policies.CTRNN, cfg.steps, mask,
@@ -270,12 +290,16 @@ def evaluate_generation(key: jax.Array, pop: jnp.ndarray, params: SimParams, cfg
             # f1 sums over the robots: scaled to the reference group (n_robots)
             # so that every trial weighs as one of the paper's
             comps.append(comp * jnp.array([cfg.n_robots / n, 1.0, 1.0]))
-        return jnp.mean(jnp.concatenate(comps, -2), -2)
-    sim = cfg.sim_config()
-    keys = jax.random.split(key, cfg.trials)
-    bodies = jax.vmap(lambda k: scenarios.evolution_start(k, params, sim))(keys)
-    final = run_population(keys, bodies, pop, params, sim, policies.CTRNN, cfg.steps, mask, share=cfg.runs)
-    return jnp.mean(fitness_components(final, cfg.steps), -2)
+    paper = cfg.trials - cfg.grid_trials()
+    if paper:
+        sim = cfg.sim_config()
+        # "mixed" keys its paper trials apart from the grid's (fold_in 0 is
+        # no group size); "paper" keeps the paper's keys as they always were
+        keys = jax.random.split(key if cfg.trial_set == "paper" else jax.random.fold_in(key, 0), paper)
+        bodies = jax.vmap(lambda k: scenarios.evolution_start(k, params, sim))(keys)
+        final = run_population(keys, bodies, pop, params, sim, policies.CTRNN, cfg.steps, mask, share=cfg.runs)
+        comps.append(fitness_components(final, cfg.steps))
+    return jnp.mean(jnp.concatenate(comps, -2), -2)
 
 
 def fig2a_trials(key: jax.Array, params: SimParams, cfg: EvoConfig) -> dict:
@@ -289,10 +313,12 @@ def fig2a_trials(key: jax.Array, params: SimParams, cfg: EvoConfig) -> dict:
     Everything else is the evolution's: the boundless plane, ``cfg.steps``
     steps, the trial ends at ``success_distance``.
 
+    Under "mixed" the grid trials are ``trials - paper_trials``.
+
     Returns ``{N: (keys (E_N,), bodies, params with leading axis E_N)}``.
     ``params`` supplies everything but the object length and mass."""
     sizes = cfg.trial_groups()
-    per = cfg.trials // len(sizes)
+    per = cfg.grid_trials() // len(sizes)
     out = {}
     for n in sizes:
         sim = cfg.sim_config().replace(n_robots=n)
