@@ -7,7 +7,6 @@ directories) print one line ``jaxtransport: error: ...`` and exit with code 2.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import os
 import sys
@@ -241,8 +240,8 @@ def _meta(a, source: str, desc: str, **extra) -> dict:
 
 
 def _cmd_champion(a) -> int:
-    from jaxtransport.analysis.champion import ChampionConfig, candidate_generations
-    from jaxtransport.results import load_run_history, select_champion
+    from jaxtransport.analysis.champion import ChampionConfig
+    from jaxtransport.results import candidate_count, select_champion
 
     first, last = a.generations
     cc = ChampionConfig(first=first, last=last, stride=a.stride, groups=a.groups, trials=a.trials, steps=a.steps,
@@ -262,12 +261,7 @@ def _cmd_champion(a) -> int:
         ranges.append(r)
     if len(dirs) > 1 and not a.out:
         raise ConfigError("pooling several run directories needs --out DIR for the champion files")
-    total = 0
-    for d, r in zip(dirs, ranges):
-        runs, n_gen = load_run_history(d)[1].shape[:2]
-        c = cc if r is None else dataclasses.replace(cc, first=r[0], last=r[1]).validate()
-        total += runs * len(candidate_generations(n_gen, c)[0]) * len(cc.groups)
-    bar = _bar(total, "genotype x group", not a.no_progress and not a.json)
+    bar = _bar(candidate_count(dirs, cc, ranges), "genotype x group", not a.no_progress and not a.json)
     log = (lambda m: None) if a.json else print
     champ = select_champion(dirs, cc, overwrite=a.overwrite, progress=bar.update if bar else None, log=log,
                             out_dir=a.out, ranges=ranges)

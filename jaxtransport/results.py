@@ -146,6 +146,22 @@ def _provenance(run_dir: str, n_generations: int) -> dict:
             "jaxtransport": __version__}
 
 
+def directory_configs(cc: ChampionConfig, ranges: list[tuple[int, int] | None]) -> list[ChampionConfig]:
+    """One ChampionConfig per run directory: ``cc`` with that directory's
+    (first, last) generation range, or ``cc`` itself where the range is None."""
+    return [cc if r is None else dataclasses.replace(cc, first=r[0], last=r[1]).validate() for r in ranges]
+
+
+def candidate_count(dirs: list[str], cc: ChampionConfig, ranges: list[tuple[int, int] | None]) -> int:
+    """How many (genotype, group size) evaluations the first round of
+    :func:`select_champion` runs over ``dirs`` (for a progress bar)."""
+    total = 0
+    for d, c in zip(dirs, directory_configs(cc, ranges)):
+        runs, n_gen = load_run_history(d)[1].shape[:2]
+        total += runs * len(candidate_generations(n_gen, c)[0]) * len(cc.groups)
+    return total
+
+
 def select_champion(run_dir: str | list[str], cc: ChampionConfig, sim: SimConfig | None = None,
                     overwrite: bool = False, progress=None, log=print, out_dir: str | None = None,
                     ranges: list[tuple[int, int] | None] | None = None) -> dict:
@@ -172,7 +188,7 @@ def select_champion(run_dir: str | list[str], cc: ChampionConfig, sim: SimConfig
     ranges = [None] * len(dirs) if ranges is None else list(ranges)
     if len(ranges) != len(dirs):
         raise ConfigError(f"{len(ranges)} generation ranges for {len(dirs)} run directories")
-    ccs = [cc if r is None else dataclasses.replace(cc, first=r[0], last=r[1]).validate() for r in ranges]
+    ccs = directory_configs(cc, ranges)
     if len(set(map(os.path.normpath, dirs))) < len(dirs):
         raise ConfigError("a run directory is given twice")
     if len(dirs) > 1 and out_dir is None:

@@ -238,6 +238,9 @@ def test_champion_pooled_with_a_range_per_directory(tmp_path, capsys):
     cc = champion.ChampionConfig(first=1, last=3, groups=(3,), trials=2, steps=20)
     champ = results.select_champion([a, b], cc, out_dir=str(tmp_path / "p"), ranges=[None, (2, 4)])
     assert champ["candidates"] == 2 * 2 + 1 * 2
+    # the progress bar's count: candidates x group sizes
+    assert results.candidate_count([a, b], cc, [None, (2, 4)]) == 6 * 1
+    assert results.candidate_count([a, b], dataclasses.replace(cc, groups=(3, 4)), [None, None]) == 2 * (4 + 2)
     assert [p["generations"] for p in champ["pooled"]] == [[1, 3], [2, 4]]
     rows = [r.split(",") for r in (tmp_path / "p" / "champion_ranking.csv").read_text().splitlines()[1:]]
     gens = {(os.path.basename(r[0]), int(r[2])) for r in rows}
