@@ -279,6 +279,35 @@ def _cmd_champion(a) -> int:
     return 0
 
 
+def _cmd_summary(a) -> int:
+    from jaxtransport.results import run_summary
+
+    if a.at is not None and a.at < 1:
+        raise ConfigError(f"--at must be >= 1, got {a.at}")
+    summaries = [run_summary(d, a.at, a.moved) for d in a.run_dir]  # every directory checked before printing
+    if a.json:
+        for sm in summaries:
+            print(json.dumps(sm))
+        return 0
+
+    def f(x, fmt="{:.3f}"):
+        return "n/a" if x is None else fmt.format(x)
+
+    print(f"| run directory | trial set | run | generations | best fitness (generation: f1, f2, f3) | "
+          f"best genotype's largest f2 (generation) | first generation with best f2 >= {a.moved:g} m | "
+          f"population mean f2, last generation |")
+    print("|---|---|---|---|---|---|---|---|")
+    for sm in summaries:
+        name = sm["run_dir"] + (f" (without {'+'.join(sm['disable_sensors'])})" if sm["disable_sensors"] else "")
+        gens = f"{sm['generations']} of {sm['generations_planned']}"
+        for r in sm["runs"]:
+            print(f"| {name} | {sm['trial_set']} | {r['run']} | {gens} | {r['best']:.3f} ({r['best_generation']}: "
+                  f"{f(r['best_f1'], '{:.2f}')}, {f(r['best_f2'])} m, {f(r['best_f3'])}) | {f(r['max_f2'])} m "
+                  f"({f(r['max_f2_generation'], '{}')}) | {'never' if r['first_moved'] is None else r['first_moved']} | "
+                  f"{f(r['last_mean_f2'])} m |")
+    return 0
+
+
 def _print_grid(results) -> None:
     print(f"{'condition':<28} {'success':>9} {'95% CI':>13} {'long':>6} {'short':>6} {'time s':>7} "
           f"{'disp m':>7} {'detach':>7} {'stalem':>6}")
@@ -559,6 +588,17 @@ def _add_evaluation(sub) -> None:
     r.add_argument("--no-walls", action="store_true", help="unbounded plane instead of the 2.2 m arena")
     _controller_args(r, "render", "the outcome", progress=False)
     r.set_defaults(func=_cmd_render)
+
+    m = sub.add_parser("summary", help="tabulate run directories: best fitness, f2, when transport emerged",
+                       description="Read each run directory's config.json and stats.csv and print, per run, the "
+                       "best fitness with its f1, f2, f3, the best genotype's largest f2, the first generation whose "
+                       "best genotype moved the object --moved m on average, and the population's mean f2 in the "
+                       "last generation: a markdown table (the one RESULTS.md quotes), or JSON lines.")
+    m.add_argument("run_dir", nargs="+")
+    m.add_argument("--at", type=int, default=None, help="summarise the first G generations only (default: all)")
+    m.add_argument("--moved", type=float, default=1.0, help="the distance (m) that counts as transport (default 1)")
+    m.add_argument("--json", action="store_true", help="one JSON line per run directory")
+    m.set_defaults(func=_cmd_summary)
 
     f = sub.add_parser("figures", help="redraw every figure from saved results (stats, evaluation, behaviour)",
                        description="Walk DIR and redraw fitness.png from stats.csv, fig2a.png / scalability.png "

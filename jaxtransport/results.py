@@ -20,7 +20,8 @@ from jaxtransport.analysis.champion import ChampionConfig, candidate_generations
 from jaxtransport.analysis.grid import ConditionResult
 from jaxtransport.config import ConfigError, SimConfig, default_params
 from jaxtransport.ctrnn import check_genotype
-from jaxtransport.evolution.rundir import load_stats
+from jaxtransport.evolution.engine import STATS_COLUMNS
+from jaxtransport.evolution.rundir import load_config, load_stats
 from jaxtransport.files import atomic_write, npy_bytes, read_json, write_csv, write_json
 from jaxtransport.sensors import SENSOR_SLICES, sensor_mask
 
@@ -126,6 +127,47 @@ def load_run_history(run_dir: str) -> tuple[np.ndarray, np.ndarray]:
     if best.ndim != 3 or best.shape[:2] != stats.shape[:2] or best.shape[2] != ctrnn.N_GENES:
         raise ConfigError(f"{path} does not match stats.csv ({best.shape} vs {stats.shape})")
     return best, stats
+
+
+def run_summary(run_dir: str, generations: int | None = None, moved: float = 1.0) -> dict:
+    """What RESULTS.md reads off a run directory's stats.csv, per run, over
+    its first ``generations`` generations (default: all it has): the best
+    fitness and its generation's f1, f2, f3; the largest f2 of the best
+    genotype and where; the first generation whose best genotype moved the
+    object ``moved`` m on average (None: never); the population's mean f2 in
+    the last generation. Also the run's trial set and how far it is from the
+    generations its config asks for."""
+    cfg = load_config(run_dir)
+    try:
+        stats = load_stats(run_dir, components=True)
+    except (OSError, ValueError) as e:
+        raise ConfigError(f"{run_dir}: cannot read stats.csv ({e})") from None
+    have = stats.shape[1]
+    at = have if generations is None else generations
+    if not 1 <= at <= have:
+        raise ConfigError(f"{run_dir} has {have} generations; cannot summarise the first {at}")
+    cols = {c: i for i, c in enumerate(STATS_COLUMNS)}
+    runs = []
+    for r, st in enumerate(stats[:, :at]):
+        g = int(np.argmax(st[:, cols["best"]]))
+        f2 = st[:, cols["best_f2"]]
+        above = np.flatnonzero(f2 >= moved)
+
+        def num(x):
+            return None if np.isnan(x) else float(x)
+
+        runs.append({
+            "run": r, "best": float(st[g, cols["best"]]), "best_generation": g,
+            "best_f1": num(st[g, cols["best_f1"]]), "best_f2": num(st[g, cols["best_f2"]]),
+            "best_f3": num(st[g, cols["best_f3"]]),
+            "max_f2": num(np.nanmax(f2)) if not np.all(np.isnan(f2)) else None,
+            "max_f2_generation": None if np.all(np.isnan(f2)) else int(np.nanargmax(f2)),
+            "first_moved": int(above[0]) if above.size else None,
+            "last_mean_f2": num(st[-1, cols["mean_f2"]]),
+        })
+    return {"run_dir": os.path.normpath(run_dir), "trial_set": cfg.trial_set, "algorithm": cfg.algorithm,
+            "disable_sensors": list(cfg.disable_sensors), "generations": at, "generations_run": have,
+            "generations_planned": cfg.generations, "moved": moved, "runs": runs}
 
 
 def _load_npy(path: str) -> np.ndarray:

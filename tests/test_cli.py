@@ -12,7 +12,7 @@ def test_help_lists_commands(capsys):
         main(["--help"])
     assert e.value.code == 0
     out = capsys.readouterr().out
-    for cmd in ("evolve", "champion", "evaluate", "behaviour", "render", "calibrate", "bench"):
+    for cmd in ("evolve", "champion", "evaluate", "behaviour", "render", "summary", "calibrate", "bench"):
         assert cmd in out
 
 
@@ -70,3 +70,61 @@ def test_bad_input_exit_code_2(capsys):
     with pytest.raises(SystemExit) as e:
         main(["evolve", "--preset", "nope"])
     assert e.value.code == 2
+
+
+def _stats_run(path, columns=9):
+    """A run directory with hand-made stats: run 0's best genotype first moves
+    the object 1 m in generation 2 and is fittest in generation 3, its
+    largest f2 is in generation 4; run 1 never moves it."""
+    import numpy as np
+
+    from jaxtransport.evolution.engine import EvoConfig
+    from jaxtransport.evolution.rundir import RunState, prepare_run_dir, write_outputs
+
+    cfg = EvoConfig(runs=2, generations=8, population=4, trials=2, steps=10)
+    prepare_run_dir(path, cfg)
+    stats = np.zeros((2, 5, 9), np.float32)
+    stats[0, :, 0] = [3.0, 3.5, 4.9, 5.4, 5.1]  # best fitness
+    stats[0, :, 3:6] = [[4, 0.1, 1], [4, 0.4, 1], [4, 1.2, 0.3], [4, 1.8, 0.4], [4, 1.9, 0.8]]
+    stats[0, :, 7] = [0, 0.1, 0.2, 0.3, 0.25]  # population mean f2
+    stats[1, :, 0] = [3.0, 3.2, 3.1, 3.2, 3.3]
+    stats[1, :, 3:6] = [4, 0.3, 1]
+    best = np.zeros((2, 5, 165), np.float32)
+    write_outputs(path, cfg, RunState(np.zeros((2, 4, 165), np.float32), 5, stats[:, :, :columns], best), plot=False)
+
+
+def test_summary_reads_what_results_quote(tmp_path, capsys):
+    from jaxtransport.results import run_summary
+
+    run = str(tmp_path / "run")
+    _stats_run(run)
+    sm = run_summary(run)
+    assert (sm["generations"], sm["generations_run"], sm["generations_planned"]) == (5, 5, 8)
+    r0, r1 = sm["runs"]
+    assert (r0["best_generation"], r0["first_moved"], r0["max_f2_generation"]) == (3, 2, 4)
+    assert r0["best"] == pytest.approx(5.4) and r0["best_f2"] == pytest.approx(1.8)
+    assert r0["last_mean_f2"] == pytest.approx(0.25) and r1["first_moved"] is None
+    # the first 2 generations only: no transport yet; --moved moves the bar
+    assert run_summary(run, 2)["runs"][0]["first_moved"] is None
+    assert run_summary(run, moved=1.85)["runs"][0]["first_moved"] == 4
+    assert main(["summary", run]) == 0
+    rows = [r for r in capsys.readouterr().out.splitlines() if r.startswith(f"| {run} ")]
+    assert len(rows) == 2
+    assert "| 0 | 5 of 8 | 5.400 (3: 4.00, 1.800 m, 0.400) | 1.900 m (4) | 2 | 0.250 m |" in rows[0]
+    assert "| never |" in rows[1]
+    assert main(["summary", run, "--at", "3", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["runs"][0]["best_generation"] == 2
+    for args, message in ((["--at", "6"], "has 5 generations"), (["--at", "0"], "--at must be >= 1")):
+        assert main(["summary", run] + args) == 2
+        assert message in capsys.readouterr().err
+    assert main(["summary", str(tmp_path)]) == 2
+    assert "not a run directory" in capsys.readouterr().err
+
+
+def test_summary_of_a_run_without_fitness_components(tmp_path, capsys):
+    """stats.csv written before the components existed: best fitness only."""
+    run = str(tmp_path / "old")
+    _stats_run(run, columns=3)
+    assert main(["summary", run]) == 0
+    row = next(r for r in capsys.readouterr().out.splitlines() if r.startswith(f"| {run} "))
+    assert "5.400 (3: n/a, n/a m, n/a) | n/a m (n/a) | never |" in row
