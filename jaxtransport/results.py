@@ -146,24 +146,22 @@ def run_summary(run_dir: str, generations: int | None = None, moved: float = 1.0
     at = have if generations is None else generations
     if not 1 <= at <= have:
         raise ConfigError(f"{run_dir} has {have} generations; cannot summarise the first {at}")
-    cols = {c: i for i, c in enumerate(STATS_COLUMNS)}
+    def num(x):  # None where a run older than the fitness components lacks them
+        return None if np.isnan(x) else float(x)
+
+    c = {name: i for i, name in enumerate(STATS_COLUMNS)}
     runs = []
     for r, st in enumerate(stats[:, :at]):
-        g = int(np.argmax(st[:, cols["best"]]))
-        f2 = st[:, cols["best_f2"]]
+        g = int(np.argmax(st[:, c["best"]]))
+        f2 = st[:, c["best_f2"]]
+        top = None if np.all(np.isnan(f2)) else int(np.nanargmax(f2))
         above = np.flatnonzero(f2 >= moved)
-
-        def num(x):
-            return None if np.isnan(x) else float(x)
-
         runs.append({
-            "run": r, "best": float(st[g, cols["best"]]), "best_generation": g,
-            "best_f1": num(st[g, cols["best_f1"]]), "best_f2": num(st[g, cols["best_f2"]]),
-            "best_f3": num(st[g, cols["best_f3"]]),
-            "max_f2": num(np.nanmax(f2)) if not np.all(np.isnan(f2)) else None,
-            "max_f2_generation": None if np.all(np.isnan(f2)) else int(np.nanargmax(f2)),
+            "run": r, "best": float(st[g, c["best"]]), "best_generation": g,
+            **{f"best_{k}": num(st[g, c[f"best_{k}"]]) for k in ("f1", "f2", "f3")},
+            "max_f2": None if top is None else float(f2[top]), "max_f2_generation": top,
             "first_moved": int(above[0]) if above.size else None,
-            "last_mean_f2": num(st[-1, cols["mean_f2"]]),
+            "last_mean_f2": num(st[-1, c["mean_f2"]]),
         })
     return {"run_dir": os.path.normpath(run_dir), "trial_set": cfg.trial_set, "algorithm": cfg.algorithm,
             "disable_sensors": list(cfg.disable_sensors), "generations": at, "generations_run": have,
