@@ -62,3 +62,52 @@ def test_custom_controller_steers_to_the_object_and_backs_off_when_stuck():
         wheels.append(np.asarray(w)[:, 0, 0])
     assert np.allclose(wheels[0], 1.0) and np.allclose(wheels[1], 1.0)  # pushes through the patience
     assert wheels[3][0] < 0 and wheels[3][1] < 0  # then reverses
+
+
+def _profile_trace(done_at=None):
+    """A hand-made trace: the object turned 90 deg (its length along world y),
+    moving 1 cm per step in steps 0-2, then still. Robot 0 on the -y long face
+    (object frame x +0.05), robot 1 at the +x short end, robot 2 at a corner,
+    touching only robot 0 (a second row) in step 2."""
+    t, n = 5, 3
+    obj_pos = np.array([[0.0, 0.01 * min(k, 3)] for k in range(t)])
+    rel = np.array([[0.067, 0.05], [0.0, 0.19], [-0.067, -0.16]])
+    touch = np.zeros((t, n), bool)
+    touch[:, 0] = True
+    touch[1:3, 1] = True
+    touch_robot = np.zeros((t, n, n), bool)
+    touch_robot[2, 0, 2] = touch_robot[2, 2, 0] = True
+    done = np.zeros(t, bool)
+    if done_at is not None:
+        done[done_at:] = True
+    return {"obj_pos": obj_pos, "obj_theta": np.full(t, np.pi / 2), "robot_pos": obj_pos[:, None, :] + rel[None],
+            "touch_object": touch, "touch_robot": touch_robot, "done": done}
+
+
+def test_contact_profile_by_hand(tmp_path, capsys):
+    import runpy
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    mod = runpy.run_path(os.path.join(root, "scripts", "contact_profile.py"))
+    prof = mod["contact_profile"](_profile_trace(), 0.30, 0.06, 0.13, 0.005)
+    assert prof["moving_steps"] == 3 and prof["displacement"] == 0.03
+    assert prof["touching_histogram"] == [0, 1, 2, 0]  # steps 1, 2: robots 0 and 1; step 3: robot 0
+    assert prof["second_row_steps"] == 1
+    r0, r1, r2 = prof["robots"]
+    assert (r0["face"], r0["x"], r0["y"], r0["touching_steps"]) == ("-y", 0.05, -0.067, 3)
+    assert (r1["face"], r1["x"], r1["touching_steps"]) == ("+x", 0.19, 2)
+    assert r2["face"] is None and mod["face_of"](-0.16, 0.067, 0.30, 0.06) == "corner"
+    # the trial ended after step 1 -> 2: later steps do not count
+    assert mod["contact_profile"](_profile_trace(done_at=2), 0.30, 0.06, 0.13, 0.005)["touching_histogram"] == [0, 0, 2, 0]
+
+    d = tmp_path / "render"
+    d.mkdir()
+    np.savez(d / "trial.npz", **_profile_trace())
+    (d / "trial.json").write_text(json.dumps({"command": "jaxtransport render", "render": {"length": 0.3}}))
+    assert mod["main"]([str(d), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["touching_histogram"] == [0, 1, 2, 0]
+    assert mod["main"]([str(tmp_path / "nothing")]) == 2
+    assert "trial.json not found" in capsys.readouterr().err
+    np.savez(d / "trial.npz", obj_pos=np.zeros((3, 2)))
+    assert mod["main"]([str(d)]) == 2
+    assert "not a render trace" in capsys.readouterr().err
