@@ -31,6 +31,9 @@ def object_frame(obj_pos, obj_theta, robot_pos):
     return np.stack([c * rel[..., 0] + s * rel[..., 1], -s * rel[..., 0] + c * rel[..., 1]], axis=-1)
 
 
+FACES = ("+y", "-y", "+x", "-x", "corner")
+
+
 def face_of(x, y, length, width):
     """'+y' / '-y' (a long face), '+x' / '-x' (a short end) or 'corner', for a
     robot centre (x, y) in the object frame."""
@@ -57,15 +60,24 @@ def contact_profile(trace, length: float, width: float, dt: float, moving: float
     frame = object_frame(obj_pos, obj_theta, np.asarray(trace["robot_pos"], np.float64))
     hist = np.bincount(touch[steps].sum(axis=1), minlength=n + 1) if len(steps) else np.zeros(n + 1, int)
     others = touch_robot & ~np.eye(n, dtype=bool)[None]
-    second_row = (others.any(axis=2) & ~touch)[steps].any(axis=1)
+    behind = (others.any(axis=2) & ~touch)[steps]  # (steps, N): touching robots only
+    second_row = behind.any(axis=1)
     robots = []
     for i in range(n):
         at = steps[touch[steps, i]]
         if len(at) == 0:
-            robots.append({"robot": i, "touching_steps": 0, "face": None, "x": None, "y": None})
+            robots.append({"robot": i, "touching_steps": 0, "second_row_steps": int(behind[:, i].sum()),
+                           "face": None, "faces": {}, "x": None, "y": None})
             continue
-        x, y = np.median(frame[at, i, 0]), np.median(frame[at, i, 1])
-        robots.append({"robot": i, "touching_steps": int(len(at)), "face": face_of(x, y, length, width),
+        # the face it touches most often (each step's centre lies outside the
+        # object), and the median centre over the steps on that face
+        faces = [face_of(x, y, length, width) for x, y in frame[at, i]]
+        counts = {f: faces.count(f) for f in FACES if f in faces}
+        face = max(counts, key=counts.get)
+        on = at[np.array([f == face for f in faces])]
+        x, y = np.median(frame[on, i, 0]), np.median(frame[on, i, 1])
+        robots.append({"robot": i, "touching_steps": int(len(at)), "second_row_steps": int(behind[:, i].sum()),
+                       "face": face, "faces": counts,
                        "x": round(float(x), 3), "y": round(float(y), 3)})
     return {"moving_steps": int(len(steps)), "displacement": round(float(np.linalg.norm(obj_pos[-1] - obj_pos[0])), 3),
             "touching_histogram": [int(h) for h in hist], "second_row_steps": int(second_row.sum()),
@@ -110,14 +122,17 @@ def main(argv=None) -> int:
     print("robots touching the object while it moves: "
           + ", ".join(f"{k}: {c}" for k, c in enumerate(prof["touching_histogram"]) if c) + " (count: steps)")
     print(f"steps with a robot touching only robots (a second row): {prof['second_row_steps']}")
-    print(f"where each robot touches it (median centre in the object frame; length {length:.2f} m, "
-          f"faces: +y/-y long, +x/-x short, corner = beyond the end of a long face):")
+    print(f"where each robot touches it (the face it touches in most of those steps and its median centre "
+          f"there, in the object frame; length {length:.2f} m; faces: +y/-y long, +x/-x short, corner = "
+          f"beyond the end of a long face):")
     for r in prof["robots"]:
+        row = f"; touching only robots in {r['second_row_steps']}" if r["second_row_steps"] else ""
         if r["face"] is None:
-            print(f"  robot {r['robot']}: never while it moves")
+            print(f"  robot {r['robot']}: never touches it while it moves{row}")
         else:
             print(f"  robot {r['robot']}: {r['face']:>6}  x {r['x']:+.3f} m  y {r['y']:+.3f} m  "
-                  f"({r['touching_steps']} of {prof['moving_steps']} steps)")
+                  f"(touching in {r['touching_steps']} of {prof['moving_steps']} steps: "
+                  + ", ".join(f"{f} {c}" for f, c in r["faces"].items()) + f"{row})")
     return 0
 
 

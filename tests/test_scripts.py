@@ -67,11 +67,14 @@ def test_custom_controller_steers_to_the_object_and_backs_off_when_stuck():
 def _profile_trace(done_at=None):
     """A hand-made trace: the object turned 90 deg (its length along world y),
     moving 1 cm per step in steps 0-2, then still. Robot 0 on the -y long face
-    (object frame x +0.05), robot 1 at the +x short end, robot 2 at a corner,
-    touching only robot 0 (a second row) in step 2."""
+    (object frame x +0.05, +0.07 in step 2, past its end at a corner in step
+    3), robot 1 at the +x short end, robot 2 at a corner, touching only
+    robot 0 (a second row) in step 2."""
     t, n = 5, 3
     obj_pos = np.array([[0.0, 0.01 * min(k, 3)] for k in range(t)])
-    rel = np.array([[0.067, 0.05], [0.0, 0.19], [-0.067, -0.16]])
+    rel = np.repeat(np.array([[[0.067, 0.05], [0.0, 0.19], [-0.067, -0.16]]]), t, axis=0)
+    rel[2, 0] = [0.067, 0.07]
+    rel[3, 0] = [0.067, -0.17]
     touch = np.zeros((t, n), bool)
     touch[:, 0] = True
     touch[1:3, 1] = True
@@ -80,7 +83,7 @@ def _profile_trace(done_at=None):
     done = np.zeros(t, bool)
     if done_at is not None:
         done[done_at:] = True
-    return {"obj_pos": obj_pos, "obj_theta": np.full(t, np.pi / 2), "robot_pos": obj_pos[:, None, :] + rel[None],
+    return {"obj_pos": obj_pos, "obj_theta": np.full(t, np.pi / 2), "robot_pos": obj_pos[:, None, :] + rel,
             "touch_object": touch, "touch_robot": touch_robot, "done": done}
 
 
@@ -94,9 +97,12 @@ def test_contact_profile_by_hand(tmp_path, capsys):
     assert prof["touching_histogram"] == [0, 1, 2, 0]  # steps 1, 2: robots 0 and 1; step 3: robot 0
     assert prof["second_row_steps"] == 1
     r0, r1, r2 = prof["robots"]
-    assert (r0["face"], r0["x"], r0["y"], r0["touching_steps"]) == ("-y", 0.05, -0.067, 3)
+    # the face it touches most, the median over those steps only (all three: 0.05)
+    assert (r0["face"], r0["x"], r0["y"], r0["touching_steps"]) == ("-y", 0.06, -0.067, 3)
+    assert r0["faces"] == {"-y": 2, "corner": 1}
     assert (r1["face"], r1["x"], r1["touching_steps"]) == ("+x", 0.19, 2)
     assert r2["face"] is None and mod["face_of"](-0.16, 0.067, 0.30, 0.06) == "corner"
+    assert [r["second_row_steps"] for r in prof["robots"]] == [0, 0, 1]
     # the trial ended after step 1 -> 2: later steps do not count
     assert mod["contact_profile"](_profile_trace(done_at=2), 0.30, 0.06, 0.13, 0.005)["touching_histogram"] == [0, 0, 2, 0]
 
