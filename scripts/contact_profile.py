@@ -22,13 +22,7 @@ import sys
 
 import numpy as np
 
-
-def object_frame(obj_pos, obj_theta, robot_pos):
-    """Robot centres in the object's frame: x along its length, y across.
-    obj_pos (T, 2), obj_theta (T,), robot_pos (T, N, 2) -> (T, N, 2)."""
-    rel = robot_pos - obj_pos[:, None, :]
-    c, s = np.cos(obj_theta)[:, None], np.sin(obj_theta)[:, None]
-    return np.stack([c * rel[..., 0] + s * rel[..., 1], -s * rel[..., 0] + c * rel[..., 1]], axis=-1)
+from jaxtransport.analysis.events import to_local
 
 
 FACES = ("+y", "-y", "+x", "-x", "corner")
@@ -57,8 +51,9 @@ def contact_profile(trace, length: float, width: float, dt: float, moving: float
     done = np.asarray(trace.get("done", np.zeros(len(obj_pos), bool)), bool)
     # step t -> t + 1 moves the object; judge the robots at t + 1, before the trial ended
     steps = np.flatnonzero((speed > moving) & ~done[:-1]) + 1
-    frame = object_frame(obj_pos, obj_theta, np.asarray(trace["robot_pos"], np.float64))
-    hist = np.bincount(touch[steps].sum(axis=1), minlength=n + 1) if len(steps) else np.zeros(n + 1, int)
+    # robot centres in the object's frame: x along its length, y across
+    frame = to_local(np.asarray(trace["robot_pos"], np.float64), obj_pos[:, None], obj_theta[:, None])
+    hist = np.bincount(touch[steps].sum(axis=1), minlength=n + 1)
     others = touch_robot & ~np.eye(n, dtype=bool)[None]
     behind = (others.any(axis=2) & ~touch)[steps]  # (steps, N): touching robots only
     second_row = behind.any(axis=1)

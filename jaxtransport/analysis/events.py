@@ -39,7 +39,9 @@ MOVING_STEP = 0.001  # m: the object "moves" when it moved more than this in one
 LONG_FACES = (0, 2)
 
 
-def _to_local(points, origin, theta):
+def to_local(points, origin, theta):
+    """World points (..., 2) into the frame at ``origin`` rotated by ``theta``
+    (NumPy; ``world.geometry.to_local`` is the jax one)."""
     d = points - origin
     c, s = np.cos(theta), np.sin(theta)
     return np.stack([c * d[..., 0] + s * d[..., 1], -s * d[..., 0] + c * d[..., 1]], -1)
@@ -56,7 +58,7 @@ def faces(robot_pos, obj_pos, obj_theta, length: float, width: float):
     obj_theta = np.asarray(obj_theta, np.float64)
     if robot_pos.ndim == obj_pos.ndim + 1:
         obj_pos, obj_theta = obj_pos[..., None, :], obj_theta[..., None]
-    local = _to_local(robot_pos, obj_pos, obj_theta)
+    local = to_local(robot_pos, obj_pos, obj_theta)
     hx, hy = length / 2, width / 2
     x, y = local[..., 0], local[..., 1]
     x_face = np.abs(x) - hx > np.abs(y) - hy
