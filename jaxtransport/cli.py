@@ -64,6 +64,9 @@ _EVO_FLAGS = {
                       "evenly (default 3-6)"),
     "--paper-trials": ("paper_trials", int, "--trial-set mixed: how many of --trials are the paper's (--robots "
                        "on a circle around the --length/--mass object)"),
+    "--paper-groups": ("paper_groups", int_list, "--trial-set mixed: group sizes of the paper trials, split "
+                       "evenly (default: --robots); N robots get the --length object with --mass x N / --robots "
+                       "and f1 scaled to --robots"),
     "--init-from": ("init_from", str, "start from the last populations of this run directory (its first --runs "
                     "runs) instead of random genes"),
     "--substeps": ("substeps", int, "physics substeps per control step"),
@@ -172,8 +175,9 @@ def _cmd_evolve(a) -> int:
             scene = (f"trial set {cfg.trial_set} (a deviation from the paper): {cfg.grid_trials() // len(sizes)} "
                      f"trials per group size {', '.join(map(str, sizes))}, Fig. 2a objects and start sides")
             if cfg.paper_trials:
-                scene += (f"; {cfg.paper_trials} paper trials ({cfg.n_robots} robots, object "
-                          f"{100 * cfg.obj_length:.0f} cm / {1000 * cfg.obj_mass:.0f} g)")
+                groups = ", ".join(f"{n} robots / {1000 * cfg.obj_mass * n / cfg.n_robots:.0f} g"
+                                   for n in cfg.paper_trial_groups())
+                scene += f"; {cfg.paper_trials} paper trials (object {100 * cfg.obj_length:.0f} cm; {groups})"
         print(
             f"{cfg.runs} run(s) x {cfg.generations} generations x {cfg.population} genotypes x "
             f"{cfg.trials} trials x {cfg.steps} steps, {scene}"

@@ -107,6 +107,53 @@ def test_mixed_scores_paper_and_grid_trials_together():
     assert np.max(np.abs(comp - (grid_only + paper_only) / 2)) > 1e-4
 
 
+def test_paper_groups_scale_mass_and_f1_to_the_reference_group():
+    """``paper_groups=(2, 4)`` with ``n_robots=4``: 2 paper trials per group
+    size, each on the paper's circle start around the 40 cm object; the
+    2-robot trials get 500 g x 2 / 4 and f1 x 4 / 2. The mean equals the
+    three parts evaluated on their own (the 4-robot trials as a paper run
+    with the 2 trials of key fold_in(fold_in(key, 0), 4)), weighted 4 : 2 : 2."""
+    cfg = MIXED.replace(trials=8, paper_trials=4, paper_groups=(2, 4)).validate()
+    assert cfg.paper_trial_groups() == (2, 4) and MIXED.paper_trial_groups() == (4,)
+    params = cfg.sim_params()
+    key = jax.random.key(13)
+    pop = jax.random.uniform(jax.random.key(2), (cfg.population, 165))
+    comp = np.asarray(E.evaluate_generation(key, pop, params, cfg))
+    grid_only = np.asarray(E.evaluate_generation(key, pop, params, FIG2A.replace(trials=4)))
+    paper = FIG2A.replace(trial_set="paper", group_sizes=(), trials=2, obj_length=0.4, obj_mass=0.5)
+    pkey = jax.random.fold_in(key, 0)
+    four = np.asarray(E.evaluate_generation(jax.random.fold_in(pkey, 4), pop, params, paper))
+    two_cfg = paper.replace(n_robots=2, obj_mass=0.25)
+    two = np.asarray(E.evaluate_generation(jax.random.fold_in(pkey, 2), pop, two_cfg.sim_params(), two_cfg))
+    two_scaled = two * np.array([2.0, 1.0, 1.0])
+    np.testing.assert_allclose(comp, (4 * grid_only + 2 * two_scaled + 2 * four) / 8, rtol=2e-6, atol=1e-6)
+    # by hand after one step: the 2-robot trials' f1 is 2 x sum(1 - 0.5 m)
+    keys = jax.random.split(jax.random.fold_in(pkey, 2), 2)
+    starts = [scenarios.evolution_start(k, two_cfg.sim_params(), two_cfg.sim_config()) for k in keys]
+    d = np.array([np.linalg.norm(np.asarray(b.robot_pos), axis=-1) for b in starts])
+    assert d.shape == (2, 2)
+    np.testing.assert_allclose(two_scaled[:, 0], np.mean(2 * np.sum(1 - d, -1)), atol=4 * 0.017)
+    # unscaled, the 2-robot trials would count half
+    assert np.max(np.abs(comp - (4 * grid_only + 2 * two + 2 * four) / 8)) > 0.05
+    # paper_groups=(n_robots,) is the default: the same keys, the same bits
+    same = np.asarray(E.evaluate_generation(key, pop, params, MIXED.replace(paper_groups=(4,)).validate()))
+    np.testing.assert_array_equal(same, np.asarray(E.evaluate_generation(key, pop, params, MIXED)))
+    back = E.EvoConfig.from_json(json.loads(json.dumps(cfg.to_json())))
+    assert back == cfg and back.paper_groups == (2, 4)
+
+
+@pytest.mark.parametrize("changes, message", [
+    (dict(paper_groups=(2, 4)), "paper trials \\(3\\) must be a multiple of the 2 paper_groups"),
+    (dict(paper_groups=(4, 4), paper_trials=4, trials=8), "paper_groups must be distinct"),
+    (dict(paper_groups=(0,)), "paper_groups must be distinct sizes in 1..16"),
+    (dict(trial_set="fig2a", paper_trials=0, obj_length=0.3, obj_mass=0.6, paper_groups=(4,)),
+     "paper_groups applies to trial_set mixed only"),
+])
+def test_bad_paper_groups_are_refused(changes, message):
+    with pytest.raises(ConfigError, match=message):
+        MIXED.replace(**changes).validate()
+
+
 @pytest.mark.parametrize("changes, message", [
     (dict(paper_trials=0), "paper_trials must be in 1..trials-1"),
     (dict(paper_trials=7), "paper_trials must be in 1..trials-1"),

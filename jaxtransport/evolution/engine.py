@@ -97,6 +97,14 @@ class EvoConfig:
     #: circle around the ``obj_length`` / ``obj_mass`` object); the rest are
     #: Fig. 2a grid trials. 0 for the other trial sets.
     paper_trials: int = 0
+    #: "mixed" (a named deviation): the group sizes of the paper trials,
+    #: split evenly over them (empty: ``n_robots`` alone). A group of N gets
+    #: the ``obj_length`` object with the same load per robot,
+    #: ``obj_mass * N / n_robots``, on the paper's circle start, and its f1
+    #: is scaled to ``n_robots`` as the grid trials' is: ``n_robots`` stays
+    #: the fitness reference, so a curriculum can add 6-robot paper trials
+    #: and keep its 4-robot ones (and f1's weight) as they were.
+    paper_groups: tuple[int, ...] = ()
     #: start from the last populations of this run directory instead of
     #: random genes (its first ``runs`` runs); "" = random (the paper)
     init_from: str = ""
@@ -145,6 +153,15 @@ class EvoConfig:
         if self.trial_set == "mixed" and not 1 <= self.paper_trials < self.trials:
             raise ConfigError(f"trial_set mixed: paper_trials must be in 1..trials-1 ({self.trials - 1}), "
                               f"got {self.paper_trials}")
+        if self.paper_groups:
+            if self.trial_set != "mixed":
+                raise ConfigError("paper_groups applies to trial_set mixed only")
+            sizes = self.paper_groups
+            if len(set(sizes)) != len(sizes) or not all(1 <= n <= 16 for n in sizes):
+                raise ConfigError(f"paper_groups must be distinct sizes in 1..16, got {list(sizes)}")
+            if self.paper_trials % len(sizes):
+                raise ConfigError(f"trial_set mixed: the paper trials ({self.paper_trials}) must be a multiple "
+                                  f"of the {len(sizes)} paper_groups")
         if self.trial_set in GRID_TRIAL_SETS:
             sizes = self.trial_groups()
             if len(set(sizes)) != len(sizes) or not all(1 <= n <= 16 for n in sizes):
@@ -167,6 +184,11 @@ class EvoConfig:
         if self.trial_set == "paper":
             return (self.n_robots,)
         return tuple(self.group_sizes) or FIG2A_GROUPS
+
+    def paper_trial_groups(self) -> tuple[int, ...]:
+        """The group sizes of the paper trials (the circle start around the
+        configured object): ``(n_robots,)`` unless ``paper_groups`` names others."""
+        return tuple(self.paper_groups) or (self.n_robots,)
 
     def grid_trials(self) -> int:
         """How many of the generation's trials come from the Fig. 2a grid."""
@@ -200,6 +222,7 @@ class EvoConfig:
         d = dataclasses.asdict(self)
         d["disable_sensors"] = list(self.disable_sensors)
         d["group_sizes"] = list(self.group_sizes)
+        d["paper_groups"] = list(self.paper_groups)
         return d
 
     @classmethod
@@ -211,8 +234,9 @@ class EvoConfig:
         d = dict(d)
         if "disable_sensors" in d:
             d["disable_sensors"] = tuple(d["disable_sensors"])
-        if "group_sizes" in d:
-            d["group_sizes"] = tuple(d["group_sizes"])
+        for name in ("group_sizes", "paper_groups"):  # paper_groups: absent before 0.8.2
+            if name in d:
+                d[name] = tuple(d[name])
         return cls(**d)
 
     def replace(self, **changes) -> "EvoConfig":
@@ -291,14 +315,21 @@ def evaluate_generation(key: jax.Array, pop: jnp.ndarray, params: SimParams, cfg
             # so that every trial weighs as one of the paper's
             comps.append(comp * jnp.array([cfg.n_robots / n, 1.0, 1.0]))
     paper = cfg.trials - cfg.grid_trials()
-    if paper:
-        sim = cfg.sim_config()
-        # "mixed" keys its paper trials apart from the grid's (fold_in 0 is
-        # no group size); "paper" keeps the paper's keys as they always were
-        keys = jax.random.split(key if cfg.trial_set == "paper" else jax.random.fold_in(key, 0), paper)
-        bodies = jax.vmap(lambda k: scenarios.evolution_start(k, params, sim))(keys)
-        final = run_population(keys, bodies, pop, params, sim, policies.CTRNN, cfg.steps, mask, share=cfg.runs)
-        comps.append(fitness_components(final, cfg.steps))
+    # "mixed" keys its paper trials apart from the grid's (fold_in 0 is no
+    # group size); "paper" keeps the paper's keys as they always were
+    paper_key = key if cfg.trial_set == "paper" else jax.random.fold_in(key, 0)
+    groups = cfg.paper_trial_groups() if paper else ()
+    for n in groups:
+        sim = cfg.sim_config().replace(n_robots=n)
+        # n_robots alone (paper_groups empty or just that) keeps the keys of
+        # before paper_groups existed; other groups draw theirs per size
+        one = groups == (cfg.n_robots,)
+        keys = jax.random.split(paper_key if one else jax.random.fold_in(paper_key, n), paper // len(groups))
+        p = params if n == cfg.n_robots else params.replace(obj_mass=params.obj_mass * (n / cfg.n_robots))
+        bodies = jax.vmap(lambda k, p=p, sim=sim: scenarios.evolution_start(k, p, sim))(keys)
+        final = run_population(keys, bodies, pop, p, sim, policies.CTRNN, cfg.steps, mask, share=cfg.runs)
+        comp = fitness_components(final, cfg.steps)
+        comps.append(comp if n == cfg.n_robots else comp * jnp.array([cfg.n_robots / n, 1.0, 1.0]))
     return jnp.mean(jnp.concatenate(comps, -2), -2)
 
 
