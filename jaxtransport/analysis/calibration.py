@@ -56,18 +56,29 @@ def _push_many(jobs, base: SimConfig, steps: int = STEPS_60S):
     return out
 
 
+def _scripted(length: float, mass: float):
+    """The noiseless world of a scripted push (no trial ends by distance)."""
+    return noiseless(default_params(obj_length=length, obj_mass=mass, success_distance=100.0))
+
+
+def _pitch(params) -> float:
+    """Centre spacing of robots side by side: one diameter and 2 mm."""
+    return 2 * float(params.robot_radius) + 0.002
+
+
+def _offsets(k: int, pitch: float) -> np.ndarray:
+    """``k`` positions ``pitch`` apart, centred on 0."""
+    return (np.arange(k) - (k - 1) / 2) * pitch
+
+
 def _single(length: float, mass: float, offset: float):
-    cfg = SimConfig(n_robots=1)
-    params = noiseless(default_params(obj_length=length, obj_mass=mass, success_distance=100.0))
-    return params, scenarios.face_start(params, cfg, [offset])
+    params = _scripted(length, mass)
+    return params, scenarios.face_start(params, SimConfig(n_robots=1), [offset])
 
 
 def _row(n_push: int, mass: float, length: float):
-    cfg = SimConfig(n_robots=n_push)
-    params = noiseless(default_params(obj_length=length, obj_mass=mass, success_distance=100.0))
-    pitch = 2 * float(params.robot_radius) + 0.002
-    offsets = (np.arange(n_push) - (n_push - 1) / 2) * pitch
-    return params, scenarios.face_start(params, cfg, offsets)
+    params = _scripted(length, mass)
+    return params, scenarios.face_start(params, SimConfig(n_robots=n_push), _offsets(n_push, _pitch(params)))
 
 
 def check_pushers(base: SimConfig, groups=(3, 4, 5, 6)) -> list[Check]:
@@ -85,7 +96,7 @@ def check_pushers(base: SimConfig, groups=(3, 4, 5, 6)) -> list[Check]:
     ]
     p = default_params()
     unit = float(p.push_force / (p.mu_object * p.gravity))  # kg one robot can just move
-    pitch = 2 * float(p.robot_radius) + 0.002
+    pitch = _pitch(p)
 
     def moves(name):
         return lambda d, r: Check(name, d, ">= 0.5", d >= 0.5)
@@ -120,7 +131,7 @@ def least_moving_force(base: SimConfig, length: float, mass: float, at_end: bool
     moves a bar: applied perpendicular to its long axis at its centre or at one
     end, for ``steps`` control steps; moved = > 1 mm or > 0.1 deg. NaN if none."""
     cfg = base.replace(n_robots=1, walls=False)
-    p0 = noiseless(default_params(obj_length=length, obj_mass=mass, success_distance=100.0))
+    p0 = _scripted(length, mass)
     mg = float(p0.mu_object * p0.obj_mass * p0.gravity)
     point = jnp.array([length / 2 if at_end else 0.0, 0.0])
 
@@ -145,12 +156,11 @@ def _two_rows(front: int, back: int, mass: float, length: float):
     robots right behind them (touching the front row), all facing the object."""
     n = front + back
     cfg = SimConfig(n_robots=n)
-    params = noiseless(default_params(obj_length=length, obj_mass=mass, success_distance=100.0))
-    r = float(params.robot_radius)
-    pitch = 2 * r + 0.002
-    y0 = -(float(params.obj_width) / 2 + r + 0.001)
-    xs = [(np.arange(k) - (k - 1) / 2) * pitch for k in (front, back)]
-    pos = [(x, y0) for x in xs[0]] + [(x, y0 - pitch) for x in xs[1]]
+    params = _scripted(length, mass)
+    pitch = _pitch(params)
+    # the front row as _row places it (face_start: 1 mm off the face)
+    y0 = -(float(params.obj_width) / 2 + float(params.robot_radius) + 0.001)
+    pos = [(x, y0) for x in _offsets(front, pitch)] + [(x, y0 - pitch) for x in _offsets(back, pitch)]
     return params, scenarios.explicit_start(np.asarray(pos), np.full(n, np.pi / 2), params, cfg)
 
 

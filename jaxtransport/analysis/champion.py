@@ -15,8 +15,8 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxtransport import policies, rollout, scenarios
-from jaxtransport.analysis.grid import FIG2A_STEPS, LENGTHS, SUCCESS_DISTANCE, fig2a_conditions
-from jaxtransport.config import MASS_PER_ROBOT, ConfigError, SimConfig, default_params
+from jaxtransport.analysis.grid import FIG2A_STEPS, SUCCESS_DISTANCE, fig2a_conditions
+from jaxtransport.config import MASS_PER_ROBOT, OBJECT_LENGTHS, ConfigError, SimConfig, default_params
 from jaxtransport.struct import stack_trees
 
 
@@ -68,7 +68,7 @@ def _champion_trials(n: int, cc: ChampionConfig, sim: SimConfig):
     root = jax.random.fold_in(jax.random.key(cc.seed), n)
     keys, bodies, params = [], [], []
     for t in range(cc.trials):
-        L = LENGTHS[t % 2]
+        L = OBJECT_LENGTHS[t % 2]
         m = n * MASS_PER_ROBOT[(t // 2) % 2]
         side = ("long", "short")[(t // 4) % 2]
         p = default_params(obj_length=L, obj_mass=m, success_distance=SUCCESS_DISTANCE)

@@ -24,7 +24,6 @@ from jaxtransport.struct import concat_trees
 
 FIG2A_STEPS = 1384  # 180 s of 0.13 s control steps (S)
 SUCCESS_DISTANCE = 1.0  # m (S)
-LENGTHS = OBJECT_LENGTHS  # m (S), defined in config
 
 
 @dataclasses.dataclass(frozen=True)
@@ -43,7 +42,7 @@ class Condition:
         return {"n_robots": self.n_robots, "length": self.length, "mass": round(self.mass, 6), "label": self.label}
 
 
-def fig2a_conditions(groups=(3, 4, 5, 6), lengths=LENGTHS, mass_per_robot=MASS_PER_ROBOT) -> list[Condition]:
+def fig2a_conditions(groups=(3, 4, 5, 6), lengths=OBJECT_LENGTHS, mass_per_robot=MASS_PER_ROBOT) -> list[Condition]:
     """Group size x object length x mass (N * 150 g and N * 163.3 g): 16
     conditions for the paper's groups 3-6."""
     bad = [n for n in groups if not 1 <= int(n) <= 16]
@@ -194,7 +193,7 @@ def evaluate_grid(
     record_events: bool = True,
     sim: SimConfig | None = None,
     mask=None,
-    lengths=LENGTHS,
+    lengths=OBJECT_LENGTHS,
     mass_per_robot=MASS_PER_ROBOT,
     progress=None,
     policy=policies.CTRNN,
