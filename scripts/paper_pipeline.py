@@ -50,20 +50,22 @@ def _run(args: list[str]) -> None:
 def grid_table(path: str) -> list[str]:
     meta, results = load_evaluation(path)
     out = ["| condition | success | 95 % CI | long-side starts | short-side starts | mean time (s) | "
-           "detachments per trial | stalemates |", "|---|---|---|---|---|---|---|---|"]
+           "detachments per trial | stalemates | circling |", "|---|---|---|---|---|---|---|---|---|"]
     for r in results:
         lo, hi = r.ci
         t = f"{r.mean_time_s:.0f}" if r.mean_time_s is not None else "-"
         det = f"{r.detachments:.2f}" if r.detachments is not None else "-"
         stale = "-" if r.stalemates is None else f"{r.stalemates}/{r.trials - r.successes}"
+        circ = "-" if r.circling is None else f"{r.circling}/{r.trials - r.successes}"
         out.append(f"| {r.condition.label} | {r.successes}/{r.trials} ({100 * r.rate:.0f} %) | "
                    f"{100 * lo:.0f}-{100 * hi:.0f} % | {r.successes_long}/{r.trials_long} | "
-                   f"{r.successes - r.successes_long}/{r.trials - r.trials_long} | {t} | {det} | {stale} |")
+                   f"{r.successes - r.successes_long}/{r.trials - r.trials_long} | {t} | {det} | {stale} | {circ} |")
     n80 = sum(r.rate >= 0.8 for r in results)
     out.append("")
     out.append(f"{n80} of {len(results)} conditions at >= 80 % success; "
                f"{sum(r.successes for r in results)}/{sum(r.trials for r in results)} trials in all. "
-               "Stalemates: failed trials that end with robots touching opposite faces of the object. "
+               "Stalemates: failed trials that end with robots touching opposite faces of the object; "
+               "circling: failed trials in which the object travelled >= 1 m in all but ended nearer its start. "
                f"Command: `{meta.get('command', '')}`")
     return out
 

@@ -108,6 +108,26 @@ def test_blind_pushers_end_in_stalemates():
                               record_events=False)[0].stalemates is None
 
 
+def test_a_curving_pusher_pushes_the_object_round():
+    """A scripted robot with one wheel at 90 % drives a circle; when it
+    catches a light (20 g) object it pushes it round that circle, more than
+    1 m in all but ending nearer its start: the grid counts such failed
+    trials as circling (never more than the failures); not recorded: None."""
+    res = grid.evaluate_grid(jnp.array([1.0, 0.9]), groups=(1,), trials=4, steps=1384, policy=policies.CONSTANT,
+                             mass_per_robot=(0.02,), lengths=(0.3,))
+    r = res[0]
+    assert r.successes == 0 and 1 <= r.circling <= r.trials - r.successes
+    assert r.as_dict()["circling"] == r.circling
+    straight = grid.evaluate_grid(PUSH, groups=(1,), trials=4, steps=1384, policy=policies.CONSTANT,
+                                  mass_per_robot=(0.02,), lengths=(0.3,))[0]
+    assert straight.successes >= 1 and straight.circling <= straight.trials - straight.successes
+    old = r.as_dict()
+    del old["circling"]
+    assert grid.ConditionResult.from_dict(old).circling is None
+    assert grid.evaluate_grid(PUSH, groups=(1,), trials=2, steps=20, policy=policies.CONSTANT,
+                              record_events=False)[0].circling is None
+
+
 def test_results_load_back(tmp_path):
     res = _grid(groups=(3, 4), trials=2, steps=20, record_events=False)
     names = results.write_evaluation(str(tmp_path), res, {"seed": 0})

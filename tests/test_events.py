@@ -145,3 +145,18 @@ def test_opposite_faces_by_hand():
     two = events.opposite_faces(np.ones((2, 2), bool), np.array([[[0.17, -0.045], [-0.17, -0.045]]] * 2),
                                 np.zeros((2, 2)), np.zeros(2), np.array([0.30, 0.40]), W)
     assert two.tolist() == [True, False]
+
+
+def test_path_length_by_hand():
+    """Half a circle of radius 0.5 m in 200 steps: pi / 2 m travelled, 0 m
+    net along it for a full circle; steps after ``valid`` ends do not count;
+    leading axes are trials."""
+    t = np.linspace(0.0, np.pi, 201)
+    half = 0.5 * np.stack([np.cos(t), np.sin(t)], -1)
+    full = 0.5 * np.stack([np.cos(2 * t), np.sin(2 * t)], -1)
+    got = events.path_length(np.stack([half, full]))
+    np.testing.assert_allclose(got, [np.pi / 2, np.pi], rtol=1e-4)
+    assert np.linalg.norm(full[-1] - full[0]) < 1e-9
+    valid = np.arange(201) <= 100  # the trial froze after step 100: a quarter circle
+    np.testing.assert_allclose(events.path_length(half, valid), np.pi / 4, rtol=1e-4)
+    np.testing.assert_allclose(events.path_length(np.zeros((3, 5, 2))), 0.0)

@@ -144,6 +144,17 @@ def detachment_events(touch_object, touch_robot, obj_pos, valid=None, moving_ste
     return lost.sum(axis=(-1, -2))
 
 
+def path_length(obj_pos, valid=None) -> np.ndarray:
+    """The distance the object's centre travelled: (...,) sums of the step
+    displacements of ``obj_pos`` (..., T, 2) over the steps ``valid``
+    (..., T) marks (a step counts with the step it ends at; default all)."""
+    pos = np.asarray(obj_pos, np.float64)
+    step = np.linalg.norm(np.diff(pos, axis=-2), axis=-1)  # (..., T-1): step t-1 -> t
+    if valid is not None:
+        step = np.where(np.asarray(valid, bool)[..., 1:], step, 0.0)
+    return step.sum(axis=-1)
+
+
 def opposite_faces(touch_object, robot_pos, obj_pos, obj_theta, length, width: float) -> np.ndarray:
     """Whether robots touch two opposite faces (both long or both short) at
     one step: (...,) bool from ``touch_object`` (..., N), ``robot_pos``

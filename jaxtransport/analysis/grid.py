@@ -64,6 +64,11 @@ class ConditionResult:
     #: failed trials that end with robots touching opposite faces
     #: (:func:`jaxtransport.analysis.events.opposite_faces`; None: not recorded)
     stalemates: int | None = None
+    #: failed trials in which the object's centre travelled at least the
+    #: success distance in all (:func:`jaxtransport.analysis.events.path_length`)
+    #: and still ended closer than that to its start: the group pushed it
+    #: round instead of away (None: not recorded)
+    circling: int | None = None
 
     @property
     def rate(self) -> float:
@@ -90,6 +95,7 @@ class ConditionResult:
             "mean_displacement": self.mean_displacement,
             "detachments_per_trial": self.detachments,
             "stalemates": self.stalemates,
+            "circling": self.circling,
         }
 
     @classmethod
@@ -97,7 +103,7 @@ class ConditionResult:
         c = Condition(int(d["n_robots"]), float(d["length"]), float(d["mass"]))
         return cls(c, int(d["trials"]), int(d["successes"]), int(d["successes_long"]), int(d["trials_long"]),
                    d["mean_time_s"], float(d["mean_displacement"]), d["detachments_per_trial"],
-                   d.get("stalemates"))  # absent from evaluations written before 0.7
+                   d.get("stalemates"), d.get("circling"))  # absent before 0.7 and 0.8.2
 
 
 def _take(tree, idx):
@@ -222,15 +228,17 @@ def evaluate_grid(
         cfg, keys, bodies, params, is_long = grid_batch(cs, trials, seed, sim)
         det = np.zeros(keys.shape[0])
         opposed = np.zeros(keys.shape[0], bool)
+        path = np.zeros(keys.shape[0])
         lengths_n = np.asarray(params.obj_length)
         width = float(np.asarray(params.obj_width)[0])
 
-        def on_chunk(start, final, trace, det=det, opposed=opposed, lengths_n=lengths_n, width=width):
+        def on_chunk(start, final, trace, det=det, opposed=opposed, path=path, lengths_n=lengths_n, width=width):
             if trace is not None:
                 m = final.steps.shape[0]
                 valid = np.concatenate([np.ones_like(trace.done[:, :1]), ~trace.done[:, :-1]], 1)
                 det[start:start + m] = events.detachment_events(
                     trace.touch_object, trace.touch_robot, trace.obj_pos, valid)
+                path[start:start + m] = events.path_length(trace.obj_pos, valid)
                 opposed[start:start + m] = events.opposite_faces(
                     trace.touch_object[:, -1], trace.robot_pos[:, -1], trace.obj_pos[:, -1], trace.obj_theta[:, -1],
                     lengths_n[start:start + m], width)
@@ -239,8 +247,8 @@ def evaluate_grid(
 
         finish = run_chunked(keys, bodies, genotype, params, cfg, steps, "events" if record_events else False,
                              mask, on_chunk, policy, device=jax.local_devices()[placed[n]])
-        pending.append((cs, is_long, det, opposed, finish, float(np.asarray(params.dt)[0])))
-    for cs, is_long, det, opposed, finish, dt in pending:
+        pending.append((cs, is_long, det, opposed, path, finish, float(np.asarray(params.dt)[0])))
+    for cs, is_long, det, opposed, path, finish, dt in pending:
         final = finish()
         done = np.asarray(final.done)
         disp = np.linalg.norm(np.asarray(final.bodies.obj_pos - final.obj_start), axis=-1)
@@ -258,6 +266,7 @@ def evaluate_grid(
                 mean_displacement=float(disp[sl].mean()),
                 detachments=float(det[sl].mean()) if record_events else None,
                 stalemates=int((opposed[sl] & ~d).sum()) if record_events else None,
+                circling=int(((path[sl] >= SUCCESS_DISTANCE) & ~d).sum()) if record_events else None,
             ))
     return results
 
