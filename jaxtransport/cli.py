@@ -482,6 +482,9 @@ def _cmd_figures(a) -> int:
             meta, results = load_evaluation(root)
             plots.fig2a(results, os.path.join(root, "fig2a.png"))
             written.append(os.path.join(root, "fig2a.png"))
+            if all(r.circling is not None and r.stalemates is not None for r in results):
+                plots.outcomes(results, os.path.join(root, "outcomes.png"))
+                written.append(os.path.join(root, "outcomes.png"))
             if len({r.condition.n_robots for r in results}) > 1:
                 plots.scalability(results, os.path.join(root, "scalability.png"))
                 written.append(os.path.join(root, "scalability.png"))

@@ -320,8 +320,9 @@ def ship_champion(run_dir: str, evaluation_dir: str | None = None, path: str = P
 
 
 def write_evaluation(out_dir: str, results: list[ConditionResult], meta: dict) -> list[str]:
-    """evaluation.json, evaluation.csv, fig2a.png and (more than one group
-    size) scalability.png in ``out_dir``. Returns the file names."""
+    """evaluation.json, evaluation.csv, fig2a.png, (events recorded)
+    outcomes.png and (more than one group size) scalability.png in
+    ``out_dir``. Returns the file names."""
     from jaxtransport.viz import plots
 
     rows = [r.as_dict() for r in results]
@@ -331,6 +332,9 @@ def write_evaluation(out_dir: str, results: list[ConditionResult], meta: dict) -
                                                                  for r in rows])
     names = ["evaluation.json", "evaluation.csv", "fig2a.png"]
     plots.fig2a(results, os.path.join(out_dir, "fig2a.png"), title=meta.get("title", ""))
+    if all(r.circling is not None and r.stalemates is not None for r in results):
+        plots.outcomes(results, os.path.join(out_dir, "outcomes.png"))
+        names.append("outcomes.png")
     if len({r.condition.n_robots for r in results}) > 1:
         radius = float(default_params().robot_radius)
         plots.scalability(results, os.path.join(out_dir, "scalability.png"), radius=radius)

@@ -108,7 +108,7 @@ def test_blind_pushers_end_in_stalemates():
                               record_events=False)[0].stalemates is None
 
 
-def test_a_curving_pusher_pushes_the_object_round():
+def test_a_curving_pusher_pushes_the_object_round(tmp_path):
     """A scripted robot with one wheel at 90 % drives a circle; when it
     catches a light (20 g) object it pushes it round that circle, more than
     1 m in all but ending nearer its start: the grid counts such failed
@@ -121,6 +121,11 @@ def test_a_curving_pusher_pushes_the_object_round():
     straight = grid.evaluate_grid(PUSH, groups=(1,), trials=4, steps=1384, policy=policies.CONSTANT,
                                   mass_per_robot=(0.02,), lengths=(0.3,))[0]
     assert straight.successes >= 1 and straight.circling <= straight.trials - straight.successes
+    # with events recorded the evaluation also draws how the trials ended
+    names = results.write_evaluation(str(tmp_path), res + [straight], {"seed": 0})
+    assert "outcomes.png" in names and (tmp_path / "outcomes.png").stat().st_size > 1000
+    _, back = results.load_evaluation(str(tmp_path))
+    assert [b.circling for b in back] == [r.circling, straight.circling]
     old = r.as_dict()
     del old["circling"]
     assert grid.ConditionResult.from_dict(old).circling is None

@@ -221,6 +221,36 @@ def detachments(results, path: str, title: str = "") -> None:
     plt.close(fig)
 
 
+def outcomes(results, path: str, title: str = "") -> None:
+    """How the trials of every Fig. 2a condition ended (% of its trials):
+    successes, and of the failed trials those that circled (the object
+    travelled >= 1 m in all) and those that ended in a stalemate (robots
+    on opposite faces); a failed trial can be both. Needs an evaluation
+    with events recorded (``circling`` and ``stalemates`` not None)."""
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(max(6.4, 0.55 * len(results) + 1.5), 4.0))
+    x = np.arange(len(results))
+    w = 0.27
+    pct = lambda k, r: 100.0 * k / r.trials  # noqa: E731
+    ax.bar(x - w, [pct(r.successes, r) for r in results], w, color="C2", ec="0.2", lw=0.5, label="success")
+    ax.bar(x, [pct(r.circling, r) for r in results], w, color="C1", ec="0.2", lw=0.5,
+           label="failed: circling (object travelled >= 1 m)")
+    ax.bar(x + w, [pct(r.stalemates, r) for r in results], w, color="C3", ec="0.2", lw=0.5,
+           label="failed: stalemate (opposite faces)")
+    ax.axhline(80, color="0.5", ls=":", lw=0.8)
+    ax.set_xticks(x)
+    ax.set_xticklabels([f"{r.condition.n_robots}: {100 * r.condition.length:.0f} cm\n{1000 * r.condition.mass:.0f} g"
+                        for r in results], fontsize=6)
+    ax.set_ylabel("trials (%)")
+    ax.set_ylim(0, 105)
+    ax.set_xlabel("condition (robots: object length, mass)")
+    ax.set_title(title or f"how the trials ended, {results[0].trials} per condition", fontsize=10)
+    ax.legend(fontsize=7, loc="upper right")
+    ax.grid(axis="y", alpha=0.3)
+    save_figure(fig, path)
+    plt.close(fig)
+
+
 def run_comparison(entries, path: str, title: str = "") -> None:
     """Best and mean fitness (left) and the best genotype's f2 (right) against
     env-steps, one colour per run directory; ``entries`` is a list of
