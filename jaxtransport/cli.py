@@ -566,7 +566,8 @@ def _add_evaluation(sub) -> None:
     e.add_argument("--trials", type=int, default=10, help="trials per condition")
     e.add_argument("--groups", type=int_list, default=(3, 4, 5, 6), help="group sizes, e.g. 3,4,5,6 or 3-16")
     e.add_argument("--steps", type=int, default=FIG2A_STEPS, help=f"control steps per trial ({FIG2A_STEPS} = 180 s)")
-    e.add_argument("--no-events", action="store_true", help="skip the detachment counts (no traces)")
+    e.add_argument("--no-events", action="store_true",
+                   help="skip the detachment, stalemate and circling counts (no traces; faster)")
     _controller_args(e, "evaluation", "every condition")
     e.set_defaults(func=_cmd_evaluate)
 
