@@ -220,3 +220,20 @@ def test_init_from_starts_from_the_saved_populations(tmp_path, capsys):
                    "--steps", "1", "--generations", "1", "--out", out, "--no-progress"] + args)
         assert rc == 2 and message in capsys.readouterr().err
         assert not os.path.exists(os.path.join(out, "config.json"))
+
+
+def test_paper_groups_from_the_command_line(tmp_path, capsys):
+    """``--paper-groups`` reaches the config (checked before anything is
+    compiled or written): a bad combination is one line on stderr, exit
+    code 2 and no run directory."""
+    out = str(tmp_path / "run")
+    for args, message in (
+        (["--paper-groups", "4,6"], "paper_groups applies to trial_set mixed only"),
+        (["--trial-set", "mixed", "--paper-trials", "3", "--paper-groups", "4,6"],
+         "paper trials (3) must be a multiple of the 2 paper_groups"),
+        (["--trial-set", "mixed", "--paper-trials", "4", "--paper-groups", "4,4"], "paper_groups must be distinct"),
+    ):
+        rc = main(["evolve", "--out", out, "--no-progress"] + args)
+        err = capsys.readouterr().err
+        assert rc == 2 and message in err and len(err.strip().splitlines()) == 1
+        assert not os.path.exists(out)
