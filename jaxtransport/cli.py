@@ -329,7 +329,7 @@ def _print_grid(results) -> None:
 def _cmd_evaluate(a) -> int:
     import time
 
-    from jaxtransport.analysis.grid import evaluate_grid, fig2a_conditions
+    from jaxtransport.analysis.grid import check_world, evaluate_grid, fig2a_conditions
     from jaxtransport.results import load_controller, write_evaluation
     from jaxtransport.sensors import sensor_mask
 
@@ -337,20 +337,23 @@ def _cmd_evaluate(a) -> int:
     conds = fig2a_conditions(a.groups)
     if a.trials < 1 or a.steps < 1:
         raise ConfigError("--trials and --steps must be >= 1")
+    world = check_world(_world_args(a.world))
     out = _out_dir(a, a.source, "evaluation", "evaluation.json")
     if not a.json:
         print(f"genotype: {desc}")
         print(f"{len(conds)} conditions x {a.trials} trials x {a.steps} steps -> {out}/")
+        if world:
+            print("world changed from the calibrated model: " + ", ".join(f"{k} = {v:g}" for k, v in world.items()))
     bar = _bar(len(conds) * a.trials, "trial", not a.no_progress and not a.json)
     t0 = time.time()
     results = evaluate_grid(genotype, groups=a.groups, trials=a.trials, seed=a.seed, steps=a.steps,
                             record_events=not a.no_events, progress=bar.update if bar else None,
-                            mask=sensor_mask(disabled) if disabled else None)
+                            mask=sensor_mask(disabled) if disabled else None, world=world)
     wall = time.time() - t0
     if bar:
         bar.close()
     meta = _meta(a, a.source, desc, trials=a.trials, steps=a.steps, groups=list(a.groups), wall_seconds=round(wall, 2),
-                 disable_sensors=list(disabled),
+                 disable_sensors=list(disabled), world=world,
                  protocol="Fig. 2a: walled 2.2 m arena, half the trials at the long sides, half at the short sides, "
                           "success when the object moved 1 m")
     names = write_evaluation(out, results, meta)
@@ -362,6 +365,20 @@ def _cmd_evaluate(a) -> int:
         print(f"overall: {total[0]}/{total[1]} successful trials; {wall:.1f} s incl. compilation")
         print(f"wrote {out}/: {' '.join(names)}")
     return 0
+
+
+def _world_args(items) -> dict:
+    """``--world NAME=VALUE`` (repeatable) -> {NAME: float(VALUE)}."""
+    out = {}
+    for item in items or ():
+        name, sep, value = item.partition("=")
+        try:
+            if not sep or not name.strip():
+                raise ValueError
+            out[name.strip()] = float(value)
+        except ValueError:
+            raise ConfigError(f"--world takes NAME=VALUE with a number, e.g. mu_contact=0.3; got {item!r}") from None
+    return out
 
 
 def _cmd_behaviour(a) -> int:
@@ -568,6 +585,9 @@ def _add_evaluation(sub) -> None:
     e.add_argument("--steps", type=int, default=FIG2A_STEPS, help=f"control steps per trial ({FIG2A_STEPS} = 180 s)")
     e.add_argument("--no-events", action="store_true",
                    help="skip the detachment, stalemate and circling counts (no traces; faster)")
+    e.add_argument("--world", action="append", metavar="NAME=VALUE", default=None,
+                   help="change a world parameter (a SimParams field, e.g. mu_contact=0.3, push_force=0.9) for a "
+                        "sensitivity study; repeatable; recorded in evaluation.json (default: the calibrated model)")
     _controller_args(e, "evaluation", "every condition")
     e.set_defaults(func=_cmd_evaluate)
 

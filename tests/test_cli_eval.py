@@ -127,6 +127,12 @@ def test_evaluation_commands_refuse_bad_input(tmp_path, capsys, monkeypatch):
         (["render", "ok.npy", "--groups", "17"], "--groups"),
         (["render", "ok.npy", "--groups", "3", "--robot", "3"], "--robot"),
         (["render", "ok.npy", "--groups", "2", "--length", "-1"], "obj_length"),
+        (["evaluate", "ok.npy", "--world", "mu_contact=abc"], "NAME=VALUE"),
+        (["evaluate", "ok.npy", "--world", "mu_contact"], "NAME=VALUE"),
+        (["evaluate", "ok.npy", "--world", "friction=0.3"], "unknown parameter(s): friction"),
+        (["evaluate", "ok.npy", "--world", "mu_contact=-0.1"], "mu_contact must be non-negative"),
+        (["evaluate", "ok.npy", "--world", "obj_mass=0.1"], "the grid sets obj_mass"),
+        (["evaluate", "ok.npy", "--world", "ext_force=1"], "only scalar world parameters"),
         (["champion", "nowhere"], "not a directory"),
         (["champion", ".", "--generations", "5-5"], "empty generation range"),
     ]

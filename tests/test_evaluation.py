@@ -11,7 +11,7 @@ import pytest
 
 from jaxtransport import ctrnn, policies, results, rollout
 from jaxtransport.analysis import behaviour, champion, grid, stats
-from jaxtransport.config import ConfigError
+from jaxtransport.config import ConfigError, SimConfig
 from jaxtransport.evolution.engine import EvoConfig
 from jaxtransport.evolution.rundir import RunState, prepare_run_dir, write_outputs
 
@@ -75,7 +75,6 @@ def test_grid_is_reproducible_and_chunks_are_the_same_trials(monkeypatch):
     # chunks of 2 (the last one padded by wrapping) are exactly the trials the
     # same compiled program gives pair by pair (other batch sizes are other
     # programs: contact dynamics amplify their float rounding differences)
-    from jaxtransport.config import SimConfig
     from jaxtransport.rollout import run_batch
 
     cs = grid.fig2a_conditions((3,), mass_per_robot=(0.01,))
@@ -131,6 +130,25 @@ def test_a_curving_pusher_pushes_the_object_round(tmp_path):
     assert grid.ConditionResult.from_dict(old).circling is None
     assert grid.evaluate_grid(PUSH, groups=(1,), trials=2, steps=20, policy=policies.CONSTANT,
                               record_events=False)[0].circling is None
+
+
+def test_world_overrides_change_the_world_of_every_trial():
+    """``world``: one scripted robot pushing the centre of a 30 cm / 150 g
+    object moves it (calibration check L); with half the traction force
+    (below mu_o m g) it cannot; the conditions and the start poses stay."""
+    kw = dict(groups=(1,), trials=2, steps=300, policy=policies.CONSTANT, mass_per_robot=(0.15,), lengths=(0.3,))
+    base = grid.evaluate_grid(PUSH, **kw)[0]
+    weak = grid.evaluate_grid(PUSH, world={"push_force": 0.43}, **kw)[0]
+    assert base.mean_displacement > 0.1 and weak.mean_displacement < 0.01
+    assert weak.condition == base.condition
+    cs = grid.fig2a_conditions((1,), mass_per_robot=(0.15,))
+    _, _, b0, p0, _ = grid.grid_batch(cs, 2, 0, SimConfig())
+    _, _, b1, p1, _ = grid.grid_batch(cs, 2, 0, SimConfig(), {"mu_contact": 0.3})
+    np.testing.assert_array_equal(np.asarray(b0.robot_pos), np.asarray(b1.robot_pos))
+    np.testing.assert_allclose(np.asarray(p1.mu_contact), 0.3)
+    np.testing.assert_array_equal(np.asarray(p1.obj_mass), np.asarray(p0.obj_mass))
+    with pytest.raises(ConfigError, match="the grid sets success_distance"):
+        grid.check_world({"success_distance": 2.0})
 
 
 def test_results_load_back(tmp_path):

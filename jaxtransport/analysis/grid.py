@@ -110,19 +110,41 @@ def _take(tree, idx):
     return jax.tree_util.tree_map(lambda x: x[idx], tree)
 
 
-def grid_batch(conditions: list[Condition], trials: int, seed: int, sim: SimConfig):
+#: The SimParams fields every grid condition sets itself (``world`` may not).
+GRID_FIELDS = ("obj_length", "obj_mass", "success_distance")
+
+
+def check_world(world: dict | None) -> dict:
+    """``world`` (SimParams field -> value, overriding ``default_params``)
+    checked: not a field the grid sets, and a valid world (unknown names and
+    non-physical values raise ConfigError)."""
+    world = dict(world or {})
+    fixed = sorted(set(world) & set(GRID_FIELDS))
+    if fixed:
+        raise ConfigError(f"the grid sets {', '.join(fixed)} per condition; it cannot be overridden")
+    default_params(**world)  # raises on unknown names and bad values
+    ref = default_params()
+    vector = [k for k in world if np.ndim(getattr(ref, k)) != 0 or np.ndim(world[k]) != 0]
+    if vector:
+        raise ConfigError(f"only scalar world parameters can be changed, not {', '.join(vector)}")
+    return world
+
+
+def grid_batch(conditions: list[Condition], trials: int, seed: int, sim: SimConfig, world: dict | None = None):
     """Keys, start poses and per-trial parameters for the conditions of one
     group size: ``trials`` each, the first ``ceil(trials / 2)`` in front of the
     long sides, the rest in front of the short sides. Trial ``t`` of a
     condition always gets the same key (for the same seed), whatever else is
-    evaluated with it."""
+    evaluated with it. ``world`` overrides other SimParams fields (a
+    sensitivity study: the calibrated model is the default)."""
+    world = check_world(world)
     n = conditions[0].n_robots
     cfg = sim.replace(n_robots=n, walls=True)
     n_long = (trials + 1) // 2
     keys, bodies, params, is_long = [], [], [], []
     root = jax.random.key(seed)
     for c in conditions:
-        p = default_params(obj_length=c.length, obj_mass=c.mass, success_distance=SUCCESS_DISTANCE)
+        p = default_params(obj_length=c.length, obj_mass=c.mass, success_distance=SUCCESS_DISTANCE, **world)
         ck = jax.random.fold_in(jax.random.fold_in(jax.random.fold_in(root, n), round(c.length * 1000)),
                                 round(c.mass * 1e6))
         tk = jax.vmap(lambda t, ck=ck: jax.random.fold_in(ck, t))(jnp.arange(trials))
@@ -203,13 +225,16 @@ def evaluate_grid(
     mass_per_robot=MASS_PER_ROBOT,
     progress=None,
     policy=policies.CTRNN,
+    world: dict | None = None,
 ) -> list[ConditionResult]:
     """The Fig. 2a protocol for one genotype: every condition of
     ``fig2a_conditions(groups)`` with ``trials`` trials (walled 2.2 m arena,
     ``steps`` control steps, success at 1 m). With ``record_events`` the
     detachment events per trial are counted too (traces are recorded chunk by
     chunk and dropped). ``progress(n_done_trials)`` is called after each chunk.
-    ``genotype`` is any ``policy``'s parameters (default: a CTRNN genotype)."""
+    ``genotype`` is any ``policy``'s parameters (default: a CTRNN genotype).
+    ``world`` overrides SimParams fields other than the object's and the
+    success distance (e.g. ``{"mu_contact": 0.3}``; :func:`check_world`)."""
     if trials < 1:
         raise ConfigError(f"trials must be >= 1, got {trials}")
     if steps < 1:
@@ -225,7 +250,7 @@ def evaluate_grid(
     pending = []
     for n in sizes:
         cs = [c for c in conds if c.n_robots == n]
-        cfg, keys, bodies, params, is_long = grid_batch(cs, trials, seed, sim)
+        cfg, keys, bodies, params, is_long = grid_batch(cs, trials, seed, sim, world)
         det = np.zeros(keys.shape[0])
         opposed = np.zeros(keys.shape[0], bool)
         path = np.zeros(keys.shape[0])
