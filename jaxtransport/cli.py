@@ -343,7 +343,7 @@ def _cmd_evaluate(a) -> int:
         print(f"genotype: {desc}")
         print(f"{len(conds)} conditions x {a.trials} trials x {a.steps} steps -> {out}/")
         if world:
-            print("world changed from the calibrated model: " + ", ".join(f"{k} = {v:g}" for k, v in world.items()))
+            print(_world_line(world))
     bar = _bar(len(conds) * a.trials, "trial", not a.no_progress and not a.json)
     t0 = time.time()
     results = evaluate_grid(genotype, groups=a.groups, trials=a.trials, seed=a.seed, steps=a.steps,
@@ -365,6 +365,14 @@ def _cmd_evaluate(a) -> int:
         print(f"overall: {total[0]}/{total[1]} successful trials; {wall:.1f} s incl. compilation")
         print(f"wrote {out}/: {' '.join(names)}")
     return 0
+
+
+def _world_line(world: dict) -> str:
+    return "world changed from the calibrated model: " + ", ".join(f"{k} = {v:g}" for k, v in world.items())
+
+
+_WORLD_HELP = ("change a world parameter (a SimParams field, e.g. mu_contact=0.3, push_force=0.9) for a sensitivity "
+               "study; repeatable; recorded in the output (default: the calibrated model)")
 
 
 def _world_args(items) -> dict:
@@ -449,9 +457,12 @@ def _cmd_render(a) -> int:
     from jaxtransport.sensors import sensor_mask
 
     genotype, desc, disabled = load_controller(a.source, tuple(a.disable_sensor or ()))
+    from jaxtransport.analysis.grid import check_world
+
     rc = RenderConfig(n_robots=a.groups, length=a.length, mass=a.mass, side=a.side, seed=a.seed,
                              steps=a.steps, robot=a.robot, walls=not a.no_walls).validate()
-    params, final, trace = record_trial(genotype, rc, mask=sensor_mask(disabled) if disabled else None)
+    world = check_world(_world_args(a.world))
+    params, final, trace = record_trial(genotype, rc, mask=sensor_mask(disabled) if disabled else None, world=world)
     out = _out_dir(a, a.source, "render", "trial.json")
     render.save_trace(trace, os.path.join(out, "trial.npz"))
     render.save_png(trace, params, rc, os.path.join(out, "render.png"))
@@ -463,13 +474,15 @@ def _cmd_render(a) -> int:
 
     disp = float(np.linalg.norm(final.bodies.obj_pos - final.obj_start))
     info = {**_meta(a, a.source, desc), "render": {k: getattr(rc, k) for k in rc.__dataclass_fields__},
-            "obj_mass": rc.obj_mass, "success": bool(final.done), "steps_used": int(final.steps),
+            "obj_mass": rc.obj_mass, "world": world, "success": bool(final.done), "steps_used": int(final.steps),
             "displacement": disp}
     write_json(os.path.join(out, "trial.json"), info)
     if a.json:
         print(json.dumps({**info, "out": out}))
     else:
         print(f"genotype: {desc}")
+        if world:
+            print(_world_line(world))
         print(f"{rc.n_robots} robots, {100 * rc.length:.0f} cm / {1000 * rc.obj_mass:.0f} g, {rc.side} start, seed "
               f"{rc.seed}: object moved {disp:.3f} m in {int(final.steps) * float(params.dt):.1f} s"
               f" ({'success' if bool(final.done) else 'no success'})")
@@ -585,9 +598,7 @@ def _add_evaluation(sub) -> None:
     e.add_argument("--steps", type=int, default=FIG2A_STEPS, help=f"control steps per trial ({FIG2A_STEPS} = 180 s)")
     e.add_argument("--no-events", action="store_true",
                    help="skip the detachment, stalemate and circling counts (no traces; faster)")
-    e.add_argument("--world", action="append", metavar="NAME=VALUE", default=None,
-                   help="change a world parameter (a SimParams field, e.g. mu_contact=0.3, push_force=0.9) for a "
-                        "sensitivity study; repeatable; recorded in evaluation.json (default: the calibrated model)")
+    e.add_argument("--world", action="append", metavar="NAME=VALUE", default=None, help=_WORLD_HELP)
     _controller_args(e, "evaluation", "every condition")
     e.set_defaults(func=_cmd_evaluate)
 
@@ -614,6 +625,7 @@ def _add_evaluation(sub) -> None:
     r.add_argument("--frames", type=int, default=90, help="GIF frames")
     r.add_argument("--no-gif", action="store_true")
     r.add_argument("--no-walls", action="store_true", help="unbounded plane instead of the 2.2 m arena")
+    r.add_argument("--world", action="append", metavar="NAME=VALUE", default=None, help=_WORLD_HELP)
     _controller_args(r, "render", "the outcome", progress=False)
     r.set_defaults(func=_cmd_render)
 

@@ -63,6 +63,13 @@ def test_evaluation_commands_on_a_tiny_run(tmp_path, capsys, monkeypatch):
     assert main(["render", "--groups", "3", "--steps", "15", "--no-gif", "--json"]) == 0
     r = json.loads(_out(capsys))
     assert "packaged champion" in r["genotype"] and r["out"] == os.path.join("renders", "champion")
+    assert r["world"] == {}
+    # a changed world is announced and recorded
+    assert main(["render", "--groups", "3", "--steps", "15", "--no-gif", "--world", "mu_contact=0.35",
+                 "--out", "w"]) == 0
+    assert "mu_contact = 0.35" in capsys.readouterr().out
+    with open(os.path.join("w", "trial.json")) as f:
+        assert json.load(f)["world"] == {"mu_contact": 0.35}
 
     # a run's champion shipped (to a file here, not into the package)
     ship = _script("ship_champion")
@@ -131,7 +138,9 @@ def test_evaluation_commands_refuse_bad_input(tmp_path, capsys, monkeypatch):
         (["evaluate", "ok.npy", "--world", "mu_contact"], "NAME=VALUE"),
         (["evaluate", "ok.npy", "--world", "friction=0.3"], "unknown parameter(s): friction"),
         (["evaluate", "ok.npy", "--world", "mu_contact=-0.1"], "mu_contact must be non-negative"),
-        (["evaluate", "ok.npy", "--world", "obj_mass=0.1"], "the grid sets obj_mass"),
+        (["evaluate", "ok.npy", "--world", "obj_mass=0.1"], "obj_mass is set per trial by the protocol"),
+        (["render", "ok.npy", "--groups", "2", "--world", "success_distance=3"], "success_distance is set per trial"),
+        (["render", "ok.npy", "--groups", "2", "--world", "mu_contact=x"], "NAME=VALUE"),
         (["evaluate", "ok.npy", "--world", "ext_force=1"], "only scalar world parameters"),
         (["champion", "nowhere"], "not a directory"),
         (["champion", ".", "--generations", "5-5"], "empty generation range"),

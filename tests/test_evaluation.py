@@ -147,8 +147,13 @@ def test_world_overrides_change_the_world_of_every_trial():
     np.testing.assert_array_equal(np.asarray(b0.robot_pos), np.asarray(b1.robot_pos))
     np.testing.assert_allclose(np.asarray(p1.mu_contact), 0.3)
     np.testing.assert_array_equal(np.asarray(p1.obj_mass), np.asarray(p0.obj_mass))
-    with pytest.raises(ConfigError, match="the grid sets success_distance"):
+    with pytest.raises(ConfigError, match="success_distance is set per trial by the protocol"):
         grid.check_world({"success_distance": 2.0})
+    # a rendered trial takes the same overrides
+    from jaxtransport.analysis.recording import RenderConfig, record_trial
+
+    p, _, _ = record_trial(np.full(165, 0.5), RenderConfig(n_robots=2, steps=2), world={"mu_contact": 0.3})
+    np.testing.assert_allclose(np.asarray(p.mu_contact), 0.3)
 
 
 def test_results_load_back(tmp_path):

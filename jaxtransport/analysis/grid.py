@@ -121,7 +121,8 @@ def check_world(world: dict | None) -> dict:
     world = dict(world or {})
     fixed = sorted(set(world) & set(GRID_FIELDS))
     if fixed:
-        raise ConfigError(f"the grid sets {', '.join(fixed)} per condition; it cannot be overridden")
+        raise ConfigError(f"{', '.join(fixed)} is set per trial by the protocol (the condition or --length / "
+                          f"--mass), not by a world override")
     default_params(**world)  # raises on unknown names and bad values
     ref = default_params()
     vector = [k for k in world if np.ndim(getattr(ref, k)) != 0 or np.ndim(world[k]) != 0]

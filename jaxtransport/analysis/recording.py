@@ -11,7 +11,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxtransport import policies, scenarios
-from jaxtransport.analysis.grid import FIG2A_STEPS, SUCCESS_DISTANCE
+from jaxtransport.analysis.grid import FIG2A_STEPS, SUCCESS_DISTANCE, check_world
 from jaxtransport.config import ConfigError, SimConfig, default_params
 from jaxtransport.ctrnn import check_genotype
 from jaxtransport.rollout import run_batch
@@ -44,13 +44,16 @@ class RenderConfig:
         return self.mass if self.mass is not None else 0.150 * self.n_robots
 
 
-def record_trial(genotype, rc: RenderConfig, sim: SimConfig | None = None, policy=policies.CTRNN, mask=None):
+def record_trial(genotype, rc: RenderConfig, sim: SimConfig | None = None, policy=policies.CTRNN, mask=None,
+                 world: dict | None = None):
     """Run one trial with the full trace. Returns ``(params, final, trace)``
-    with the batch axis removed."""
+    with the batch axis removed. ``world`` overrides SimParams fields as in
+    :func:`jaxtransport.analysis.grid.evaluate_grid`."""
     rc.validate()
     theta = jnp.asarray(check_genotype(genotype) if policy is policies.CTRNN else genotype)
     cfg = (sim or SimConfig()).replace(n_robots=rc.n_robots, walls=rc.walls)
-    p = default_params(obj_length=rc.length, obj_mass=rc.obj_mass, success_distance=SUCCESS_DISTANCE)
+    p = default_params(obj_length=rc.length, obj_mass=rc.obj_mass, success_distance=SUCCESS_DISTANCE,
+                       **check_world(world))
     k_trial, k_pose = jax.random.split(jax.random.key(rc.seed))
     if rc.side == "evolution":
         b = scenarios.evolution_start(k_pose, p, cfg)
