@@ -1,7 +1,8 @@
 """Where the robots push: the contact profile of one rendered trial.
 
 Reads the trace that ``jaxtransport render`` writes (RENDER_DIR/trial.npz and
-trial.json) and, over the control steps in which the object moves, counts how
+trial.json): how far the object's centre travelled and how far it turned, and,
+over the control steps in which the object moves, counts how
 many robots touch it, how often a robot touches only another robot (a second
 row), and where each robot sits in the object's frame: on which face (the two
 long faces, the two short ends, or a corner: centre beyond the end of a long
@@ -22,7 +23,7 @@ import sys
 
 import numpy as np
 
-from jaxtransport.analysis.events import to_local
+from jaxtransport.analysis.events import path_length, to_local
 
 
 FACES = ("+y", "-y", "+x", "-x", "corner")
@@ -74,7 +75,11 @@ def contact_profile(trace, length: float, width: float, dt: float, moving: float
         robots.append({"robot": i, "touching_steps": int(len(at)), "second_row_steps": int(behind[:, i].sum()),
                        "face": face, "faces": counts,
                        "x": round(float(x), 3), "y": round(float(y), 3)})
+    valid = np.concatenate([[True], ~done[:-1]])  # a step counts unless the trial had ended before it
+    turn = np.degrees(obj_theta[np.flatnonzero(valid)[-1]] - obj_theta[0])
     return {"moving_steps": int(len(steps)), "displacement": round(float(np.linalg.norm(obj_pos[-1] - obj_pos[0])), 3),
+            # the distance its centre travelled, and its net turn (the simulator's angle is not wrapped)
+            "path": round(float(path_length(obj_pos, valid)), 3), "turn_deg": round(float(turn), 1),
             "touching_histogram": [int(h) for h in hist], "second_row_steps": int(second_row.sum()),
             "robots": robots}
 
@@ -113,7 +118,8 @@ def main(argv=None) -> int:
         print(json.dumps(prof))
         return 0
     print(f"{meta.get('command', a.render_dir)}")
-    print(f"object moved {prof['displacement']:.3f} m; moving (> {a.moving} m/s) in {prof['moving_steps']} control steps")
+    print(f"object moved {prof['displacement']:.3f} m (its centre travelled {prof['path']:.3f} m, net turn "
+          f"{prof['turn_deg']:+.0f} deg); moving (> {a.moving} m/s) in {prof['moving_steps']} control steps")
     print("robots touching the object while it moves: "
           + ", ".join(f"{k}: {c}" for k, c in enumerate(prof["touching_histogram"]) if c) + " (count: steps)")
     print(f"steps with a robot touching only robots (a second row): {prof['second_row_steps']}")

@@ -94,6 +94,17 @@ def test_contact_profile_by_hand(tmp_path, capsys):
     mod = runpy.run_path(os.path.join(root, "scripts", "contact_profile.py"))
     prof = mod["contact_profile"](_profile_trace(), 0.30, 0.06, 0.13, 0.005)
     assert prof["moving_steps"] == 3 and prof["displacement"] == 0.03
+    assert prof["path"] == 0.03 and prof["turn_deg"] == 0.0
+    # pushed round a quarter circle of radius 0.5 m while turning with it: path pi / 4 m, +90 deg
+    arc = dict(_profile_trace())
+    a = np.linspace(0.0, np.pi / 2, 5)
+    arc["obj_pos"] = 0.5 * np.stack([np.sin(a), 1 - np.cos(a)], -1)
+    arc["obj_theta"] = np.pi / 2 + a
+    got = mod["contact_profile"](arc, 0.30, 0.06, 0.13, 0.005)
+    assert abs(got["path"] - 0.5 * 4 * 2 * np.sin(np.pi / 16)) < 1e-3 and got["turn_deg"] == 90.0
+    assert got["displacement"] == round(0.5 * np.sqrt(2), 3)
+    # the steps after the trial ended do not count
+    assert mod["contact_profile"](_profile_trace(done_at=2), 0.30, 0.06, 0.13, 0.005)["path"] == 0.02
     assert prof["touching_histogram"] == [0, 1, 2, 0]  # steps 1, 2: robots 0 and 1; step 3: robot 0
     assert prof["second_row_steps"] == 1
     r0, r1, r2 = prof["robots"]
