@@ -512,7 +512,7 @@ def _cmd_figures(a) -> int:
             meta, results = load_evaluation(root)
             plots.fig2a(results, os.path.join(root, "fig2a.png"))
             written.append(os.path.join(root, "fig2a.png"))
-            if all(r.circling is not None and r.stalemates is not None for r in results):
+            if plots.has_outcomes(results):
                 plots.outcomes(results, os.path.join(root, "outcomes.png"))
                 written.append(os.path.join(root, "outcomes.png"))
             if len({r.condition.n_robots for r in results}) > 1:

@@ -332,7 +332,7 @@ def write_evaluation(out_dir: str, results: list[ConditionResult], meta: dict) -
                                                                  for r in rows])
     names = ["evaluation.json", "evaluation.csv", "fig2a.png"]
     plots.fig2a(results, os.path.join(out_dir, "fig2a.png"), title=meta.get("title", ""))
-    if all(r.circling is not None and r.stalemates is not None for r in results):
+    if plots.has_outcomes(results):
         plots.outcomes(results, os.path.join(out_dir, "outcomes.png"))
         names.append("outcomes.png")
     if len({r.condition.n_robots for r in results}) > 1:

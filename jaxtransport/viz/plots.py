@@ -203,6 +203,17 @@ def fig2b(tests: dict, path: str, title: str = "") -> None:
     plt.close(fig)
 
 
+def _condition_ticks(results) -> list[str]:
+    """One x tick label per Fig. 2a condition: "N: L cm" over "M g"."""
+    return [f"{r.condition.n_robots}: {100 * r.condition.length:.0f} cm\n{1000 * r.condition.mass:.0f} g"
+            for r in results]
+
+
+def has_outcomes(results) -> bool:
+    """Whether an evaluation recorded the failure counts :func:`outcomes` draws."""
+    return all(r.circling is not None and r.stalemates is not None for r in results)
+
+
 def detachments(results, path: str, title: str = "") -> None:
     """Mean detachment events per trial in every Fig. 2a condition."""
     plt = pyplot()
@@ -211,8 +222,7 @@ def detachments(results, path: str, title: str = "") -> None:
     ax.bar(x, [r.detachments for r in results], color=[f"C{(i // 4) % 10}" for i in range(len(results))], ec="0.2",
            lw=0.5)
     ax.set_xticks(x)
-    ax.set_xticklabels([f"{r.condition.n_robots}: {100 * r.condition.length:.0f} cm\n{1000 * r.condition.mass:.0f} g"
-                        for r in results], fontsize=6)
+    ax.set_xticklabels(_condition_ticks(results), fontsize=6)
     ax.set_ylabel("detachment events per trial (mean)")
     ax.set_xlabel("condition (robots: object length, mass)")
     ax.set_title(title or f"detachments, {results[0].trials} trials per condition", fontsize=10)
@@ -239,8 +249,7 @@ def outcomes(results, path: str, title: str = "") -> None:
            label="failed: stalemate (opposite faces)")
     ax.axhline(80, color="0.5", ls=":", lw=0.8)
     ax.set_xticks(x)
-    ax.set_xticklabels([f"{r.condition.n_robots}: {100 * r.condition.length:.0f} cm\n{1000 * r.condition.mass:.0f} g"
-                        for r in results], fontsize=6)
+    ax.set_xticklabels(_condition_ticks(results), fontsize=6)
     ax.set_ylabel("trials (%)")
     ax.set_ylim(0, 105)
     ax.set_xlabel("condition (robots: object length, mass)")
