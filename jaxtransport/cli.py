@@ -93,6 +93,10 @@ def _add_evolve(sub):
         default=None,
         help="zero these inputs (repeatable): the ablation of the paper's claim",
     )
+    p.add_argument("--world", action="append", metavar="NAME=VALUE", default=None,
+                   help="evolve in a changed world (a SimParams field, e.g. mu_contact=0.35, flow_noise=0.05; "
+                        "repeatable; a named deviation from the calibrated model): recorded in config.json, and "
+                        "champion, evaluate, behaviour and render then run the run's genotypes in that world")
     p.add_argument("--out", default=None, help="run directory (default: runs/<preset>-s<seed>, never reused)")
     p.add_argument("--resume", metavar="DIR", default=None, help="continue the run in DIR")
     p.add_argument("--overwrite", action="store_true", help="replace an existing run in --out")
@@ -138,6 +142,10 @@ def _cmd_evolve(a) -> int:
     overrides = {k: v for k, v in overrides.items() if v is not None}
     if a.disable_sensor is not None:
         overrides["disable_sensors"] = tuple(sorted(set(a.disable_sensor)))
+    if a.world is not None:
+        from jaxtransport.evolution.engine import world_pairs
+
+        overrides["world"] = world_pairs(_world_args(a.world))
     ga_only = [f for f in ("--elite", "--parents", "--crossover", "--mutation-rate", "--mutation-sigma")
                if getattr(a, f[2:].replace("-", "_")) is not None]
     if a.population is not None and a.elite is None and a.parents is None and not a.resume:
@@ -183,6 +191,8 @@ def _cmd_evolve(a) -> int:
             f"{cfg.trials} trials x {cfg.steps} steps, {scene}"
             + (f", disabled: {', '.join(cfg.disable_sensors)}" if cfg.disable_sensors else "")
         )
+        if cfg.world:
+            print(_world_line(dict(cfg.world)))
         if cfg.init_from:
             print(f"starting from the populations of {cfg.init_from}")
     summary = evolve(run_dir, cfg, resume=bool(a.resume), progress=not a.no_progress, overwrite=a.overwrite)
@@ -302,7 +312,8 @@ def _cmd_summary(a) -> int:
           f"population mean f2, last generation |")
     print("|---|---|---|---|---|---|---|---|")
     for sm in summaries:
-        name = sm["run_dir"] + (f" (without {'+'.join(sm['disable_sensors'])})" if sm["disable_sensors"] else "")
+        name = sm["run_dir"] + (f" (without {'+'.join(sm['disable_sensors'])})" if sm["disable_sensors"] else "") \
+            + (" (world: " + ", ".join(f"{k}={v:g}" for k, v in sm["world"].items()) + ")" if sm["world"] else "")
         gens = f"{sm['generations']} of {sm['generations_planned']}"
         for r in sm["runs"]:
             print(f"| {name} | {sm['trial_set']} | {r['run']} | {gens} | {r['best']:.3f} ({r['best_generation']}: "
@@ -329,15 +340,14 @@ def _print_grid(results) -> None:
 def _cmd_evaluate(a) -> int:
     import time
 
-    from jaxtransport.analysis.grid import check_world, evaluate_grid, fig2a_conditions
+    from jaxtransport.analysis.grid import evaluate_grid, fig2a_conditions
     from jaxtransport.results import load_controller, write_evaluation
     from jaxtransport.sensors import sensor_mask
 
-    genotype, desc, disabled = load_controller(a.source, tuple(a.disable_sensor or ()))
+    genotype, desc, disabled, world = load_controller(a.source, tuple(a.disable_sensor or ()), _world_args(a.world))
     conds = fig2a_conditions(a.groups)
     if a.trials < 1 or a.steps < 1:
         raise ConfigError("--trials and --steps must be >= 1")
-    world = check_world(_world_args(a.world))
     out = _out_dir(a, a.source, "evaluation", "evaluation.json")
     if not a.json:
         print(f"genotype: {desc}")
@@ -372,7 +382,8 @@ def _world_line(world: dict) -> str:
 
 
 _WORLD_HELP = ("change a world parameter (a SimParams field, e.g. mu_contact=0.3, push_force=0.9) for a sensitivity "
-               "study; repeatable; recorded in the output (default: the calibrated model)")
+               "study; repeatable; recorded in the output (default: the world the genotype was evolved in, the "
+               "calibrated model unless its run was evolved with --world)")
 
 
 def _world_args(items) -> dict:
@@ -396,14 +407,16 @@ def _cmd_behaviour(a) -> int:
     from jaxtransport.files import write_csv, write_json
     from jaxtransport.sensors import sensor_mask
 
-    genotype, desc, disabled = load_controller(a.source, tuple(a.disable_sensor or ()))
+    genotype, desc, disabled, world = load_controller(a.source, tuple(a.disable_sensor or ()), _world_args(a.world))
     mask = sensor_mask(disabled) if disabled else None
     if a.trials < 1 or a.grid_trials < 0:
         raise ConfigError("--trials must be >= 1 and --grid-trials >= 0")
     out = _out_dir(a, a.source, "behaviour", "behaviour.json")
     if not a.json:
         print(f"genotype: {desc}")
-    tests = behaviour.single_robot_tests(genotype, trials=a.trials, seed=a.seed, mask=mask)
+        if world:
+            print(_world_line(world))
+    tests = behaviour.single_robot_tests(genotype, trials=a.trials, seed=a.seed, mask=mask, world=world)
     rows = behaviour.summarize(tests)
     grid = []
     if a.grid_trials:
@@ -411,11 +424,11 @@ def _cmd_behaviour(a) -> int:
 
         bar = _bar(len(fig2a_conditions(a.groups)) * a.grid_trials, "trial", not a.no_progress and not a.json)
         grid = behaviour.detachments_per_condition(genotype, groups=a.groups, trials=a.grid_trials, seed=a.seed,
-                                                   progress=bar.update if bar else None, mask=mask)
+                                                   progress=bar.update if bar else None, mask=mask, world=world)
         if bar:
             bar.close()
     meta = _meta(a, a.source, desc, trials=a.trials, grid_trials=a.grid_trials, disable_sensors=list(disabled),
-                 counter_factor=behaviour.COUNTER_FACTOR,
+                 world=world, counter_factor=behaviour.COUNTER_FACTOR,
                  protocol="one robot 0.2 m from a long face, facing it, 60 s, unbounded plane; non-static: the object "
                           "pushed against the robot's heading while it touches it")
     result = {**meta, "summary": rows, "tests": tests, "detachments": [r.as_dict() for r in grid]}
@@ -456,12 +469,9 @@ def _cmd_render(a) -> int:
     from jaxtransport.files import write_json
     from jaxtransport.sensors import sensor_mask
 
-    genotype, desc, disabled = load_controller(a.source, tuple(a.disable_sensor or ()))
-    from jaxtransport.analysis.grid import check_world
-
+    genotype, desc, disabled, world = load_controller(a.source, tuple(a.disable_sensor or ()), _world_args(a.world))
     rc = RenderConfig(n_robots=a.groups, length=a.length, mass=a.mass, side=a.side, seed=a.seed,
                              steps=a.steps, robot=a.robot, walls=not a.no_walls).validate()
-    world = check_world(_world_args(a.world))
     params, final, trace = record_trial(genotype, rc, mask=sensor_mask(disabled) if disabled else None, world=world)
     out = _out_dir(a, a.source, "render", "trial.json")
     render.save_trace(trace, os.path.join(out, "trial.npz"))
@@ -546,13 +556,15 @@ def _gen_range(text: str) -> tuple[int, int]:
 
 def _controller_args(p, name: str, printed: str, progress: bool = True) -> None:
     """The arguments every command on one controller takes: the genotype
-    source, seed, ablated sensors, output directory, --overwrite, --json."""
+    source, seed, ablated sensors, a changed world, output directory,
+    --overwrite, --json."""
     p.add_argument("source", nargs="?", default=None,
                    help="run directory, genotype .npy, or .json with a 'genotype' list (default: the champion "
                    "shipped with the package)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--disable-sensor", action="append", choices=["optic_flow", "camera", "ir"], default=None,
                    help="zero these inputs too (those a run was evolved without are zeroed anyway)")
+    p.add_argument("--world", action="append", metavar="NAME=VALUE", default=None, help=_WORLD_HELP)
     p.add_argument("--out", default=None, help=f"output directory (default: SOURCE/{name} or {name}s/NAME)")
     p.add_argument("--overwrite", action="store_true", help="replace a result in --out")
     if progress:
@@ -598,7 +610,6 @@ def _add_evaluation(sub) -> None:
     e.add_argument("--steps", type=int, default=FIG2A_STEPS, help=f"control steps per trial ({FIG2A_STEPS} = 180 s)")
     e.add_argument("--no-events", action="store_true",
                    help="skip the detachment, stalemate and circling counts (no traces; faster)")
-    e.add_argument("--world", action="append", metavar="NAME=VALUE", default=None, help=_WORLD_HELP)
     _controller_args(e, "evaluation", "every condition")
     e.set_defaults(func=_cmd_evaluate)
 
@@ -625,7 +636,6 @@ def _add_evaluation(sub) -> None:
     r.add_argument("--frames", type=int, default=90, help="GIF frames")
     r.add_argument("--no-gif", action="store_true")
     r.add_argument("--no-walls", action="store_true", help="unbounded plane instead of the 2.2 m arena")
-    r.add_argument("--world", action="append", metavar="NAME=VALUE", default=None, help=_WORLD_HELP)
     _controller_args(r, "render", "the outcome", progress=False)
     r.set_defaults(func=_cmd_render)
 

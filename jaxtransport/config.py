@@ -196,6 +196,37 @@ def default_params(**overrides) -> SimParams:
     return params
 
 
+#: The SimParams fields a protocol sets itself (the object and when a trial
+#: ends): evolution and evaluation take them from their own options, so a
+#: world override may not change them.
+PROTOCOL_FIELDS = ("obj_length", "obj_mass", "success_distance")
+
+
+def check_world(world: dict | None, by: str = "by the protocol") -> dict:
+    """``world`` (SimParams field -> number, overriding :func:`default_params`:
+    a changed world for a sensitivity study or an evolution in it) checked:
+    scalar fields only, none of ``PROTOCOL_FIELDS`` (set ``by`` ...), a valid
+    world (unknown names and non-physical values raise ConfigError). Returns
+    it as a dict of floats, sorted by name."""
+    world = dict(world or {})
+    fixed = sorted(set(world) & set(PROTOCOL_FIELDS))
+    if fixed:
+        raise ConfigError(f"{', '.join(fixed)} is set {by}, not by a world override")
+    ref = default_params()
+    unknown = sorted(set(world) - {f.name for f in dataclasses.fields(SimParams)})
+    if unknown:
+        raise ConfigError(f"unknown parameter(s): {', '.join(unknown)}")
+    vector = [k for k in world if np.ndim(getattr(ref, k)) != 0 or np.ndim(world[k]) != 0]
+    if vector:
+        raise ConfigError(f"only scalar world parameters can be changed, not {', '.join(vector)}")
+    try:
+        world = {k: float(world[k]) for k in sorted(world)}
+    except (TypeError, ValueError):
+        raise ConfigError(f"world parameters must be numbers, got {world}") from None
+    default_params(**world)  # raises on non-physical values
+    return world
+
+
 def noiseless(params: SimParams) -> SimParams:
     """The same parameters with every sensor and motor noise set to zero."""
     z = jnp.zeros((), jnp.float32)

@@ -47,36 +47,42 @@ def describe_champion(d: dict, where: str) -> str:
             f"selection score {d['score']:.3f})" + ("" if where == src else f" from {where}"))
 
 
-def _read_source(source: str | None) -> tuple[np.ndarray, str, tuple[str, ...]]:
-    """``(genotype, description, sensors it was evolved without)`` of any
-    genotype source (see :func:`load_genotype`); each file is read once."""
-    def evolved_without(d: dict) -> tuple[str, ...]:
-        prov = d.get("provenance") or {}
-        return tuple(d.get("disable_sensors") or (prov.get("evolution") or {}).get("disable_sensors") or ())
+def _evolved_in(d: dict) -> tuple[tuple[str, ...], dict]:
+    """The sensors a champion file's genotype was evolved without and the
+    world it was evolved in (its own entries, else its provenance's config)."""
+    evo = (d.get("provenance") or {}).get("evolution") or {}
+    disabled = tuple(d.get("disable_sensors") or evo.get("disable_sensors") or ())
+    world = d.get("world") if d.get("world") is not None else evo.get("world")
+    return disabled, dict(world or {})
 
+
+def _read_source(source: str | None) -> tuple[np.ndarray, str, tuple[str, ...], dict]:
+    """``(genotype, description, sensors it was evolved without, world it was
+    evolved in)`` of any genotype source (see :func:`load_genotype`); each
+    file is read once."""
     if source is None or (source == "champion" and not os.path.exists(source)):
         d = packaged_champion()
-        return check_genotype(d["genotype"]), describe_champion(d, "the packaged champion"), evolved_without(d)
+        return check_genotype(d["genotype"]), describe_champion(d, "the packaged champion"), *_evolved_in(d)
     if os.path.isdir(source):
         champ = os.path.join(source, "champion.json")
         if os.path.exists(champ):
             d = read_json(champ)
-            return check_genotype(d["genotype"]), describe_champion(d, source), evolved_without(d)
+            return check_genotype(d["genotype"]), describe_champion(d, source), *_evolved_in(d)
         best, stats = load_run_history(source)
         r = int(np.argmax(stats[:, -1, 0]))
         g = best.shape[1] - 1
         return check_genotype(best[r, g]), (f"best genotype of {source} run {r}, generation {g} "
                                             f"(fitness {stats[r, g, 0]:.3f}; no champion selected)"), \
-            run_disabled_sensors(source)
+            run_disabled_sensors(source), run_world(source)
     if not os.path.exists(source):
         raise ConfigError(f"{source} does not exist")
     if source.endswith(".json"):
         d = read_json(source)
         if not isinstance(d, dict) or "genotype" not in d:
             raise ConfigError(f"{source} has no 'genotype' entry")
-        return check_genotype(d["genotype"]), source, evolved_without(d)
+        return check_genotype(d["genotype"]), source, *_evolved_in(d)
     if source.endswith(".npy"):
-        return check_genotype(_load_npy(source)), source, ()
+        return check_genotype(_load_npy(source)), source, (), {}
     raise ConfigError(f"{source}: expected a run directory, a .npy or a .json genotype file")
 
 
@@ -87,31 +93,48 @@ def load_genotype(source: str | None = None) -> tuple[np.ndarray, str]:
     (e.g. champion.json). ``None`` or ``"champion"`` (when no such file
     exists): the champion shipped with the package. Returns
     ``(genotype, description)``."""
-    genotype, desc, _ = _read_source(source)
+    genotype, desc, _, _ = _read_source(source)
     return genotype, desc
+
+
+def _run_config(run_dir: str) -> dict:
+    path = os.path.join(run_dir, "config.json")
+    return read_json(path).get("config", {}) if os.path.exists(path) else {}
+
 
 def run_disabled_sensors(run_dir: str) -> tuple[str, ...]:
     """The sensors a run directory's evolution ran without (its config.json)."""
-    path = os.path.join(run_dir, "config.json")
-    if not os.path.exists(path):
-        return ()
-    return tuple(read_json(path).get("config", {}).get("disable_sensors", ()))
+    return tuple(_run_config(run_dir).get("disable_sensors", ()))
 
 
-def load_controller(source: str | None = None, disable: tuple[str, ...] = ()) -> tuple[np.ndarray, str, tuple]:
-    """:func:`load_genotype` and the sensors the genotype was evolved without
+def run_world(run_dir: str) -> dict:
+    """The world a run directory's evolution ran in (its config.json's
+    ``world``: the SimParams fields changed from the calibrated model; {}
+    for the calibrated model and for runs from before 0.8.3)."""
+    return dict(_run_config(run_dir).get("world") or {})
+
+
+def load_controller(source: str | None = None, disable: tuple[str, ...] = (),
+                    world: dict | None = None) -> tuple[np.ndarray, str, tuple, dict]:
+    """:func:`load_genotype`, the sensors the genotype was evolved without
     (from a champion's ``disable_sensors``, its provenance, or the run's
-    config), together with ``disable``: ``(genotype, description,
-    disabled sensors)``. Evaluate an ablated controller with the same inputs
-    zeroed, or it reads inputs it never saw in evolution."""
-    genotype, desc, found = _read_source(source)
+    config) together with ``disable``, and the world it was evolved in
+    (likewise) changed further by ``world``: ``(genotype, description,
+    disabled sensors, world)``. Evaluate an ablated controller with the same
+    inputs zeroed, or it reads inputs it never saw in evolution; one evolved
+    in a changed world in that world, unless ``world`` says otherwise."""
+    from jaxtransport.analysis.grid import check_world
+
+    genotype, desc, found, evolved = _read_source(source)
     disabled = tuple(sorted(set(found) | set(disable)))
     for name in disabled:
         if name not in SENSOR_SLICES:
             raise ConfigError(f"unknown sensor {name!r}; choose from {', '.join(SENSOR_SLICES)}")
     if disabled:
         desc += f", without {'+'.join(disabled)}"
-    return genotype, desc, disabled
+    if evolved:
+        desc += ", evolved in a changed world (" + ", ".join(f"{k} = {v:g}" for k, v in sorted(evolved.items())) + ")"
+    return genotype, desc, disabled, check_world({**evolved, **(world or {})})
 
 
 def load_run_history(run_dir: str) -> tuple[np.ndarray, np.ndarray]:
@@ -164,7 +187,7 @@ def run_summary(run_dir: str, generations: int | None = None, moved: float = 1.0
             "last_mean_f2": num(st[-1, c["mean_f2"]]),
         })
     return {"run_dir": os.path.normpath(run_dir), "trial_set": cfg.trial_set, "algorithm": cfg.algorithm,
-            "disable_sensors": list(cfg.disable_sensors), "generations": at, "generations_run": have,
+            "disable_sensors": list(cfg.disable_sensors), "world": dict(cfg.world), "generations": at, "generations_run": have,
             "generations_planned": cfg.generations, "moved": moved, "runs": runs}
 
 
@@ -242,6 +265,14 @@ def select_champion(run_dir: str | list[str], cc: ChampionConfig, sim: SimConfig
         if run_disabled_sensors(d) != disabled:
             raise ConfigError(f"{d} was evolved without {list(run_disabled_sensors(d))}, {dirs[0]} without "
                               f"{list(disabled)}: pool runs of one sensor set")
+    world = run_world(dirs[0])
+    for d in dirs[1:]:
+        if run_world(d) != world:
+            raise ConfigError(f"{d} was evolved in the world {run_world(d)}, {dirs[0]} in {world}: pool runs of "
+                              f"one world")
+    if world:
+        log("evolved in a changed world: " + ", ".join(f"{k} = {v:g}" for k, v in world.items())
+            + " (the candidates are evaluated in it)")
     cand, genos, fitness = [], [], []  # cand: (directory index, run, generation)
     note = ""
     for k, (best, stats) in enumerate(histories):
@@ -256,7 +287,7 @@ def select_champion(run_dir: str | list[str], cc: ChampionConfig, sim: SimConfig
                 fitness.append(float(stats[r, g, 0]))
     genos = np.stack(genos).astype(np.float32)
     os.makedirs(out, exist_ok=True)
-    sel = champion.select(genos, cc, sim, progress, sensor_mask(disabled) if disabled else None)
+    sel = champion.select(genos, cc, sim, progress, sensor_mask(disabled) if disabled else None, world)
     labels = {"run": [r for _, r, _ in cand], "generation": [g for _, _, g in cand]}
     if len(dirs) > 1:
         labels = {"run_dir": [os.path.normpath(dirs[k]) for k, _, _ in cand], **labels}
@@ -279,6 +310,7 @@ def select_champion(run_dir: str | list[str], cc: ChampionConfig, sim: SimConfig
         "config": dataclasses.asdict(cc),
         "note": note,
         "disable_sensors": list(disabled),
+        "world": world,
         "provenance": _provenance(dirs[k], histories[k][0].shape[1]),
         "genotype": [float(x) for x in genos[i]],
     }

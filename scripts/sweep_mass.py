@@ -54,10 +54,10 @@ def main(argv=None) -> int:
         if min(masses) <= 0 or min(lengths) <= 0:
             raise ConfigError("masses and lengths must be > 0")
         prepare_out(a.out, "sweep.json", a.overwrite)
-        genotype, desc, disabled = load_controller(a.source)
+        genotype, desc, disabled, world = load_controller(a.source)
         steps = a.steps or FIG2A_STEPS
         results = evaluate_grid(genotype, groups, a.trials, a.seed, steps, record_events=False, lengths=lengths,
-                                mass_per_robot=masses, mask=sensor_mask(disabled) if disabled else None)
+                                mass_per_robot=masses, mask=sensor_mask(disabled) if disabled else None, world=world)
     except (ConfigError, ValueError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2
@@ -67,7 +67,8 @@ def main(argv=None) -> int:
               [[r["n_robots"], r["length"], r["mass"], round(r["mass"] / r["n_robots"], 6), r["trials"],
                 r["successes"], r["success_rate"], r["ci_low"], r["ci_high"], r["mean_displacement"]] for r in rows])
     write_json(os.path.join(a.out, "sweep.json"),
-               {"source": desc, "disable_sensors": list(disabled), "groups": list(groups), "masses": list(masses),
+               {"source": desc, "disable_sensors": list(disabled), "world": world, "groups": list(groups),
+                "masses": list(masses),
                 "lengths": list(lengths), "trials": a.trials, "steps": steps, "seed": a.seed, "conditions": rows})
     plt = pyplot()
     fig, axes = plt.subplots(1, len(lengths), figsize=(4.2 * len(lengths), 3.4), squeeze=False, sharey=True)

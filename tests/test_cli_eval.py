@@ -165,9 +165,9 @@ def test_an_ablated_run_is_evaluated_without_the_sensor(tmp_path, capsys, monkey
     seen = []
     real = champion.rank_candidates
 
-    def spy(genotypes, cc, sim=None, progress=None, mask=None):
+    def spy(genotypes, cc, sim=None, progress=None, mask=None, world=None):
         seen.append(None if mask is None else np.asarray(mask).tolist())
-        return real(genotypes, cc, sim, progress, mask)
+        return real(genotypes, cc, sim, progress, mask, world)
 
     monkeypatch.setattr(champion, "rank_candidates", spy)
     assert main(["champion", "abl", "--groups", "3", "--trials", "1", "--steps", "5", "--no-progress"]) == 0
@@ -182,3 +182,71 @@ def test_an_ablated_run_is_evaluated_without_the_sensor(tmp_path, capsys, monkey
     assert main(["render", "abl", "--groups", "2", "--steps", "6", "--no-gif", "--disable-sensor", "camera",
                  "--out", "r2", "--json"]) == 0
     assert "without camera+optic_flow" in json.loads(_out(capsys))["genotype"]
+
+
+def test_a_run_evolved_in_a_changed_world_is_evaluated_in_it(tmp_path, capsys, monkeypatch):
+    """evolve --world: recorded in config.json; champion selection, evaluate,
+    behaviour and render run the run's genotypes in that world (their own
+    --world changes it further); a resume cannot change it; bad worlds exit 2
+    with nothing written."""
+    from jaxtransport.analysis import behaviour, champion
+    from jaxtransport.evolution.rundir import load_config
+
+    monkeypatch.chdir(tmp_path)
+    args = ["--runs", "1", "--generations", "1", "--population", "4", "--trials", "1", "--steps", "5",
+            "--robots", "2", "--no-progress", "--world", "mu_contact=0.35", "--world", "motor_noise=0.05"]
+    assert main(["evolve", *args, "--out", "w"]) == 0
+    assert "world changed from the calibrated model: motor_noise = 0.05, mu_contact = 0.35" in capsys.readouterr().out
+    evolved = {"motor_noise": 0.05, "mu_contact": 0.35}
+    assert json.load(open(os.path.join("w", "config.json")))["config"]["world"] == evolved
+    assert float(load_config("w").sim_params().mu_contact) == np.float32(0.35)
+
+    seen = []
+    real = champion.rank_candidates
+
+    def spy(genotypes, cc, sim=None, progress=None, mask=None, world=None):
+        seen.append(world)
+        return real(genotypes, cc, sim, progress, mask, world)
+
+    monkeypatch.setattr(champion, "rank_candidates", spy)
+    assert main(["champion", "w", "--groups", "3", "--trials", "1", "--steps", "5", "--no-progress"]) == 0
+    assert "evolved in a changed world: motor_noise = 0.05, mu_contact = 0.35" in capsys.readouterr().out
+    assert seen == [evolved]
+    assert json.load(open(os.path.join("w", "champion.json")))["world"] == evolved
+
+    assert main(["render", "w", "--groups", "2", "--steps", "6", "--no-gif", "--json"]) == 0
+    r = json.loads(_out(capsys))
+    assert r["world"] == evolved and "evolved in a changed world (motor_noise = 0.05" in r["genotype"]
+    # --world on top of the evolved world: that field changed, the rest kept
+    assert main(["render", "w", "--groups", "2", "--steps", "6", "--no-gif", "--world", "mu_contact=0.7",
+                 "--out", "r2", "--json"]) == 0
+    assert json.loads(_out(capsys))["world"] == {"motor_noise": 0.05, "mu_contact": 0.7}
+    assert main(["evaluate", "w", "--groups", "2", "--trials", "2", "--steps", "6", "--no-progress", "--json"]) == 0
+    assert json.loads(_out(capsys))["world"] == evolved
+    got = []
+    real_tests = behaviour.single_robot_tests
+
+    def spy_tests(*a, **kw):
+        got.append(kw.get("world"))
+        return real_tests(*a, **kw)
+
+    monkeypatch.setattr(behaviour, "single_robot_tests", spy_tests)
+    assert main(["behaviour", "w", "--trials", "2", "--grid-trials", "0", "--json", "--out", "b"]) == 0
+    assert got[-1] == evolved and json.loads(_out(capsys))["world"] == evolved
+
+    # a resume keeps the run's world
+    before = open(os.path.join("w", "config.json")).read()
+    assert main(["evolve", "--resume", "w", "--generations", "2", "--world", "mu_contact=0.5", "--no-progress"]) == 2
+    assert "config differs in world" in capsys.readouterr().err
+    assert open(os.path.join("w", "config.json")).read() == before
+    # bad worlds: one line, exit 2, no run directory
+    for world, msg in [("obj_mass=1", "obj_mass is set by the evolution's own options"),
+                       ("mu_contact=-1", "mu_contact must be non-negative"),
+                       ("mu_contact", "NAME=VALUE")]:
+        assert main(["evolve", *args[:-4], "--world", world, "--out", "bad"]) == 2
+        err = capsys.readouterr().err
+        assert msg in err and len(err.strip().splitlines()) == 1, err
+        assert not os.path.exists("bad")
+    # the summary names the world
+    assert main(["summary", "w"]) == 0
+    assert "(world: motor_noise=0.05, mu_contact=0.35)" in capsys.readouterr().out

@@ -149,6 +149,13 @@ def test_world_overrides_change_the_world_of_every_trial():
     np.testing.assert_array_equal(np.asarray(p1.obj_mass), np.asarray(p0.obj_mass))
     with pytest.raises(ConfigError, match="success_distance is set per trial by the protocol"):
         grid.check_world({"success_distance": 2.0})
+    # champion selection's trials too (a run evolved in a changed world)
+    cc = champion.ChampionConfig(groups=(3,), trials=2, steps=20)
+    _, _, cb0, cp0 = champion._champion_trials(3, cc, SimConfig())
+    _, _, cb1, cp1 = champion._champion_trials(3, cc, SimConfig(), {"mu_contact": 0.3})
+    np.testing.assert_array_equal(np.asarray(cb0.robot_pos), np.asarray(cb1.robot_pos))
+    np.testing.assert_allclose(np.asarray(cp1.mu_contact), 0.3)
+    np.testing.assert_allclose(np.asarray(cp0.mu_contact), 0.7)
     # a rendered trial takes the same overrides
     from jaxtransport.analysis.recording import RenderConfig, record_trial
 
@@ -312,7 +319,7 @@ def test_champion_finalists_decide_the_winner(tmp_path, monkeypatch):
     _fake_run(run)
     calls = []
 
-    def fake_rank(genotypes, cc, sim=None, progress=None, mask=None):
+    def fake_rank(genotypes, cc, sim=None, progress=None, mask=None, world=None):
         calls.append((len(genotypes), cc.trials, cc.seed))
         if len(calls) == 1:  # first round over the 6 candidates: 5 > 4 > 3 ...
             return np.array([5.0, 4.0, 3.0, 0.0, 0.0, 0.0]), np.zeros(6)
@@ -344,6 +351,11 @@ def test_single_robot_tests_with_a_scripted_pusher():
     rows = behaviour.summarize(t)
     assert [r["test"] for r in rows] == ["L", "H", "R", "static", "non-static"]
     assert rows[0]["trials"] == 4 and rows[0]["trials_without_repositioning"] == 4
+    # in a world with half the traction force (below mu_o m g of L) it cannot
+    weak = behaviour.single_robot_tests(PUSH, trials=4, policy=policies.CONSTANT, world={"push_force": 0.43})
+    assert max(weak["L"]["displacement"]) < 0.01
+    with pytest.raises(ConfigError, match="obj_length is set per trial"):
+        behaviour.single_robot_tests(PUSH, trials=1, policy=policies.CONSTANT, world={"obj_length": 0.3})
 
 
 def test_counter_push_moves_the_object_towards_the_robot():

@@ -122,6 +122,10 @@ def test_another_seed_rate_object_or_length_reuses_the_compiled_program(tmp_path
     assert not np.array_equal(pa[0, 1:], pc[0, 1:])  # the children differ: the rates took effect
     assert c["first_best_per_run"] == a["first_best_per_run"]  # generation 0 is bred by nobody
     assert d["first_best_per_run"] != a["first_best_per_run"]  # another object, another fitness
+    # so is a changed world (EvoConfig.world): robots 100x slower score otherwise
+    w = R.evolve(str(tmp_path / "w"), cfg.replace(world=(("v_max", 0.00128),)), progress=False)
+    assert len(E._PROGRAMS) == n
+    assert w["first_best_per_run"] != a["first_best_per_run"]
     # what fixes shapes compiles anew
     R.evolve(str(tmp_path / "e"), cfg.replace(population=6), progress=False)
     assert len(E._PROGRAMS) == n + 1
@@ -143,3 +147,23 @@ def test_every_generation_reports_to_the_host_and_the_bits_stay():
     p0, s0 = E.evolve_chunk(pops, jnp.int32(4), rkeys, params, cfg, 3)
     np.testing.assert_array_equal(p0, p1)
     np.testing.assert_array_equal(s0[0], s1[0])
+
+
+def test_world_config_round_trips_and_bad_worlds_are_refused():
+    cfg = SMALL.replace(world=E.world_pairs({"mu_contact": 0.35, "flow_noise": 0.05}))
+    assert cfg.validate().world == (("flow_noise", 0.05), ("mu_contact", 0.35))  # sorted by name
+    assert cfg.to_json()["world"] == {"flow_noise": 0.05, "mu_contact": 0.35}
+    assert E.EvoConfig.from_json(json.loads(json.dumps(cfg.to_json()))) == cfg
+    p = cfg.sim_params()
+    assert float(p.mu_contact) == pytest.approx(0.35) and float(p.obj_mass) == pytest.approx(SMALL.obj_mass)
+    # a config.json from before 0.8.3 has no world: the calibrated model
+    old = {k: v for k, v in SMALL.to_json().items() if k != "world"}
+    assert E.EvoConfig.from_json(old).world == ()
+    for world, msg in [({"obj_mass": 1.0}, "obj_mass is set by the evolution's own options"),
+                       ({"friction": 0.3}, "unknown parameter(s): friction"),
+                       ({"mu_contact": -0.1}, "mu_contact must be non-negative"),
+                       ({"ext_force": 1.0}, "only scalar world parameters")]:
+        with pytest.raises(E.ConfigError, match=msg.replace("(", r"\(").replace(")", r"\)")):
+            E.world_pairs(world)
+    with pytest.raises(E.ConfigError, match="sorted by name"):
+        SMALL.replace(world=(("mu_contact", 0.35), ("flow_noise", 0.05))).validate()

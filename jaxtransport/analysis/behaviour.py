@@ -20,7 +20,7 @@ import numpy as np
 
 from jaxtransport import policies, scenarios
 from jaxtransport.analysis import events
-from jaxtransport.analysis.grid import evaluate_grid
+from jaxtransport.analysis.grid import check_world, evaluate_grid
 from jaxtransport.config import SimConfig, default_params
 from jaxtransport.ctrnn import check_genotype
 from jaxtransport.rollout import run_batch
@@ -41,19 +41,23 @@ def _conditions():
 
 
 def single_robot_tests(genotype, trials: int = 10, seed: int = 0, steps: int = STEPS_60S,
-                       sim: SimConfig | None = None, policy=policies.CTRNN, mask=None) -> dict:
+                       sim: SimConfig | None = None, policy=policies.CTRNN, mask=None,
+                       world: dict | None = None) -> dict:
     """Run L, H, R, static and non-static (``trials`` each). Returns, per test,
     per-trial lists: repositioning events (all faces), the Table 1 count
     (first long face, until the other long face is touched), the step at which
     the robot first touched the other long face (-1: never), time in contact
-    with the object (s), object displacement (m) and rotation (deg)."""
+    with the object (s), object displacement (m) and rotation (deg).
+    ``world``: SimParams overrides (the world the genotype was evolved in,
+    or a changed one; :func:`jaxtransport.analysis.grid.check_world`)."""
+    world = check_world(world)
     theta = jnp.asarray(check_genotype(genotype) if policy is policies.CTRNN else genotype)
     sim = (sim or SimConfig()).replace(n_robots=1, walls=False, counter_push=True)
     conds = _conditions()
     root = jax.random.key(seed)
     keys, params, bodies = [], [], []
     for ci, (_, L, m, push) in enumerate(conds):
-        p = default_params(obj_length=L, obj_mass=m, success_distance=100.0)
+        p = default_params(obj_length=L, obj_mass=m, success_distance=100.0, **world)
         if push:
             p = p.replace(counter_force=jnp.float32(COUNTER_FACTOR * float(p.push_force + p.mu_object * m * p.gravity)))
         b = scenarios.single_start(p, sim)
@@ -113,5 +117,5 @@ def summarize(tests: dict, dt: float | None = None) -> list[dict]:
 
 def detachments_per_condition(genotype, groups=(3, 4, 5, 6), trials: int = 10, seed: int = 0, **kw):
     """Detachment events per trial in every Fig. 2a condition (evaluate_grid
-    with events recorded)."""
+    with events recorded; ``kw`` as for it: ``mask``, ``world``, ...)."""
     return evaluate_grid(genotype, groups=groups, trials=trials, seed=seed, record_events=True, **kw)

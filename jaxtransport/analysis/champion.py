@@ -61,7 +61,7 @@ def candidate_generations(n_generations: int, cc: ChampionConfig) -> tuple[list[
                   f"re-evaluating generations 0-{n_generations - 1}")
 
 
-def _champion_trials(n: int, cc: ChampionConfig, sim: SimConfig):
+def _champion_trials(n: int, cc: ChampionConfig, sim: SimConfig, world: dict | None = None):
     """The varied trial set of one group size: trial t uses length, mass and
     side number t modulo 2, (t // 2) mod 2, (t // 4) mod 2."""
     cfg = sim.replace(n_robots=n, walls=True)
@@ -71,7 +71,7 @@ def _champion_trials(n: int, cc: ChampionConfig, sim: SimConfig):
         L = OBJECT_LENGTHS[t % 2]
         m = n * MASS_PER_ROBOT[(t // 2) % 2]
         side = ("long", "short")[(t // 4) % 2]
-        p = default_params(obj_length=L, obj_mass=m, success_distance=SUCCESS_DISTANCE)
+        p = default_params(obj_length=L, obj_mass=m, success_distance=SUCCESS_DISTANCE, **(world or {}))
         k_trial, k_pose = jax.random.split(jax.random.fold_in(root, t))
         b = scenarios.side_start(k_pose, p, cfg, side)
         scenarios.validate_scene(b, p, cfg)
@@ -82,17 +82,18 @@ def _champion_trials(n: int, cc: ChampionConfig, sim: SimConfig):
 
 
 def rank_candidates(genotypes: np.ndarray, cc: ChampionConfig, sim: SimConfig | None = None, progress=None,
-                    mask=None):
+                    mask=None, world: dict | None = None):
     """Successes (G,) and mean displacement (G,) of every genotype over the
     varied trial set (``cc.trials`` per group size); ``mask`` (15,) zeroes the
-    inputs the genotypes were evolved without."""
+    inputs the genotypes were evolved without; ``world`` is the world they
+    were evolved in (SimParams overrides, ``EvoConfig.world``)."""
     sim = sim or SimConfig()
     g = genotypes.shape[0]
     succ = np.zeros(g)
     disp = np.zeros(g)
     size = rollout.chunk_size(g, cc.trials)
     for n in cc.groups:
-        cfg, keys, bodies, params = _champion_trials(n, cc, sim)
+        cfg, keys, bodies, params = _champion_trials(n, cc, sim, world)
         for start, idx, m in rollout.chunked(g, size):
             final = rollout.run_population(keys, bodies, jnp.asarray(genotypes[idx]), params, cfg, policies.CTRNN,
                                            cc.steps, mask=mask, params_batched=True)
@@ -148,19 +149,20 @@ class Selection:
 
 
 def select(genotypes: np.ndarray, cc: ChampionConfig, sim: SimConfig | None = None, progress=None,
-           mask=None) -> Selection:
+           mask=None, world: dict | None = None) -> Selection:
     """Rank the candidate ``genotypes`` (K, 165) by successes over the varied
     trial set, ties broken by mean displacement, then by index; with
     ``cc.finalists``, re-rank the best that many on ``cc.finalist_trials``
-    new trials per group size (seed + 1)."""
+    new trials per group size (seed + 1). ``mask``, ``world``: as for
+    :func:`rank_candidates`."""
     cc.validate()
-    succ, disp = rank_candidates(genotypes, cc, sim, progress, mask)
+    succ, disp = rank_candidates(genotypes, cc, sim, progress, mask, world)
     order = sorted(range(len(genotypes)), key=lambda i: (-succ[i], -disp[i], i))
     final = {}
     if cc.finalists:
         top = order[: cc.finalists]
         second = dataclasses.replace(cc, trials=cc.finalist_trials, seed=cc.seed + 1)
-        f_succ, f_disp = rank_candidates(genotypes[top], second, sim, None, mask)
+        f_succ, f_disp = rank_candidates(genotypes[top], second, sim, None, mask, world)
         final = {i: (f_succ[k], f_disp[k]) for k, i in enumerate(top)}
         order = sorted(top, key=lambda i: (-final[i][0], -final[i][1], i)) + order[cc.finalists:]
     n_groups = len(cc.groups)

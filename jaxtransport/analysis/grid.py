@@ -16,9 +16,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxtransport import ctrnn, policies, rollout, scenarios
+from jaxtransport import config, ctrnn, policies, rollout, scenarios
 from jaxtransport.analysis import events
-from jaxtransport.config import MASS_PER_ROBOT, OBJECT_LENGTHS, ConfigError, SimConfig, default_params
+from jaxtransport.config import MASS_PER_ROBOT, OBJECT_LENGTHS, PROTOCOL_FIELDS, ConfigError, SimConfig, default_params
 from jaxtransport.analysis.stats import wilson_interval
 from jaxtransport.struct import concat_trees
 
@@ -111,24 +111,13 @@ def _take(tree, idx):
 
 
 #: The SimParams fields every grid condition sets itself (``world`` may not).
-GRID_FIELDS = ("obj_length", "obj_mass", "success_distance")
+GRID_FIELDS = PROTOCOL_FIELDS
 
 
 def check_world(world: dict | None) -> dict:
-    """``world`` (SimParams field -> value, overriding ``default_params``)
-    checked: not a field the grid sets, and a valid world (unknown names and
-    non-physical values raise ConfigError)."""
-    world = dict(world or {})
-    fixed = sorted(set(world) & set(GRID_FIELDS))
-    if fixed:
-        raise ConfigError(f"{', '.join(fixed)} is set per trial by the protocol (the condition or --length / "
-                          f"--mass), not by a world override")
-    default_params(**world)  # raises on unknown names and bad values
-    ref = default_params()
-    vector = [k for k in world if np.ndim(getattr(ref, k)) != 0 or np.ndim(world[k]) != 0]
-    if vector:
-        raise ConfigError(f"only scalar world parameters can be changed, not {', '.join(vector)}")
-    return world
+    """:func:`jaxtransport.config.check_world` for an evaluation: the object
+    and the success distance are the condition's (or --length / --mass)."""
+    return config.check_world(world, by="per trial by the protocol (the condition or --length / --mass)")
 
 
 def grid_batch(conditions: list[Condition], trials: int, seed: int, sim: SimConfig, world: dict | None = None):

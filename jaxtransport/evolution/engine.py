@@ -29,7 +29,8 @@ import jax
 import jax.numpy as jnp
 
 from jaxtransport import ctrnn, parallel, policies, scenarios
-from jaxtransport.config import MASS_PER_ROBOT, OBJECT_LENGTHS, ConfigError, SimConfig, SimParams, default_params
+from jaxtransport.config import (MASS_PER_ROBOT, OBJECT_LENGTHS, ConfigError, SimConfig, SimParams, check_world,
+                                 default_params)
 from jaxtransport.evolution import es
 from jaxtransport.evolution.es import ESParams
 from jaxtransport.evolution.ga import GAParams, next_generation
@@ -112,6 +113,14 @@ class EvoConfig:
     #: from it (filled in by ``rundir.evolve``; its populations are saved as
     #: ``init_populations.npy`` in the new run directory)
     init_generations: int = 0
+    #: (C, a named deviation when not empty) the world changed from the
+    #: calibrated model: (SimParams field, value) pairs sorted by name, e.g.
+    #: (("mu_contact", 0.35),), for an evolution in a changed world (a
+    #: sensitivity study of a modelling choice, a noise ablation). The
+    #: object and the success distance stay the fields above. Written to
+    #: config.json as a dict; champion selection, evaluate, behaviour and
+    #: render read it back and run the run's genotypes in the same world.
+    world: tuple[tuple[str, float], ...] = ()
 
     def validate(self) -> "EvoConfig":
         ints = dict(runs=1, generations=1, population=2, trials=1, steps=1, n_robots=1, checkpoint_every=1)
@@ -127,6 +136,8 @@ class EvoConfig:
                 raise ConfigError(f"{name} must be in [0, 1], got {getattr(self, name)}")
         if self.mutation_sigma < 0:
             raise ConfigError(f"mutation_sigma must be >= 0, got {self.mutation_sigma}")
+        if tuple(check_world(dict(self.world), _WORLD_BY).items()) != tuple(self.world):
+            raise ConfigError(f"world must be (name, value) pairs sorted by name, got {self.world}")
         for s in self.disable_sensors:
             if s not in SENSOR_SLICES:
                 raise ConfigError(f"unknown sensor {s!r}; choose from {', '.join(SENSOR_SLICES)}")
@@ -209,7 +220,8 @@ class EvoConfig:
 
     def sim_params(self):
         return default_params(
-            obj_length=self.obj_length, obj_mass=self.obj_mass, success_distance=self.success_distance
+            obj_length=self.obj_length, obj_mass=self.obj_mass, success_distance=self.success_distance,
+            **dict(self.world),
         )
 
     def ga(self) -> GAParams:
@@ -223,6 +235,7 @@ class EvoConfig:
         d["disable_sensors"] = list(self.disable_sensors)
         d["group_sizes"] = list(self.group_sizes)
         d["paper_groups"] = list(self.paper_groups)
+        d["world"] = dict(self.world)
         return d
 
     @classmethod
@@ -237,10 +250,21 @@ class EvoConfig:
         for name in ("group_sizes", "paper_groups"):  # paper_groups: absent before 0.8.2
             if name in d:
                 d[name] = tuple(d[name])
+        if "world" in d:  # absent before 0.8.3
+            d["world"] = world_pairs(d["world"])
         return cls(**d)
 
     def replace(self, **changes) -> "EvoConfig":
         return dataclasses.replace(self, **changes)
+
+
+_WORLD_BY = "by the evolution's own options (--length, --mass, --success-distance)"
+
+
+def world_pairs(world: dict | None) -> tuple[tuple[str, float], ...]:
+    """A world override ``{name: value}`` as :attr:`EvoConfig.world` holds it
+    (checked, sorted by name)."""
+    return tuple(check_world(world, _WORLD_BY).items())
 
 
 #: Named starting points; flags override any field.
@@ -462,7 +486,7 @@ def evolve_chunk(states, start: jnp.ndarray, rkeys: jax.Array, inputs: ProgramIn
 #: rates) or never enter it (generations, checkpoint_every: the chunk length
 #: is its own key), the chunk length, and the shapes and placement of the
 #: inputs. A second run with another seed, mutation rate, object mass or
-#: length reuses the program.
+#: length, or world (they enter through the SimParams input) reuses the program.
 _PROGRAMS: dict = {}
 
 
@@ -470,7 +494,7 @@ def program_config(cfg: EvoConfig) -> EvoConfig:
     """``cfg`` with every field that does not fix the compiled program set to its default."""
     base = EvoConfig()
     fixed = ("seed", "generations", "checkpoint_every", "obj_length", "obj_mass", "success_distance",
-             "init_from", "init_generations") + RATE_FIELDS
+             "init_from", "init_generations", "world") + RATE_FIELDS
     return cfg.replace(**{f: getattr(base, f) for f in fixed})
 
 
