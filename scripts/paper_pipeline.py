@@ -47,6 +47,19 @@ def _run(args: list[str]) -> None:
     jaxtransport.release_compiled()
 
 
+def evolved_in(champ: dict) -> list[str]:
+    """What the champion was evolved without and in (champion.json's
+    ``disable_sensors`` and ``world``): every stage ran it so, as the
+    evaluation commands do."""
+    out = []
+    if champ.get("disable_sensors"):
+        out.append(f"Evolved without {'+'.join(champ['disable_sensors'])}: those inputs are zeroed in every stage.")
+    if champ.get("world"):
+        out.append("Evolved in a changed world (" + ", ".join(f"{k} = {v:g}" for k, v in champ["world"].items())
+                   + "): every stage runs in it.")
+    return out + [""] if out else []
+
+
 def grid_table(path: str) -> list[str]:
     meta, results = load_evaluation(path)
     out = ["| condition | success | 95 % CI | long-side starts | short-side starts | mean time (s) | "
@@ -123,7 +136,7 @@ def main(argv=None) -> int:
              f"Champion: {where}run {champ['run']}, generation {champ['generation']} of {champ['candidates']} "
              "candidates "
              f"(selection score {champ['score']:.3f}: {champ['successes']}/{champ['trials']} trials).", "",
-             "## Fig. 2a", "", *grid_table(fig2a), "", "## Scalability", "", *grid_table(scal), "",
+             *evolved_in(champ), "## Fig. 2a", "", *grid_table(fig2a), "", "## Scalability", "", *grid_table(scal), "",
              "## Fig. 2b and Table 1", "", *behaviour_table(beh), ""]
     atomic_write(os.path.join(run, "paper_summary.md"), "\n".join(lines).encode())
     print(f"wrote {run}/paper_summary.md")

@@ -128,3 +128,15 @@ def test_contact_profile_by_hand(tmp_path, capsys):
     np.savez(d / "trial.npz", obj_pos=np.zeros((3, 2)))
     assert mod["main"]([str(d)]) == 2
     assert "not a render trace" in capsys.readouterr().err
+
+
+def test_paper_summary_names_the_world_and_sensors_of_the_evolution():
+    import runpy
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    evolved_in = runpy.run_path(os.path.join(root, "scripts", "paper_pipeline.py"))["evolved_in"]
+    assert evolved_in({"disable_sensors": [], "world": {}}) == []
+    assert evolved_in({}) == []  # a champion.json from before 0.8.3
+    lines = evolved_in({"disable_sensors": ["optic_flow"], "world": {"flow_noise": 0.1, "mu_contact": 0.35}})
+    assert lines == ["Evolved without optic_flow: those inputs are zeroed in every stage.",
+                     "Evolved in a changed world (flow_noise = 0.1, mu_contact = 0.35): every stage runs in it.", ""]
