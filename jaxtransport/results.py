@@ -53,7 +53,13 @@ def _evolved_in(d: dict) -> tuple[tuple[str, ...], dict]:
     evo = (d.get("provenance") or {}).get("evolution") or {}
     disabled = tuple(d.get("disable_sensors") or evo.get("disable_sensors") or ())
     world = d.get("world") if d.get("world") is not None else evo.get("world")
-    return disabled, dict(world or {})
+    return disabled, _world_dict(world, "its champion file")
+
+
+def _world_dict(world, where: str) -> dict:
+    if world is not None and not isinstance(world, dict):
+        raise ConfigError(f"the world recorded in {where} is not a NAME: VALUE mapping: {world!r}")
+    return dict(world or {})
 
 
 def _read_source(source: str | None) -> tuple[np.ndarray, str, tuple[str, ...], dict]:
@@ -111,7 +117,7 @@ def run_world(run_dir: str) -> dict:
     """The world a run directory's evolution ran in (its config.json's
     ``world``: the SimParams fields changed from the calibrated model; {}
     for the calibrated model and for runs from before 0.8.3)."""
-    return dict(_run_config(run_dir).get("world") or {})
+    return _world_dict(_run_config(run_dir).get("world"), os.path.join(run_dir, "config.json"))
 
 
 def load_controller(source: str | None = None, disable: tuple[str, ...] = (),
@@ -132,8 +138,9 @@ def load_controller(source: str | None = None, disable: tuple[str, ...] = (),
             raise ConfigError(f"unknown sensor {name!r}; choose from {', '.join(SENSOR_SLICES)}")
     if disabled:
         desc += f", without {'+'.join(disabled)}"
+    evolved = check_world(evolved)
     if evolved:
-        desc += ", evolved in a changed world (" + ", ".join(f"{k} = {v:g}" for k, v in sorted(evolved.items())) + ")"
+        desc += ", evolved in a changed world (" + ", ".join(f"{k} = {v:g}" for k, v in evolved.items()) + ")"
     return genotype, desc, disabled, check_world({**evolved, **(world or {})})
 
 

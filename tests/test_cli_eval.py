@@ -247,6 +247,13 @@ def test_a_run_evolved_in_a_changed_world_is_evaluated_in_it(tmp_path, capsys, m
         err = capsys.readouterr().err
         assert msg in err and len(err.strip().splitlines()) == 1, err
         assert not os.path.exists("bad")
+    # a champion file whose recorded world is corrupt: one line, exit 2
+    genes = json.load(open(os.path.join("w", "champion.json")))["genotype"]
+    for world, msg in [([0.35], "not a NAME: VALUE mapping"), ({"mu_contact": "x"}, "must be numbers")]:
+        json.dump({"genotype": genes, "world": world}, open("bad.json", "w"))
+        assert main(["render", "bad.json", "--groups", "2", "--steps", "6", "--no-gif", "--out", "rb"]) == 2
+        assert msg in capsys.readouterr().err
+        assert not os.path.exists("rb")
     # the summary names the world
     assert main(["summary", "w"]) == 0
     assert "(world: motor_noise=0.05, mu_contact=0.35)" in capsys.readouterr().out
