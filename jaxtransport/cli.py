@@ -11,7 +11,7 @@ import json
 import os
 import sys
 
-from jaxtransport.config import ConfigError
+from jaxtransport.config import ConfigError, world_text
 
 
 def int_list(text: str) -> tuple[int, ...]:
@@ -378,7 +378,7 @@ def _cmd_evaluate(a) -> int:
 
 
 def _world_line(world: dict) -> str:
-    return "world changed from the calibrated model: " + ", ".join(f"{k} = {v:g}" for k, v in world.items())
+    return "world changed from the calibrated model: " + world_text(world)
 
 
 _WORLD_HELP = ("change a world parameter (a SimParams field, e.g. mu_contact=0.3, push_force=0.9) for a sensitivity "

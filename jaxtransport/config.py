@@ -227,6 +227,11 @@ def check_world(world: dict | None, by: str = "by the protocol") -> dict:
     return world
 
 
+def world_text(world: dict) -> str:
+    """A world override as printed and written: ``"mu_contact = 0.35, ..."``."""
+    return ", ".join(f"{k} = {v:g}" for k, v in world.items())
+
+
 def noiseless(params: SimParams) -> SimParams:
     """The same parameters with every sensor and motor noise set to zero."""
     z = jnp.zeros((), jnp.float32)

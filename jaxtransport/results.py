@@ -18,7 +18,7 @@ from jaxtransport import ctrnn
 from jaxtransport.analysis import champion
 from jaxtransport.analysis.champion import ChampionConfig, candidate_generations
 from jaxtransport.analysis.grid import ConditionResult
-from jaxtransport.config import ConfigError, SimConfig, default_params
+from jaxtransport.config import ConfigError, SimConfig, default_params, world_text
 from jaxtransport.ctrnn import check_genotype
 from jaxtransport.evolution.engine import STATS_COLUMNS
 from jaxtransport.evolution.rundir import load_config, load_stats
@@ -140,7 +140,7 @@ def load_controller(source: str | None = None, disable: tuple[str, ...] = (),
         desc += f", without {'+'.join(disabled)}"
     evolved = check_world(evolved)
     if evolved:
-        desc += ", evolved in a changed world (" + ", ".join(f"{k} = {v:g}" for k, v in evolved.items()) + ")"
+        desc += f", evolved in a changed world ({world_text(evolved)})"
     return genotype, desc, disabled, check_world({**evolved, **(world or {})})
 
 
@@ -278,8 +278,7 @@ def select_champion(run_dir: str | list[str], cc: ChampionConfig, sim: SimConfig
             raise ConfigError(f"{d} was evolved in the world {run_world(d)}, {dirs[0]} in {world}: pool runs of "
                               f"one world")
     if world:
-        log("evolved in a changed world: " + ", ".join(f"{k} = {v:g}" for k, v in world.items())
-            + " (the candidates are evaluated in it)")
+        log(f"evolved in a changed world: {world_text(world)} (the candidates are evaluated in it)")
     cand, genos, fitness = [], [], []  # cand: (directory index, run, generation)
     note = ""
     for k, (best, stats) in enumerate(histories):

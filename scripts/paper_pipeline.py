@@ -31,6 +31,7 @@ import sys
 from jaxtransport import configure_cpu
 from jaxtransport.cli import main as cli
 from jaxtransport.results import load_evaluation
+from jaxtransport.config import world_text
 from jaxtransport.files import atomic_write, read_json
 
 
@@ -55,8 +56,7 @@ def evolved_in(champ: dict) -> list[str]:
     if champ.get("disable_sensors"):
         out.append(f"Evolved without {'+'.join(champ['disable_sensors'])}: those inputs are zeroed in every stage.")
     if champ.get("world"):
-        out.append("Evolved in a changed world (" + ", ".join(f"{k} = {v:g}" for k, v in champ["world"].items())
-                   + "): every stage runs in it.")
+        out.append(f"Evolved in a changed world ({world_text(champ['world'])}): every stage runs in it.")
     return out + [""] if out else []
 
 
