@@ -18,7 +18,7 @@ import numpy as np
 
 from jaxtransport import config, ctrnn, policies, rollout, scenarios
 from jaxtransport.analysis import events
-from jaxtransport.config import MASS_PER_ROBOT, OBJECT_LENGTHS, PROTOCOL_FIELDS, ConfigError, SimConfig, default_params
+from jaxtransport.config import MASS_PER_ROBOT, OBJECT_LENGTHS, ConfigError, SimConfig, default_params
 from jaxtransport.analysis.stats import wilson_interval
 from jaxtransport.struct import concat_trees
 
@@ -110,13 +110,10 @@ def _take(tree, idx):
     return jax.tree_util.tree_map(lambda x: x[idx], tree)
 
 
-#: The SimParams fields every grid condition sets itself (``world`` may not).
-GRID_FIELDS = PROTOCOL_FIELDS
-
-
 def check_world(world: dict | None) -> dict:
     """:func:`jaxtransport.config.check_world` for an evaluation: the object
-    and the success distance are the condition's (or --length / --mass)."""
+    and the success distance (``config.PROTOCOL_FIELDS``) are the
+    condition's (or --length / --mass)."""
     return config.check_world(world, by="per trial by the protocol (the condition or --length / --mass)")
 
 
