@@ -156,6 +156,8 @@ def test_world_overrides_change_the_world_of_every_trial():
     np.testing.assert_array_equal(np.asarray(cb0.robot_pos), np.asarray(cb1.robot_pos))
     np.testing.assert_allclose(np.asarray(cp1.mu_contact), 0.3)
     np.testing.assert_allclose(np.asarray(cp0.mu_contact), 0.7)
+    with pytest.raises(ConfigError, match="obj_mass is set by the champion trials"):
+        champion._champion_trials(3, cc, SimConfig(), {"obj_mass": 2.0})
     # a rendered trial takes the same overrides
     from jaxtransport.analysis.recording import RenderConfig, record_trial
 

@@ -160,3 +160,19 @@ def test_path_length_by_hand():
     valid = np.arange(201) <= 100  # the trial froze after step 100: a quarter circle
     np.testing.assert_allclose(events.path_length(half, valid), np.pi / 4, rtol=1e-4)
     np.testing.assert_allclose(events.path_length(np.zeros((3, 5, 2))), 0.0)
+
+
+def test_path_length_counts_the_first_step_from_start():
+    """A trace's first row is the pose after the first control step: with the
+    start given, that step counts too (1 cm + 1 cm + 2 cm here, 3 cm without
+    it), per trial of a batch, and ``valid`` still cuts the steps after the
+    trial ended (the first step always counts)."""
+    pos = np.array([[0.01, 0.0], [0.02, 0.0], [0.02, 0.02]])
+    np.testing.assert_allclose(events.path_length(pos), 0.03)
+    np.testing.assert_allclose(events.path_length(pos, start=np.zeros(2)), 0.04)
+    batch = np.stack([pos, pos + 1.0])
+    starts = np.array([[0.0, 0.0], [1.0, 0.98]])  # second trial: 2 cm up, then the same path
+    got = events.path_length(batch, start=starts)
+    np.testing.assert_allclose(got, [0.04, 0.03 + np.hypot(0.01, 0.02)])
+    valid = np.array([[True, True, False], [True, False, False]])
+    np.testing.assert_allclose(events.path_length(batch, valid, starts), [0.02, np.hypot(0.01, 0.02)])

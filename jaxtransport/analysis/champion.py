@@ -16,7 +16,7 @@ import numpy as np
 
 from jaxtransport import policies, rollout, scenarios
 from jaxtransport.analysis.grid import FIG2A_STEPS, SUCCESS_DISTANCE, fig2a_conditions
-from jaxtransport.config import MASS_PER_ROBOT, OBJECT_LENGTHS, ConfigError, SimConfig, default_params
+from jaxtransport.config import MASS_PER_ROBOT, OBJECT_LENGTHS, ConfigError, SimConfig, check_world, default_params
 from jaxtransport.struct import stack_trees
 
 
@@ -63,7 +63,10 @@ def candidate_generations(n_generations: int, cc: ChampionConfig) -> tuple[list[
 
 def _champion_trials(n: int, cc: ChampionConfig, sim: SimConfig, world: dict | None = None):
     """The varied trial set of one group size: trial t uses length, mass and
-    side number t modulo 2, (t // 2) mod 2, (t // 4) mod 2."""
+    side number t modulo 2, (t // 2) mod 2, (t // 4) mod 2; ``world`` (checked
+    here: the trial set sets the object and the success distance) changes the
+    rest of the world."""
+    world = check_world(world, "by the champion trials")
     cfg = sim.replace(n_robots=n, walls=True)
     root = jax.random.fold_in(jax.random.key(cc.seed), n)
     keys, bodies, params = [], [], []
@@ -71,7 +74,7 @@ def _champion_trials(n: int, cc: ChampionConfig, sim: SimConfig, world: dict | N
         L = OBJECT_LENGTHS[t % 2]
         m = n * MASS_PER_ROBOT[(t // 2) % 2]
         side = ("long", "short")[(t // 4) % 2]
-        p = default_params(obj_length=L, obj_mass=m, success_distance=SUCCESS_DISTANCE, **(world or {}))
+        p = default_params(obj_length=L, obj_mass=m, success_distance=SUCCESS_DISTANCE, **world)
         k_trial, k_pose = jax.random.split(jax.random.fold_in(root, t))
         b = scenarios.side_start(k_pose, p, cfg, side)
         scenarios.validate_scene(b, p, cfg)

@@ -144,11 +144,22 @@ def detachment_events(touch_object, touch_robot, obj_pos, valid=None, moving_ste
     return lost.sum(axis=(-1, -2))
 
 
-def path_length(obj_pos, valid=None) -> np.ndarray:
+def path_length(obj_pos, valid=None, start=None) -> np.ndarray:
     """The distance the object's centre travelled: (...,) sums of the step
     displacements of ``obj_pos`` (..., T, 2) over the steps ``valid``
-    (..., T) marks (a step counts with the step it ends at; default all)."""
+    (..., T) marks (a step counts with the step it ends at; default all).
+
+    A trace records the pose *after* each control step, so its first row is
+    already one step from the start: ``start`` (..., 2), the object's position
+    before the first step, adds that first step (always valid). Without it the
+    sum starts at the first recorded position (before 0.8.4 the grid's
+    circling counts were taken so, missing up to ~2 cm of the path)."""
     pos = np.asarray(obj_pos, np.float64)
+    if start is not None:
+        start = np.broadcast_to(np.asarray(start, np.float64)[..., None, :], pos.shape[:-2] + (1, 2))
+        pos = np.concatenate([start, pos], axis=-2)
+        if valid is not None:
+            valid = np.concatenate([np.ones(pos.shape[:-2] + (1,), bool), np.asarray(valid, bool)], axis=-1)
     step = np.linalg.norm(np.diff(pos, axis=-2), axis=-1)  # (..., T-1): step t-1 -> t
     if valid is not None:
         step = np.where(np.asarray(valid, bool)[..., 1:], step, 0.0)
