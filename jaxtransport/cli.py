@@ -245,12 +245,14 @@ def _out_dir(a, source: str, name: str, marker: str) -> str:
 def _meta(a, source: str, desc: str, **extra) -> dict:
     import jax
 
+    from jaxtransport.parallel import cpu_model
+
     from jaxtransport import __version__
 
     return {"jaxtransport": __version__, "command": _COMMAND,
             "source": source or "packaged champion",
             "genotype": desc, "seed": a.seed, "jax": jax.__version__, "backend": jax.default_backend(),
-            "devices": len(jax.devices()), **extra}
+            "devices": len(jax.devices()), "cpu": cpu_model(), **extra}
 
 
 def _cmd_champion(a) -> int:

@@ -36,6 +36,24 @@ UNROLL_MIN_TRIALS = 4096
 CHUNK_TRIALS = 1500
 
 
+def cpu_model() -> str:
+    """The host CPU's model name (Linux ``/proc/cpuinfo``; else what
+    :mod:`platform` reports), recorded beside results: XLA compiles for the
+    CPU it runs on (its vector width, e.g. AVX-512 or not), so the float
+    rounding of a trial, and through contacts its outcome, can differ between
+    CPU models while each reproduces its own bits."""
+    import platform
+
+    try:
+        with open("/proc/cpuinfo") as f:
+            for line in f:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine() or "unknown"
+
+
 def n_devices() -> int:
     """Devices of this process (under ``jax.distributed`` each process splits
     its own batches over its own devices)."""

@@ -4,6 +4,7 @@ import json
 
 import pytest
 
+from jaxtransport import parallel
 from jaxtransport.cli import int_list, main
 
 
@@ -44,6 +45,8 @@ def test_bench_prints_a_json_line(capsys):
     assert r["env_steps"] == 12 and r["env_steps_per_second"] > 0 and r["backend"] == "cpu"
     for key in ("seconds_per_generation", "compile_seconds", "device", "xla_flops_per_env_step", "peak_host_rss_bytes"):
         assert key in r
+    # the CPU model: results differ in their float rounding between CPU models
+    assert r["cpu"] == parallel.cpu_model() and r["cpu"]
     st = r["stages_ns_per_env_step"]
     assert st["stage_trials"] == 8
     for key in ("physics", "sensors", "random", "ctrnn", "rollout_total", "ga_ns_per_genotype"):

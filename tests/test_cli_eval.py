@@ -88,6 +88,7 @@ def test_evaluation_commands_on_a_tiny_run(tmp_path, capsys, monkeypatch):
     assert os.path.exists(os.path.join("run", "scalability", "scalability.png"))
     meta = json.load(open(os.path.join("run", "scalability", "evaluation.json")))
     assert meta["command"].startswith("jaxtransport evaluate run --trials 1 --groups 3,4")  # the stage, not the script
+    assert meta["cpu"] and meta["devices"] >= 1  # what the float rounding depends on
     # a second post-evaluation elsewhere keeps the first
     assert pipeline(["run", "--generations", "0-2", "--scalability", "3", "--scalability-trials", "1",
                      "--behaviour-trials", "1", "--grid-trials", "0", "--trials", "1", "--steps", "20", "--no-progress",

@@ -10,6 +10,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+from jaxtransport import parallel
 from jaxtransport.cli import main
 from jaxtransport.evolution import engine as E
 from jaxtransport.evolution import rundir as R
@@ -51,6 +52,7 @@ def test_same_seed_same_bits_and_resume_equals_uninterrupted(tmp_path):
     np.testing.assert_array_equal(np.load(os.path.join(c, "best_genotypes.npy")), np.load(os.path.join(a, "best_genotypes.npy")))
     summary = json.load(open(os.path.join(a, "summary.json")))
     assert summary["generations"] == 4 and len(summary["best_fitness_per_run"]) == 2
+    assert summary["cpu"] == parallel.cpu_model()  # the machine this invocation ran on
     cfg = json.load(open(os.path.join(a, "config.json")))
     assert cfg["config"]["seed"] == 0 and cfg["config"]["population"] == 8
     assert os.path.getsize(os.path.join(a, "fitness.png")) > 1000

@@ -83,6 +83,7 @@ def run_bench(runs=20, robots=4, genotypes=100, trials=12, steps=900, seed=0, si
         "compile_seconds": round(compile_s, 3),
         "backend": jax.default_backend(),
         "device": getattr(dev, "device_kind", str(dev)),
+        "cpu": parallel.cpu_model(),
         "n_devices": len(jax.devices()),
         "trials_per_device": parallel.trials_per_device(n_trials),
         "chunks": n_chunks,
@@ -126,6 +127,7 @@ def run_eval_bench(trials=10, groups=(3, 4, 5, 6), steps=1384, seed=0, record_ev
         "compile_seconds": round(max(first - run_s, 0.0), 3),
         "backend": jax.default_backend(),
         "device": getattr(dev, "device_kind", str(dev)),
+        "cpu": parallel.cpu_model(),
         "n_devices": len(jax.devices()),
         "peak_host_rss_bytes": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024,
     }

@@ -344,6 +344,7 @@ def evolve(
         "backend": jax.default_backend(),
         "devices": parallel.n_devices(),
         "processes": procs.count,
+        "cpu": parallel.cpu_model(),  # of this invocation (a resume may run elsewhere)
     }
     if procs.lead:
         atomic_write(path, (json.dumps(summary, indent=2) + "\n").encode())
