@@ -245,9 +245,8 @@ def _out_dir(a, source: str, name: str, marker: str) -> str:
 def _meta(a, source: str, desc: str, **extra) -> dict:
     import jax
 
-    from jaxtransport.parallel import cpu_model
-
     from jaxtransport import __version__
+    from jaxtransport.parallel import cpu_model
 
     return {"jaxtransport": __version__, "command": _COMMAND,
             "source": source or "packaged champion",

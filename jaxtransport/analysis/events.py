@@ -155,15 +155,13 @@ def path_length(obj_pos, valid=None, start=None) -> np.ndarray:
     sum starts at the first recorded position (before 0.8.4 the grid's
     circling counts were taken so, missing up to ~2 cm of the path)."""
     pos = np.asarray(obj_pos, np.float64)
-    if start is not None:
-        start = np.broadcast_to(np.asarray(start, np.float64)[..., None, :], pos.shape[:-2] + (1, 2))
-        pos = np.concatenate([start, pos], axis=-2)
-        if valid is not None:
-            valid = np.concatenate([np.ones(pos.shape[:-2] + (1,), bool), np.asarray(valid, bool)], axis=-1)
     step = np.linalg.norm(np.diff(pos, axis=-2), axis=-1)  # (..., T-1): step t-1 -> t
     if valid is not None:
         step = np.where(np.asarray(valid, bool)[..., 1:], step, 0.0)
-    return step.sum(axis=-1)
+    total = step.sum(axis=-1)
+    if start is not None:
+        total = total + np.linalg.norm(pos[..., 0, :] - np.asarray(start, np.float64), axis=-1)
+    return total
 
 
 def opposite_faces(touch_object, robot_pos, obj_pos, obj_theta, length, width: float) -> np.ndarray:

@@ -244,16 +244,13 @@ def evaluate_grid(
         lengths_n = np.asarray(params.obj_length)
         width = float(np.asarray(params.obj_width)[0])
 
-        obj_start = np.asarray(bodies.obj_pos)
-
-        def on_chunk(start, final, trace, det=det, opposed=opposed, path=path, lengths_n=lengths_n, width=width,
-                     obj_start=obj_start):
+        def on_chunk(start, final, trace, det=det, opposed=opposed, path=path, lengths_n=lengths_n, width=width):
             if trace is not None:
                 m = final.steps.shape[0]
                 valid = np.concatenate([np.ones_like(trace.done[:, :1]), ~trace.done[:, :-1]], 1)
                 det[start:start + m] = events.detachment_events(
                     trace.touch_object, trace.touch_robot, trace.obj_pos, valid)
-                path[start:start + m] = events.path_length(trace.obj_pos, valid, obj_start[start:start + m])
+                path[start:start + m] = events.path_length(trace.obj_pos, valid, final.obj_start)
                 opposed[start:start + m] = events.opposite_faces(
                     trace.touch_object[:, -1], trace.robot_pos[:, -1], trace.obj_pos[:, -1], trace.obj_theta[:, -1],
                     lengths_n[start:start + m], width)
