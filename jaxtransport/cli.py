@@ -475,7 +475,7 @@ def _cmd_render(a) -> int:
                              steps=a.steps, robot=a.robot, walls=not a.no_walls).validate()
     params, final, trace = record_trial(genotype, rc, mask=sensor_mask(disabled) if disabled else None, world=world)
     out = _out_dir(a, a.source, "render", "trial.json")
-    render.save_trace(trace, os.path.join(out, "trial.npz"))
+    render.save_trace(trace, os.path.join(out, "trial.npz"), obj_start=final.obj_start)
     render.save_png(trace, params, rc, os.path.join(out, "render.png"))
     names = ["trial.json", "trial.npz", "render.png"]
     if not a.no_gif:

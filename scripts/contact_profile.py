@@ -77,9 +77,16 @@ def contact_profile(trace, length: float, width: float, dt: float, moving: float
                        "x": round(float(x), 3), "y": round(float(y), 3)})
     valid = np.concatenate([[True], ~done[:-1]])  # a step counts unless the trial had ended before it
     turn = np.degrees(obj_theta[np.flatnonzero(valid)[-1]] - obj_theta[0])
-    return {"moving_steps": int(len(steps)), "displacement": round(float(np.linalg.norm(obj_pos[-1] - obj_pos[0])), 3),
-            # the distance its centre travelled, and its net turn (the simulator's angle is not wrapped)
-            "path": round(float(path_length(obj_pos, valid)), 3), "turn_deg": round(float(turn), 1),
+    # the trace holds the pose after each step; render (0.8.5) also saves the
+    # start, so displacement and path include the first step (older traces:
+    # from the pose after it)
+    start = trace.get("obj_start")
+    origin = obj_pos[0] if start is None else np.asarray(start, np.float64)
+    return {"moving_steps": int(len(steps)), "displacement": round(float(np.linalg.norm(obj_pos[-1] - origin)), 3),
+            # the distance its centre travelled, and its net turn from the first
+            # recorded pose (the simulator's angle is not wrapped)
+            "path": round(float(path_length(obj_pos, valid, start)), 3),
+            "turn_deg": round(float(turn), 1),
             "touching_histogram": [int(h) for h in hist], "second_row_steps": int(second_row.sum()),
             "robots": robots}
 

@@ -5,6 +5,7 @@ import json
 import os
 
 import numpy as np
+import pytest
 
 from jaxtransport.cli import main
 
@@ -58,6 +59,10 @@ def test_evaluation_commands_on_a_tiny_run(tmp_path, capsys, monkeypatch):
         assert os.path.getsize(os.path.join("renders", "g", name)) > 0
     with np.load(os.path.join("renders", "g", "trial.npz")) as z:
         assert z["robot_pos"].shape == (15, 3, 2) and z["inputs"].shape == (15, 3, 15)
+        # the start (the trace begins after the first step): trial.json's displacement is from it
+        moved = float(np.linalg.norm(z["obj_pos"][-1] - z["obj_start"]))
+    assert moved == pytest.approx(json.load(open(os.path.join("renders", "g", "trial.json")))["displacement"],
+                                  abs=1e-6)
 
     # with no SOURCE: the champion shipped with the package
     assert main(["render", "--groups", "3", "--steps", "15", "--no-gif", "--json"]) == 0

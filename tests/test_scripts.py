@@ -105,6 +105,10 @@ def test_contact_profile_by_hand(tmp_path, capsys):
     assert got["displacement"] == round(0.5 * np.sqrt(2), 3)
     # the steps after the trial ended do not count
     assert mod["contact_profile"](_profile_trace(done_at=2), 0.30, 0.06, 0.13, 0.005)["path"] == 0.02
+    # a trace with its start (render from 0.8.5): the first step, 1 cm before the first pose, counts too
+    started = {**_profile_trace(), "obj_start": np.array([0.0, -0.01])}
+    got = mod["contact_profile"](started, 0.30, 0.06, 0.13, 0.005)
+    assert (got["displacement"], got["path"]) == (0.04, 0.04)
     assert prof["touching_histogram"] == [0, 1, 2, 0]  # steps 1, 2: robots 0 and 1; step 3: robot 0
     assert prof["second_row_steps"] == 1
     r0, r1, r2 = prof["robots"]

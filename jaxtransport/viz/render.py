@@ -155,9 +155,11 @@ def save_gif(trace, params, rc: RenderConfig, path: str, frames: int = 90, fps: 
     plt.close(fig)
 
 
-def save_trace(trace, path: str) -> None:
+def save_trace(trace, path: str, **extra) -> None:
+    """Write a Trace's arrays (and ``extra`` arrays, e.g. ``obj_start``: the
+    trace holds the pose after each step, not the start) as one npz."""
     from jaxtransport.files import atomic_write, npz_bytes
 
     fields = {f.name: np.asarray(getattr(trace, f.name)) for f in dataclasses.fields(trace)
               if getattr(trace, f.name) is not None}
-    atomic_write(path, npz_bytes(**fields))
+    atomic_write(path, npz_bytes(**fields, **{k: np.asarray(v) for k, v in extra.items()}))
