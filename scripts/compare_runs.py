@@ -20,7 +20,7 @@ import sys
 import numpy as np
 
 from jaxtransport.viz import plots
-from jaxtransport.config import ConfigError
+from jaxtransport.config import ConfigError, world_text
 from jaxtransport.evolution.rundir import load_config, load_stats
 from jaxtransport.files import atomic_write, write_csv
 
@@ -29,6 +29,8 @@ def label_of(cfg) -> str:
     name = cfg.algorithm
     if cfg.disable_sensors:
         name += " without " + "+".join(cfg.disable_sensors)
+    if cfg.world:  # evolved in a changed world (--world)
+        name += f" ({world_text(dict(cfg.world))})"
     return name
 
 

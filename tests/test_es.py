@@ -80,6 +80,10 @@ def test_es_cli_and_refusals(tmp_path, capsys, monkeypatch):
     table = open(os.path.join("cmp", "comparison.md")).read()
     assert "| ga (ga) | 1 | 1 | 20 |" in table and "| openai-es (es) | 1 | 1 | 20 |" in table
     assert os.path.getsize(os.path.join("cmp", "comparison.png")) > 1000
+    # a run evolved in a changed world is labelled with it
+    assert main([*base, "--generations", "2", "--world", "mu_contact=0.35", "--out", "ga-mu"]) == 0
+    assert compare(["ga", "ga-mu", "--out", "cmp-mu"]) == 0
+    assert "| ga (mu_contact = 0.35) (ga-mu) | 1 | 2 | 40 |" in open(os.path.join("cmp-mu", "comparison.md")).read()
     assert compare(["missing", "--out", "cmp2"]) == 2
     capsys.readouterr()
     assert main([*base, "--es-sigma", "0.1", "--out", "x"]) == 2
