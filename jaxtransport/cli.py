@@ -667,10 +667,15 @@ def _cmd_calibrate(a) -> int:
     bad = [n for n in a.groups if not 2 <= n <= 16]
     if bad:
         raise ConfigError(f"--groups sizes must be in 2..16, got {bad}")
-    checks = calibration.run_all(groups=a.groups)
+    from jaxtransport.config import check_world
+
+    world = check_world(_world_args(a.world), by="by each check") if a.world else {}
+    if world and not a.json:
+        print(_world_line(world))
+    checks = calibration.run_all(groups=a.groups, world=world)
     ok = all(c.passed for c in checks)
     if a.json:
-        print(json.dumps({"checks": [c.as_dict() for c in checks], "all_pass": ok}))
+        print(json.dumps({"checks": [c.as_dict() for c in checks], "all_pass": ok, "world": world}))
     else:
         w = max(len(c.name) for c in checks)
         print(f"{'check':<{w}}  {'measured':>10}  {'required':<14} pass")
@@ -744,6 +749,9 @@ def build_parser() -> argparse.ArgumentParser:
     c = sub.add_parser("calibrate", help="run the calibration checks of MODEL.md section 6",
                        description="Scripted pushers against the paper's facts; exit 0 only when all pass.")
     c.add_argument("--groups", type=int_list, default=(3, 4, 5, 6), help="group sizes for the force checks (2-16)")
+    c.add_argument("--world", action="append", metavar="NAME=VALUE", default=None,
+                   help="run the checks in a changed world (a SimParams field, e.g. mu_contact=0.35, as evolve "
+                   "--world takes it; repeatable): which of the paper's facts still hold there")
     c.add_argument("--json", action="store_true", help="print one JSON object")
     c.set_defaults(func=_cmd_calibrate)
     b = sub.add_parser("bench", help="time a workload after compilation (prints a JSON line)",

@@ -24,3 +24,24 @@ def test_robots_push_robots():
     c = calibration.check_chains(SimConfig())
     assert len(c) == 3 and all(x.passed for x in c), c
     assert c[0].measured > 1.0 and c[1].measured < 0.01
+
+
+def test_checks_run_in_a_changed_world():
+    """``world`` reaches every scripted scene: a push force of 4 N (one robot
+    then moves 4 / (0.5 g) = 0.815 kg) moves the 600 g H object, which the
+    calibrated robot (0.858 N, 0.175 kg) cannot; L still moves."""
+    by_name = {c.name: c for c in calibration.check_pushers(SimConfig(), groups=(), world={"push_force": 4.0})}
+    h = by_name["H: 30 cm / 600 g, centre/quarter/end push, max displacement (m)"]
+    assert not h.passed and h.measured > 0.3, h
+    assert by_name["L: 30 cm / 150 g, centre push, displacement (m)"].passed
+    calm = {c.name: c for c in calibration.check_pushers(SimConfig(), groups=())}
+    assert calm[h.name].passed
+
+
+def test_run_all_refuses_protocol_fields_and_unknown_names():
+    from jaxtransport.config import ConfigError
+
+    with pytest.raises(ConfigError, match="obj_mass is set by each check"):
+        calibration.run_all(SimConfig(), groups=(), world={"obj_mass": 1.0})
+    with pytest.raises(ConfigError, match="unknown parameter"):
+        calibration.run_all(SimConfig(), groups=(), world={"grip": 1.0})

@@ -68,8 +68,11 @@ def test_bench_evaluate_workload(capsys):
 def test_bad_input_exit_code_2(capsys):
     assert main(["bench", "--robots", "0"]) == 2
     assert main(["calibrate", "--groups", "1,3"]) == 2
+    assert main(["calibrate", "--world", "mu_contact"]) == 2
+    assert main(["calibrate", "--world", "success_distance=3"]) == 2
     err = capsys.readouterr().err
-    assert err.count("jaxtransport: error:") == 2 and "\n" == err[-1]
+    assert err.count("jaxtransport: error:") == 4 and "\n" == err[-1]
+    assert "success_distance is set by each check" in err
     with pytest.raises(SystemExit) as e:
         main(["evolve", "--preset", "nope"])
     assert e.value.code == 2

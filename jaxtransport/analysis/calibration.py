@@ -2,6 +2,12 @@
 
 Each check returns a :class:`Check` (name, measured, required, pass). The
 same functions back ``jaxtransport calibrate`` and the test suite.
+
+Every check takes ``world`` (SimParams field -> number, as ``--world`` gives
+it): the checks then run in that changed world, so a sensitivity study can see
+which of the paper's facts still hold in it (a changed ``mu_object`` or
+``push_force`` moves the thresholds; ``mu_contact`` leaves straight pushes
+alone). ``None``: the calibrated model.
 """
 
 from __future__ import annotations
@@ -13,7 +19,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxtransport.config import MASS_PER_ROBOT, SimConfig, default_params, noiseless
+from jaxtransport.config import MASS_PER_ROBOT, SimConfig, check_world, default_params, noiseless
 from jaxtransport import policies, scenarios
 from jaxtransport.rollout import run_batch
 from jaxtransport.struct import stack_trees
@@ -56,9 +62,9 @@ def _push_many(jobs, base: SimConfig, steps: int = STEPS_60S):
     return out
 
 
-def _scripted(length: float, mass: float):
+def _scripted(length: float, mass: float, world: dict | None = None):
     """The noiseless world of a scripted push (no trial ends by distance)."""
-    return noiseless(default_params(obj_length=length, obj_mass=mass, success_distance=100.0))
+    return noiseless(default_params(obj_length=length, obj_mass=mass, success_distance=100.0, **(world or {})))
 
 
 def _pitch(params) -> float:
@@ -71,30 +77,30 @@ def _offsets(k: int, pitch: float) -> np.ndarray:
     return (np.arange(k) - (k - 1) / 2) * pitch
 
 
-def _single(length: float, mass: float, offset: float):
-    params = _scripted(length, mass)
+def _single(length: float, mass: float, offset: float, world: dict | None = None):
+    params = _scripted(length, mass, world)
     return params, scenarios.face_start(params, SimConfig(n_robots=1), [offset])
 
 
-def _row(n_push: int, mass: float, length: float):
-    params = _scripted(length, mass)
+def _row(n_push: int, mass: float, length: float, world: dict | None = None):
+    params = _scripted(length, mass, world)
     return params, scenarios.face_start(params, SimConfig(n_robots=n_push), _offsets(n_push, _pitch(params)))
 
 
-def check_pushers(base: SimConfig, groups=(3, 4, 5, 6)) -> list[Check]:
+def check_pushers(base: SimConfig, groups=(3, 4, 5, 6), world: dict | None = None) -> list[Check]:
     """Checks 1-3 (L, H, R with one scripted pusher) and 4 (forces add: N
     robots side by side move 0.95 N F_r/(mu g) and not 1.05 N F_r/(mu g); for
     N = 3..6 also N - 1 robots leave N*150 g still and N robots move N*163.3 g).
     Each entry: (job, check built from (displacement, rotation))."""
     entries = [
-        (_single(0.30, 0.150, 0.0), lambda d, r: Check("L: 30 cm / 150 g, centre push, displacement (m)", d, ">= 0.3", d >= 0.3)),
+        (_single(0.30, 0.150, 0.0, world), lambda d, r: Check("L: 30 cm / 150 g, centre push, displacement (m)", d, ">= 0.3", d >= 0.3)),
     ]
-    h_jobs = [_single(0.30, 0.600, o) for o in (0.0, 0.075, 0.15)]
+    h_jobs = [_single(0.30, 0.600, o, world) for o in (0.0, 0.075, 0.15)]
     entries += [
-        (_single(0.40, 0.400, 0.20), lambda d, r: Check("R: 40 cm / 400 g, end push, rotation (deg)", r, ">= 20", r >= 20.0)),
-        (_single(0.40, 0.400, 0.0), lambda d, r: Check("R: 40 cm / 400 g, centre push, displacement (m)", d, "< 0.01", d < 0.01)),
+        (_single(0.40, 0.400, 0.20, world), lambda d, r: Check("R: 40 cm / 400 g, end push, rotation (deg)", r, ">= 20", r >= 20.0)),
+        (_single(0.40, 0.400, 0.0, world), lambda d, r: Check("R: 40 cm / 400 g, centre push, displacement (m)", d, "< 0.01", d < 0.01)),
     ]
-    p = default_params()
+    p = default_params(**(world or {}))
     unit = float(p.push_force / (p.mu_object * p.gravity))  # kg one robot can just move
     pitch = _pitch(p)
 
@@ -107,12 +113,12 @@ def check_pushers(base: SimConfig, groups=(3, 4, 5, 6)) -> list[Check]:
     for n in groups:
         length = n * pitch + 0.06
         light, heavy = 0.95 * n * unit, 1.05 * n * unit
-        entries.append((_row(n, light, length), moves(f"forces add: {n} robots move {light:.3f} kg (m)")))
-        entries.append((_row(n, heavy, length), still(f"forces add: {n} robots leave {heavy:.3f} kg still (m)")))
+        entries.append((_row(n, light, length, world), moves(f"forces add: {n} robots move {light:.3f} kg (m)")))
+        entries.append((_row(n, heavy, length, world), still(f"forces add: {n} robots leave {heavy:.3f} kg still (m)")))
         if 3 <= n <= 6:
             m_still, m_move = n * MASS_PER_ROBOT[0], n * MASS_PER_ROBOT[1]
-            entries.append((_row(n - 1, m_still, length), still(f"{n - 1} robots leave {m_still:.3f} kg still (m)")))
-            entries.append((_row(n, m_move, length), moves(f"{n} robots move {m_move:.3f} kg (m)")))
+            entries.append((_row(n - 1, m_still, length, world), still(f"{n - 1} robots leave {m_still:.3f} kg still (m)")))
+            entries.append((_row(n, m_move, length, world), moves(f"{n} robots move {m_move:.3f} kg (m)")))
     res = _push_many(h_jobs + [job for job, _ in entries], base)
     hd, hr = max(x[0] for x in res[:3]), max(x[1] for x in res[:3])
     checks = [make(*r) for (_, make), r in zip(entries, res[3:])]
@@ -126,12 +132,13 @@ def check_pushers(base: SimConfig, groups=(3, 4, 5, 6)) -> list[Check]:
     )
 
 
-def least_moving_force(base: SimConfig, length: float, mass: float, at_end: bool, factors: np.ndarray, steps: int = 40):
+def least_moving_force(base: SimConfig, length: float, mass: float, at_end: bool, factors: np.ndarray, steps: int = 40,
+                       world: dict | None = None):
     """The least steady force (as a multiple of mu_o m g) in ``factors`` that
     moves a bar: applied perpendicular to its long axis at its centre or at one
     end, for ``steps`` control steps; moved = > 1 mm or > 0.1 deg. NaN if none."""
     cfg = base.replace(n_robots=1, walls=False)
-    p0 = _scripted(length, mass)
+    p0 = _scripted(length, mass, world)
     mg = float(p0.mu_object * p0.obj_mass * p0.gravity)
     point = jnp.array([length / 2 if at_end else 0.0, 0.0])
 
@@ -151,12 +158,12 @@ def least_moving_force(base: SimConfig, length: float, mass: float, at_end: bool
     return float(factors[np.argmax(moved)]) if moved.any() else float("nan")
 
 
-def _two_rows(front: int, back: int, mass: float, length: float):
+def _two_rows(front: int, back: int, mass: float, length: float, world: dict | None = None):
     """``front`` robots touching the lower long face side by side, ``back``
     robots right behind them (touching the front row), all facing the object."""
     n = front + back
     cfg = SimConfig(n_robots=n)
-    params = _scripted(length, mass)
+    params = _scripted(length, mass, world)
     pitch = _pitch(params)
     # the front row as _row places it (face_start: 1 mm off the face)
     y0 = -(float(params.obj_width) / 2 + float(params.robot_radius) + 0.001)
@@ -164,14 +171,15 @@ def _two_rows(front: int, back: int, mass: float, length: float):
     return params, scenarios.explicit_start(np.asarray(pos), np.full(n, np.pi / 2), params, cfg)
 
 
-def check_chains(base: SimConfig) -> list[Check]:
+def check_chains(base: SimConfig, world: dict | None = None) -> list[Check]:
     """(C, beyond MODEL.md) Robots push robots: on a 30 cm face only 3-4
     robots fit side by side, so the Fig. 2a conditions 5-6 robots / 30 cm and
     every group above 5 need robots pushing robots. A second row right behind
     the first passes its force on: 3 + 3 move 6 robots' mass (980 g), 4 + 4
     move 8 robots' (1307 g), while the front row alone cannot."""
     m6, m8 = 6 * MASS_PER_ROBOT[1], 8 * MASS_PER_ROBOT[1]
-    jobs = [_two_rows(3, 3, m6, 0.30), _two_rows(3, 0, 6 * MASS_PER_ROBOT[0], 0.30), _two_rows(4, 4, m8, 0.30)]
+    jobs = [_two_rows(3, 3, m6, 0.30, world), _two_rows(3, 0, 6 * MASS_PER_ROBOT[0], 0.30, world),
+            _two_rows(4, 4, m8, 0.30, world)]
     (d6, _), (d3, _), (d8, _) = _push_many(jobs, base)
     return [
         Check(f"robots push robots: 3 + 3 behind move {m6:.3f} kg on 30 cm (m)", d6, ">= 0.5", d6 >= 0.5),
@@ -181,20 +189,20 @@ def check_chains(base: SimConfig) -> list[Check]:
     ]
 
 
-def check_thresholds(base: SimConfig) -> list[Check]:
+def check_thresholds(base: SimConfig, world: dict | None = None) -> list[Check]:
     """Check 3 (second part): the least force that moves a bar."""
-    c = least_moving_force(base, 0.40, 0.400, False, np.round(np.arange(0.90, 1.10001, 0.005), 4))
-    e = least_moving_force(base, 0.40, 0.400, True, np.round(np.arange(0.36, 0.48001, 0.0025), 4))
+    c = least_moving_force(base, 0.40, 0.400, False, np.round(np.arange(0.90, 1.10001, 0.005), 4), world=world)
+    e = least_moving_force(base, 0.40, 0.400, True, np.round(np.arange(0.36, 0.48001, 0.0025), 4), world=world)
     return [
         Check("least force moving a bar, centre push (x mu m g)", c, "1 +- 2%", abs(c - 1.0) <= 0.02),
         Check("least force moving a bar, end push (x mu m g)", e, f"{PIVOT:.3f} +- 3%", abs(e / PIVOT - 1.0) <= 0.03),
     ]
 
 
-def check_optic_flow(base: SimConfig) -> list[Check]:
+def check_optic_flow(base: SimConfig, world: dict | None = None) -> list[Check]:
     """Check 5: free driving reads +X ~ 1; stalled against H reads +X ~ 0."""
     cfg = base.replace(n_robots=1, walls=False)
-    params = noiseless(default_params(obj_mass=0.600))
+    params = noiseless(default_params(obj_mass=0.600, **(world or {})))
     free = scenarios.make_bodies([[0.0, -1.0]], [-np.pi / 2], jnp.zeros(2), 0.0, cfg)  # driving away
     stall = scenarios.face_start(params, cfg, [0.0])
     bodies = stack_trees([free, stall])
@@ -208,11 +216,12 @@ def check_optic_flow(base: SimConfig) -> list[Check]:
     ]
 
 
-def check_random_scenes(base: SimConfig, n_scenes: int = 64, steps: int = 200, n_robots: int = 6) -> list[Check]:
+def check_random_scenes(base: SimConfig, n_scenes: int = 64, steps: int = 200, n_robots: int = 6,
+                        world: dict | None = None) -> list[Check]:
     """Check 6: random scenes in a walled arena under random commands stay
     finite with penetration <= 3 mm; nothing leaves the arena."""
     cfg = base.replace(n_robots=n_robots, walls=True)
-    params = default_params(success_distance=100.0, obj_mass=0.3)
+    params = default_params(success_distance=100.0, obj_mass=0.3, **(world or {}))
     keys = jax.random.split(jax.random.key(1), n_scenes)
     radius = jax.random.uniform(jax.random.key(2), (n_scenes,), minval=0.25, maxval=0.6)
     bodies = jax.vmap(lambda k, rad: scenarios.evolution_start(k, params, cfg, rad))(keys, radius)
@@ -227,8 +236,11 @@ def check_random_scenes(base: SimConfig, n_scenes: int = 64, steps: int = 200, n
     ]
 
 
-def run_all(base: SimConfig | None = None, groups=(3, 4, 5, 6)) -> list[Check]:
-    """Every check of MODEL.md section 6, and robots pushing robots (:func:`check_chains`)."""
+def run_all(base: SimConfig | None = None, groups=(3, 4, 5, 6), world: dict | None = None) -> list[Check]:
+    """Every check of MODEL.md section 6, and robots pushing robots
+    (:func:`check_chains`), in the calibrated model or in ``world``
+    (checked with :func:`jaxtransport.config.check_world`)."""
     base = base or SimConfig()
-    return (check_pushers(base, groups) + check_chains(base) + check_thresholds(base) + check_optic_flow(base)
-            + check_random_scenes(base))
+    world = check_world(world, by="by each check") if world else None
+    return (check_pushers(base, groups, world) + check_chains(base, world) + check_thresholds(base, world)
+            + check_optic_flow(base, world) + check_random_scenes(base, world=world))
