@@ -667,16 +667,15 @@ def _cmd_calibrate(a) -> int:
     bad = [n for n in a.groups if not 2 <= n <= 16]
     if bad:
         raise ConfigError(f"--groups sizes must be in 2..16, got {bad}")
-    from jaxtransport.config import check_world
-
-    world = check_world(_world_args(a.world), by="by each check") if a.world else {}
-    if world and not a.json:
-        print(_world_line(world))
-    checks = calibration.run_all(groups=a.groups, world=world)
+    world = _world_args(a.world)
+    checks = calibration.run_all(groups=a.groups, world=world)  # checks the world (ConfigError: exit 2)
+    world = dict(sorted(world.items()))
     ok = all(c.passed for c in checks)
     if a.json:
         print(json.dumps({"checks": [c.as_dict() for c in checks], "all_pass": ok, "world": world}))
     else:
+        if world:
+            print(_world_line(world))
         w = max(len(c.name) for c in checks)
         print(f"{'check':<{w}}  {'measured':>10}  {'required':<14} pass")
         for c in checks:

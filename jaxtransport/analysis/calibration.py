@@ -62,9 +62,15 @@ def _push_many(jobs, base: SimConfig, steps: int = STEPS_60S):
     return out
 
 
+def _params(world: dict | None, **protocol):
+    """:func:`default_params` with a check's own fields (``protocol``) and the
+    changed ``world`` (``None``: the calibrated model)."""
+    return default_params(**protocol, **(world or {}))
+
+
 def _scripted(length: float, mass: float, world: dict | None = None):
     """The noiseless world of a scripted push (no trial ends by distance)."""
-    return noiseless(default_params(obj_length=length, obj_mass=mass, success_distance=100.0, **(world or {})))
+    return noiseless(_params(world, obj_length=length, obj_mass=mass, success_distance=100.0))
 
 
 def _pitch(params) -> float:
@@ -100,7 +106,7 @@ def check_pushers(base: SimConfig, groups=(3, 4, 5, 6), world: dict | None = Non
         (_single(0.40, 0.400, 0.20, world), lambda d, r: Check("R: 40 cm / 400 g, end push, rotation (deg)", r, ">= 20", r >= 20.0)),
         (_single(0.40, 0.400, 0.0, world), lambda d, r: Check("R: 40 cm / 400 g, centre push, displacement (m)", d, "< 0.01", d < 0.01)),
     ]
-    p = default_params(**(world or {}))
+    p = _params(world)
     unit = float(p.push_force / (p.mu_object * p.gravity))  # kg one robot can just move
     pitch = _pitch(p)
 
@@ -202,7 +208,7 @@ def check_thresholds(base: SimConfig, world: dict | None = None) -> list[Check]:
 def check_optic_flow(base: SimConfig, world: dict | None = None) -> list[Check]:
     """Check 5: free driving reads +X ~ 1; stalled against H reads +X ~ 0."""
     cfg = base.replace(n_robots=1, walls=False)
-    params = noiseless(default_params(obj_mass=0.600, **(world or {})))
+    params = noiseless(_params(world, obj_mass=0.600))
     free = scenarios.make_bodies([[0.0, -1.0]], [-np.pi / 2], jnp.zeros(2), 0.0, cfg)  # driving away
     stall = scenarios.face_start(params, cfg, [0.0])
     bodies = stack_trees([free, stall])
@@ -221,7 +227,7 @@ def check_random_scenes(base: SimConfig, n_scenes: int = 64, steps: int = 200, n
     """Check 6: random scenes in a walled arena under random commands stay
     finite with penetration <= 3 mm; nothing leaves the arena."""
     cfg = base.replace(n_robots=n_robots, walls=True)
-    params = default_params(success_distance=100.0, obj_mass=0.3, **(world or {}))
+    params = _params(world, success_distance=100.0, obj_mass=0.3)
     keys = jax.random.split(jax.random.key(1), n_scenes)
     radius = jax.random.uniform(jax.random.key(2), (n_scenes,), minval=0.25, maxval=0.6)
     bodies = jax.vmap(lambda k, rad: scenarios.evolution_start(k, params, cfg, rad))(keys, radius)
