@@ -68,7 +68,8 @@ _EVO_FLAGS = {
                        "evenly (default: --robots); N robots get the --length object with --mass x N / --robots "
                        "and f1 scaled to --robots"),
     "--init-from": ("init_from", str, "start from the last populations of this run directory (its first --runs "
-                    "runs) instead of random genes"),
+                    "runs) instead of random genes; DIR1,DIR2,...: run r starts from run r of every "
+                    "directory pooled, an equal share of each population (its elites first)"),
     "--substeps": ("substeps", int, "physics substeps per control step"),
     "--iterations": ("iterations", int, "solver passes per substep"),
 }

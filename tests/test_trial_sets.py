@@ -222,6 +222,38 @@ def test_init_from_starts_from_the_saved_populations(tmp_path, capsys):
         assert not os.path.exists(os.path.join(out, "config.json"))
 
 
+def test_init_from_pools_several_run_directories(tmp_path, capsys):
+    """``--init-from A,B``: run r starts from run r of both, an equal share of
+    each population in the order given (the elites first); a directory named
+    twice is refused before anything is written."""
+    a, b, dst = (str(tmp_path / x) for x in ("a", "b", "dst"))
+    R.evolve(a, FIG2A.replace(runs=2), progress=False)
+    R.evolve(b, FIG2A.replace(runs=2, seed=5, generations=3), progress=False)
+    pops = []
+    for d in (a, b):
+        with np.load(os.path.join(d, "checkpoint.npz")) as z:
+            pops.append(z["pops"])
+    assert not np.array_equal(pops[0], pops[1])
+    cfg = FIG2A.replace(runs=2, init_from=f"{a},{b}", seed=3)
+    R.evolve(dst, cfg, progress=False)
+    init = np.load(os.path.join(dst, "init_populations.npy"))
+    assert init.shape == pops[0].shape
+    for r in range(2):
+        np.testing.assert_array_equal(init[r, :2], pops[0][r, :2])
+        np.testing.assert_array_equal(init[r, 2:], pops[1][r, :2])
+    # the most generations of the two sources
+    assert R.load_config(dst).init_generations == 3
+    # three into four genotypes: 2, 1, 1
+    init3, _ = R.initial_populations(cfg.replace(init_from=f"{b}, {a},{dst}"))
+    np.testing.assert_array_equal(init3[:, :2], pops[1][:, :2])
+    np.testing.assert_array_equal(init3[:, 2], pops[0][:, 0])
+    out = str(tmp_path / "bad")
+    rc = main(["evolve", "--trial-set", "fig2a", "--group-sizes", "3,6", "--population", "4", "--trials", "8",
+               "--steps", "1", "--generations", "1", "--out", out, "--no-progress", "--init-from", f"{a},{a}"])
+    assert rc == 2 and "named twice" in capsys.readouterr().err
+    assert not os.path.exists(os.path.join(out, "config.json"))
+
+
 def test_paper_groups_from_the_command_line(tmp_path, capsys):
     """``--paper-groups`` reaches the config (checked before anything is
     compiled or written): a bad combination is one line on stderr, exit

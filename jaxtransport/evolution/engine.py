@@ -107,10 +107,12 @@ class EvoConfig:
     #: and keep its 4-robot ones (and f1's weight) as they were.
     paper_groups: tuple[int, ...] = ()
     #: start from the last populations of this run directory instead of
-    #: random genes (its first ``runs`` runs); "" = random (the paper)
+    #: random genes (its first ``runs`` runs); several, comma-separated:
+    #: each run starts from the same run of every directory, pooled
+    #: (``rundir.initial_populations``); "" = random (the paper)
     init_from: str = ""
-    #: the generations that run directory had done when this run started
-    #: from it (filled in by ``rundir.evolve``; its populations are saved as
+    #: the generations that run directory (the most of several) had done
+    #: when this run started from it (filled in by ``rundir.evolve``; its populations are saved as
     #: ``init_populations.npy`` in the new run directory)
     init_generations: int = 0
     #: (C, a named deviation when not empty) the world changed from the

@@ -13,7 +13,8 @@ Run directory layout (all files written atomically):
   generation counter, every K generations
 * ``fitness.png``   fitness curves; ``summary.json`` at the end
 * ``init_populations.npy`` (runs, population, 165) the populations a run
-  started with ``init_from`` began from (copied from that run directory)
+  started with ``init_from`` began from (copied from that run directory, or
+  pooled from several: :func:`initial_populations`)
 """
 
 from __future__ import annotations
@@ -118,23 +119,46 @@ def load_checkpoint(run_dir: str, cfg: EvoConfig) -> RunState:
     return RunState(state, done, stats, best)
 
 
+def init_sources(init_from: str) -> list[str]:
+    """The run directories of ``init_from``: one, or several separated by
+    commas (a pooled start)."""
+    return [d.strip() for d in init_from.split(",") if d.strip()]
+
+
 def initial_populations(cfg: EvoConfig) -> tuple[np.ndarray, int]:
-    """The populations (R, P, 165) that ``cfg.init_from`` holds (the last
-    checkpoint of its first ``cfg.runs`` runs) and its generations done."""
-    src = cfg.init_from
-    try:
-        src_cfg = load_config(src)
-    except ConfigError as e:
-        raise ConfigError(f"--init-from: {e}") from None
-    if src_cfg.algorithm != "ga":
-        raise ConfigError(f"--init-from: {src} is a run of {src_cfg.algorithm}, not of the GA")
-    if src_cfg.population != cfg.population:
-        raise ConfigError(f"--init-from: {src} has {src_cfg.population} genotypes per run, this run "
-                          f"{cfg.population}")
-    if src_cfg.runs < cfg.runs:
-        raise ConfigError(f"--init-from: {src} has {src_cfg.runs} run(s), fewer than the {cfg.runs} asked for")
-    st = load_checkpoint(src, src_cfg)
-    return np.asarray(st.pops[: cfg.runs], np.float32), st.done
+    """The populations (R, P, 165) that ``cfg.init_from`` holds and the most
+    generations any of its run directories had done.
+
+    One directory: the last checkpoint of its first ``cfg.runs`` runs. Several
+    (``A,B,C``): run r starts from run r of every directory, pooled: the
+    first P/k rows of each of the k populations (the first holding one more
+    while P is not a multiple of k), in the order given. The rows of a saved
+    GA population begin with its elites, best first (``ga.next_generation``),
+    so each lineage brings its elites and then its newest children."""
+    srcs = init_sources(cfg.init_from)
+    if len(set(srcs)) != len(srcs):
+        raise ConfigError(f"--init-from: a run directory is named twice in {cfg.init_from}")
+    if len(srcs) > cfg.population:
+        raise ConfigError(f"--init-from: {len(srcs)} run directories to pool into {cfg.population} genotypes")
+    pops, done = [], 0
+    for src in srcs:
+        try:
+            src_cfg = load_config(src)
+        except ConfigError as e:
+            raise ConfigError(f"--init-from: {e}") from None
+        if src_cfg.algorithm != "ga":
+            raise ConfigError(f"--init-from: {src} is a run of {src_cfg.algorithm}, not of the GA")
+        if src_cfg.population != cfg.population:
+            raise ConfigError(f"--init-from: {src} has {src_cfg.population} genotypes per run, this run "
+                              f"{cfg.population}")
+        if src_cfg.runs < cfg.runs:
+            raise ConfigError(f"--init-from: {src} has {src_cfg.runs} run(s), fewer than the {cfg.runs} asked for")
+        st = load_checkpoint(src, src_cfg)
+        pops.append(np.asarray(st.pops[: cfg.runs], np.float32))
+        done = max(done, st.done)
+    k = len(pops)
+    shares = [cfg.population // k + (i < cfg.population % k) for i in range(k)]
+    return np.concatenate([p[:, :n] for p, n in zip(pops, shares)], 1), done
 
 
 def write_outputs(run_dir: str, cfg: EvoConfig, st: RunState, plot: bool = True) -> None:
