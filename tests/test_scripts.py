@@ -144,3 +144,39 @@ def test_paper_summary_names_the_world_and_sensors_of_the_evolution():
     lines = evolved_in({"disable_sensors": ["optic_flow"], "world": {"flow_noise": 0.1, "mu_contact": 0.35}})
     assert lines == ["Evolved without optic_flow: those inputs are zeroed in every stage.",
                      "Evolved in a changed world (flow_noise = 0.1, mu_contact = 0.35): every stage runs in it.", ""]
+
+
+def test_lineage_attributes_genotypes_to_the_pooled_sources(tmp_path, capsys):
+    """scripts/lineage.py: by hand, the distance to each lineage's nearest
+    start row and the 'mixed' rule; on a pooled run, the first best genotype
+    is one of the start rows (distance 0 to its own lineage)."""
+    import runpy
+
+    from jaxtransport.cli import main as cli
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    mod = runpy.run_path(os.path.join(root, "scripts", "lineage.py"))
+    init = np.array([[0, 0], [1, 0], [0, 3], [0, 4]], np.float32)  # lineage 0: rows 0-1, lineage 1: rows 2-3
+    d = mod["lineage_distances"](np.array([[1, 1], [0, 1.5]], np.float32), init, [2, 2])
+    np.testing.assert_allclose(d, [[1.0, np.sqrt(5)], [1.5, 1.5]], rtol=1e-6)
+    assert list(mod["attribute"](d, 1.1)) == [0, -1]  # the second is as near to both: mixed
+    tiny = ["--trial-set", "fig2a", "--group-sizes", "3,6", "--population", "4", "--trials", "8", "--steps", "2",
+            "--generations", "2", "--no-progress"]
+    a, b, pooled = (str(tmp_path / x) for x in ("a", "b", "pooled"))
+    assert cli(["evolve", *tiny, "--seed", "1", "--out", a]) == 0
+    assert cli(["evolve", *tiny, "--seed", "2", "--out", b]) == 0
+    assert cli(["evolve", *tiny, "--seed", "3", "--init-from", f"{a},{b}", "--out", pooled]) == 0
+    out = str(tmp_path / "lineage")
+    assert mod["main"]([pooled, "--out", out]) == 0
+    s = json.load(open(os.path.join(out, "lineage.json")))
+    assert s["rows_per_source"] == [2, 2] and s["generations"] == 2
+    assert sum(s["last_population"]["lineage"][0].values()) == 4
+    rows = open(os.path.join(out, "lineage.csv")).read().splitlines()
+    assert rows[0] == "run,generation,lineage,distance_a,distance_b" and len(rows) == 3
+    first = rows[1].split(",")
+    assert min(float(first[3]), float(first[4])) == 0.0 and first[2] == ("a" if float(first[3]) == 0 else "b")
+    assert os.path.getsize(os.path.join(out, "lineage.png")) > 0
+    capsys.readouterr()
+    assert mod["main"]([a, "--out", str(tmp_path / "bad")]) == 2
+    assert "did not start from pooled populations" in capsys.readouterr().err
+    assert mod["main"]([pooled, "--margin", "0.5", "--out", str(tmp_path / "bad")]) == 2

@@ -125,6 +125,12 @@ def init_sources(init_from: str) -> list[str]:
     return [d.strip() for d in init_from.split(",") if d.strip()]
 
 
+def pool_shares(population: int, k: int) -> list[int]:
+    """Rows of a pooled start taken from each of k populations: P/k each, the
+    first P % k one more."""
+    return [population // k + (i < population % k) for i in range(k)]
+
+
 def initial_populations(cfg: EvoConfig) -> tuple[np.ndarray, int]:
     """The populations (R, P, 165) that ``cfg.init_from`` holds and the most
     generations any of its run directories had done.
@@ -156,8 +162,7 @@ def initial_populations(cfg: EvoConfig) -> tuple[np.ndarray, int]:
         st = load_checkpoint(src, src_cfg)
         pops.append(np.asarray(st.pops[: cfg.runs], np.float32))
         done = max(done, st.done)
-    k = len(pops)
-    shares = [cfg.population // k + (i < cfg.population % k) for i in range(k)]
+    shares = pool_shares(cfg.population, len(pops))
     return np.concatenate([p[:, :n] for p, n in zip(pops, shares)], 1), done
 
 
