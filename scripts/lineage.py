@@ -9,7 +9,10 @@ Mutation moves a descendant away from its ancestor but, on average, no closer
 to another lineage, so the nearest lineage stays the ancestor's; uniform
 crossover between lineages makes hybrids, so a genotype whose two nearest
 lineages are within ``--margin`` (ratio of the distances) is counted as
-"mixed".
+"mixed": a hybrid, or a descendant that has drifted (after some hundreds of
+generations) about as far from its ancestors as from the other lineages;
+the distances in lineage.csv tell the two apart (a hybrid comes closer to a
+second lineage, drift only moves away from its own).
 
 Writes lineage.csv (run, generation, lineage of the best genotype, its distance
 to each lineage), lineage.json (the shares of the last population and the
