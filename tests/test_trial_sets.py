@@ -248,10 +248,11 @@ def test_init_from_pools_several_run_directories(tmp_path, capsys):
     np.testing.assert_array_equal(init3[:, :2], pops[1][:, :2])
     np.testing.assert_array_equal(init3[:, 2], pops[0][:, 0])
     out = str(tmp_path / "bad")
-    rc = main(["evolve", "--trial-set", "fig2a", "--group-sizes", "3,6", "--population", "4", "--trials", "8",
-               "--steps", "1", "--generations", "1", "--out", out, "--no-progress", "--init-from", f"{a},{a}"])
-    assert rc == 2 and "named twice" in capsys.readouterr().err
-    assert not os.path.exists(os.path.join(out, "config.json"))
+    for arg, message in ((f"{a},{a}", "named twice"), (" , ", "no run directory")):
+        rc = main(["evolve", "--trial-set", "fig2a", "--group-sizes", "3,6", "--population", "4", "--trials", "8",
+                   "--steps", "1", "--generations", "1", "--out", out, "--no-progress", "--init-from", arg])
+        assert rc == 2 and message in capsys.readouterr().err
+        assert not os.path.exists(os.path.join(out, "config.json"))
 
 
 def test_paper_groups_from_the_command_line(tmp_path, capsys):

@@ -142,6 +142,8 @@ def initial_populations(cfg: EvoConfig) -> tuple[np.ndarray, int]:
     GA population begin with its elites, best first (``ga.next_generation``),
     so each lineage brings its elites and then its newest children."""
     srcs = init_sources(cfg.init_from)
+    if not srcs:
+        raise ConfigError(f"--init-from: no run directory in {cfg.init_from!r}")
     if len(set(srcs)) != len(srcs):
         raise ConfigError(f"--init-from: a run directory is named twice in {cfg.init_from}")
     if len(srcs) > cfg.population:
