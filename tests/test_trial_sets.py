@@ -248,7 +248,7 @@ def test_init_from_pools_several_run_directories(tmp_path, capsys):
     np.testing.assert_array_equal(init3[:, :2], pops[1][:, :2])
     np.testing.assert_array_equal(init3[:, 2], pops[0][:, 0])
     out = str(tmp_path / "bad")
-    for arg, message in ((f"{a},{a}", "named twice"), (" , ", "no run directory")):
+    for arg, message in ((f"{a},{a}", "named twice"), (f"{a},{a}/", "named twice"), (" , ", "no run directory")):
         rc = main(["evolve", "--trial-set", "fig2a", "--group-sizes", "3,6", "--population", "4", "--trials", "8",
                    "--steps", "1", "--generations", "1", "--out", out, "--no-progress", "--init-from", arg])
         assert rc == 2 and message in capsys.readouterr().err

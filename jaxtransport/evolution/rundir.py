@@ -121,8 +121,8 @@ def load_checkpoint(run_dir: str, cfg: EvoConfig) -> RunState:
 
 def init_sources(init_from: str) -> list[str]:
     """The run directories of ``init_from``: one, or several separated by
-    commas (a pooled start)."""
-    return [d.strip() for d in init_from.split(",") if d.strip()]
+    commas (a pooled start), each normalised ("a/" is "a")."""
+    return [os.path.normpath(d.strip()) for d in init_from.split(",") if d.strip()]
 
 
 def pool_shares(population: int, k: int) -> list[int]:
