@@ -261,7 +261,9 @@ def _cmd_champion(a) -> int:
 
     first, last = a.generations
     cc = ChampionConfig(first=first, last=last, stride=a.stride, groups=a.groups, trials=a.trials, steps=a.steps,
-                        seed=a.seed, finalists=a.finalists, finalist_trials=a.finalist_trials).validate()
+                        seed=a.seed, finalists=a.finalists, finalist_trials=a.finalist_trials,
+                        grid_finalists=a.grid_finalists, grid_finalist_trials=a.grid_finalist_trials,
+                        grid_threshold=a.grid_threshold).validate()
     dirs, ranges = [], []
     for arg in a.run_dir:
         d, r = arg, None
@@ -286,10 +288,13 @@ def _cmd_champion(a) -> int:
     if a.json:
         print(json.dumps({k: v for k, v in champ.items() if k != "genotype"}))
     else:
-        rnd = " in the second round" if a.finalists else ""
+        gr = champ.get("grid_round")
+        rnd = " in the Fig. 2a round" if gr else " in the second round" if a.finalists else ""
+        met = (f", {gr['conditions_met']} of {gr['conditions']} conditions at >= {100 * gr['threshold']:.0f} %"
+               if gr else "")
         where = f"{champ['run_dir']} " if "run_dir" in champ else ""
         print(f"champion: {where}run {champ['run']}, generation {champ['generation']}: {champ['successes']}/"
-              f"{champ['trials']} successful trials{rnd} ({100 * champ['score']:.0f} %), mean displacement "
+              f"{champ['trials']} successful trials{rnd} ({100 * champ['score']:.0f} %{met}), mean displacement "
               f"{champ['mean_displacement']:.3f} m, of {champ['candidates']} candidates")
         print(f"wrote {a.out or dirs[0]}/: champion.json champion.npy champion_ranking.csv")
     return 0
@@ -596,6 +601,11 @@ def _add_evaluation(sub) -> None:
                    help="re-evaluate the best K of the ranking on new trials and pick the best of those "
                         "(against the winner's curse; default 0: the paper's single round)")
     c.add_argument("--finalist-trials", type=int, default=40, help="trials per group size in the second round")
+    c.add_argument("--grid-finalists", type=int, default=0,
+                   help="a third round: evaluate the best K so far on the Fig. 2a grid (seed + 2) and rank them by "
+                        "conditions at >= --grid-threshold, then successes (default 0: none)")
+    c.add_argument("--grid-finalist-trials", type=int, default=40, help="trials per condition in the third round")
+    c.add_argument("--grid-threshold", type=float, default=0.8, help="success rate a condition must reach there")
     c.add_argument("--out", default=None, help="write the champion files here instead of into RUN_DIR")
     c.add_argument("--overwrite", action="store_true", help="replace an existing champion.json")
     c.add_argument("--no-progress", action="store_true")

@@ -17,7 +17,7 @@ import numpy as np
 from jaxtransport import ctrnn
 from jaxtransport.analysis import champion
 from jaxtransport.analysis.champion import ChampionConfig, candidate_generations
-from jaxtransport.analysis.grid import ConditionResult
+from jaxtransport.analysis.grid import ConditionResult, fig2a_conditions
 from jaxtransport.config import ConfigError, SimConfig, default_params, world_text
 from jaxtransport.ctrnn import check_genotype
 from jaxtransport.evolution.engine import STATS_COLUMNS
@@ -232,6 +232,21 @@ def candidate_count(dirs: list[str], cc: ChampionConfig, ranges: list[tuple[int,
     return total
 
 
+def _later_rounds(sel, i: int, cc: ChampionConfig) -> dict:
+    """champion.json's record of the second and third rounds candidate ``i`` took part in."""
+    out = {}
+    if i in sel.final and i in sel.grid:  # the second round did not decide: keep its score too
+        out["second_round"] = {"successes": int(sel.final[i][0]), "trials": sel.final_trials,
+                               "mean_displacement": float(sel.final[i][1])}
+    if i in sel.grid:
+        met, succ, _, per = sel.grid[i]
+        labels = [c.label for c in fig2a_conditions(cc.groups)]
+        out["grid_round"] = {"conditions_met": met, "conditions": len(labels), "threshold": cc.grid_threshold,
+                             "trials_per_condition": cc.grid_finalist_trials, "seed": cc.seed + 2,
+                             "successes": succ, "per_condition": dict(zip(labels, per))}
+    return out
+
+
 def select_champion(run_dir: str | list[str], cc: ChampionConfig, sim: SimConfig | None = None,
                     overwrite: bool = False, progress=None, log=print, out_dir: str | None = None,
                     ranges: list[tuple[int, int] | None] | None = None) -> dict:
@@ -312,6 +327,7 @@ def select_champion(run_dir: str | list[str], cc: ChampionConfig, sim: SimConfig
         "first_round": {"successes": int(sel.successes[i]), "trials": sel.trials,
                         "mean_displacement": float(sel.displacement[i])},
         "fitness": fitness[i],
+        **_later_rounds(sel, i, cc),
         "candidates": len(cand),
         "config": dataclasses.asdict(cc),
         "note": note,

@@ -96,11 +96,23 @@ def behaviour_table(path: str) -> list[str]:
     return out
 
 
+def grid_round_text(champ: dict) -> str:
+    """The champion's third round, when it had one."""
+    gr = champ.get("grid_round")
+    if not gr:
+        return ""
+    return (f" on the Fig. 2a grid, {gr['trials_per_condition']} per condition, seed {gr['seed']}: "
+            f"{gr['conditions_met']} of {gr['conditions']} conditions at >= {100 * gr['threshold']:.0f} %")
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("run_dir", nargs="+", help="run directory (several: pooled in the champion selection)")
     p.add_argument("--generations", default="1000-3000", help="champion range FIRST-LAST (as `champion`)")
     p.add_argument("--finalists", type=int, default=10, help="champion: second round for the best K")
+    p.add_argument("--grid-finalists", type=int, default=0,
+                   help="champion: a third round on the Fig. 2a grid for the best K (default 0: none)")
+    p.add_argument("--grid-finalist-trials", type=int, default=40, help="champion: trials per condition there")
     p.add_argument("--trials", type=int, default=100, help="Fig. 2a trials per condition")
     p.add_argument("--scalability", default="3-16", help="group sizes of the scalability study")
     p.add_argument("--scalability-trials", type=int, default=40, help="trials per condition there")
@@ -120,7 +132,8 @@ def main(argv=None) -> int:
     quiet = ["--no-progress"] if a.no_progress else []
     if not os.path.exists(os.path.join(run, "champion.json")):
         _run(["champion", *srcs, "--generations", a.generations, "--finalists", str(a.finalists), "--steps",
-              str(a.steps), *quiet] + (["--out", run] if run != srcs[0] else []))
+              str(a.steps), "--grid-finalists", str(a.grid_finalists), "--grid-finalist-trials",
+              str(a.grid_finalist_trials), *quiet] + (["--out", run] if run != srcs[0] else []))
     fig2a, scal, beh = (os.path.join(run, n) for n in ("evaluation", "scalability", "behaviour"))
     if not os.path.exists(os.path.join(fig2a, "evaluation.json")):
         _run(["evaluate", run, "--trials", str(a.trials), "--steps", str(a.steps), "--out", fig2a, *quiet])
@@ -135,7 +148,8 @@ def main(argv=None) -> int:
     lines = [f"# Post-evaluation of {src}" + (f" (in {run})" if run != src else ""), "",
              f"Champion: {where}run {champ['run']}, generation {champ['generation']} of {champ['candidates']} "
              "candidates "
-             f"(selection score {champ['score']:.3f}: {champ['successes']}/{champ['trials']} trials).", "",
+             f"(selection score {champ['score']:.3f}: {champ['successes']}/{champ['trials']} trials"
+             f"{grid_round_text(champ)}).", "",
              *evolved_in(champ), "## Fig. 2a", "", *grid_table(fig2a), "", "## Scalability", "", *grid_table(scal), "",
              "## Fig. 2b and Table 1", "", *behaviour_table(beh), ""]
     atomic_write(os.path.join(run, "paper_summary.md"), "\n".join(lines).encode())

@@ -338,6 +338,71 @@ def test_champion_finalists_decide_the_winner(tmp_path, monkeypatch):
     assert rows[4][-1] == ""  # not a finalist
 
 
+def test_grid_round_counts_conditions_at_the_threshold(monkeypatch):
+    """The third round's count: a condition is met at >= threshold x trials
+    successes (8 of 10 at 0.8 is met, 7 is not), summed per genotype."""
+    conds = grid.fig2a_conditions((3,))
+    table = {0: [8, 7, 10, 0], 1: [9, 9, 9, 2]}  # genotype -> successes per condition (10 trials)
+    seen = []
+
+    def fake_grid(g, groups, trials, seed, steps, record_events=True, sim=None, mask=None, world=None):
+        seen.append((groups, trials, seed, steps, record_events))
+        k = int(np.asarray(g)[0])
+        return [grid.ConditionResult(c, trials, s, 0, 5, None, 0.1 * s, None) for c, s in zip(conds, table[k])]
+
+    monkeypatch.setattr(champion, "evaluate_grid", fake_grid)
+    cc = champion.ChampionConfig(groups=(3,), steps=30, seed=4, grid_finalists=2, grid_finalist_trials=10)
+    genos = np.zeros((2, ctrnn.N_GENES), np.float32)
+    genos[1, 0] = 1
+    met, succ, disp, per = champion.grid_round(genos, cc)
+    assert met.tolist() == [2, 3] and succ.tolist() == [25, 29] and per.tolist() == [table[0], table[1]]
+    np.testing.assert_allclose(disp, [0.625, 0.725])  # mean over conditions of 0.1 x successes
+    assert seen[0] == ((3,), 10, 6, 30, False)  # seed + 2, the champion's steps, no events
+    met, _, _, _ = champion.grid_round(genos, dataclasses.replace(cc, grid_threshold=0.9))
+    assert met.tolist() == [1, 3]
+
+
+def test_champion_grid_round_decides_by_conditions_met(tmp_path, monkeypatch, capsys):
+    """With grid finalists, the third round orders the top K by conditions met
+    (not by successes); champion.json keeps the second round's score and the
+    third round's per-condition successes; the CLI names the round."""
+    run = str(tmp_path / "run")
+    _fake_run(run)
+
+    def fake_rank(genotypes, cc, sim=None, progress=None, mask=None, world=None):
+        if cc.seed == 1:  # first round over the 6 candidates
+            return np.array([5.0, 4.0, 3.0, 2.0, 0.0, 0.0]), np.zeros(6)
+        return np.array([9.0, 8.0, 1.0]), np.ones(3)  # second round: candidates 0 > 1 > 2
+
+    def fake_grid(genotypes, cc, sim=None, mask=None, world=None):
+        assert len(genotypes) == 2  # the second round's best two
+        per = np.array([[40, 40, 40, 10], [33, 32, 32, 32]])  # 0: 130 successes, 3 met; 1: 129, 4 met
+        return (per >= 32).sum(1), per.sum(1), np.array([0.9, 0.8]), per
+
+    monkeypatch.setattr(champion, "rank_candidates", fake_rank)
+    monkeypatch.setattr(champion, "grid_round", fake_grid)
+    cc = champion.ChampionConfig(groups=(3,), trials=2, steps=20, finalists=3, finalist_trials=10,
+                                 grid_finalists=2, grid_finalist_trials=40)
+    champ = results.select_champion(run, cc)
+    assert (champ["run"], champ["generation"]) == (0, 1)  # candidate 1: 4 conditions met beats 130 successes
+    assert champ["successes"] == 129 and champ["trials"] == 4 * 40 and champ["mean_displacement"] == 0.8
+    assert champ["second_round"]["successes"] == 8 and champ["first_round"]["successes"] == 4
+    gr = champ["grid_round"]
+    assert gr["conditions_met"] == 4 and gr["conditions"] == 4 and gr["seed"] == 3
+    assert gr["per_condition"]["3 robots / 40 cm / 490 g"] == 32
+    rows = [r.split(",") for r in (tmp_path / "run" / "champion_ranking.csv").read_text().splitlines()]
+    assert rows[0][-3:] == ["grid_conditions_met", "grid_successes", "grid_trials"]
+    assert [r[1] for r in rows[1:4]] == ["1", "0", "2"] and rows[1][-3:] == ["4", "129", "160"]
+    assert rows[3][-1] == "" and rows[3][-5] != ""  # a second-round finalist outside the third round
+    from jaxtransport.cli import main
+    for bad, message in ((["--grid-finalists", "-1"], "grid_finalists must be >= 0"),
+                         (["--grid-threshold", "1.5"], "grid_threshold must be in (0, 1]"),
+                         (["--grid-finalist-trials", "0"], "grid_finalist_trials")):
+        assert main(["champion", run, "--overwrite", "--no-progress", *bad]) == 2
+        assert message in capsys.readouterr().err
+    assert json.loads((tmp_path / "run" / "champion.json").read_text())["grid_round"]["conditions_met"] == 4
+
+
 def test_single_robot_tests_with_a_scripted_pusher():
     t = behaviour.single_robot_tests(PUSH, trials=4, policy=policies.CONSTANT)
     assert set(t) == {"L", "H", "R", "static", "non-static"}

@@ -144,6 +144,10 @@ def test_paper_summary_names_the_world_and_sensors_of_the_evolution():
     lines = evolved_in({"disable_sensors": ["optic_flow"], "world": {"flow_noise": 0.1, "mu_contact": 0.35}})
     assert lines == ["Evolved without optic_flow: those inputs are zeroed in every stage.",
                      "Evolved in a changed world (flow_noise = 0.1, mu_contact = 0.35): every stage runs in it.", ""]
+    text = runpy.run_path(os.path.join(root, "scripts", "paper_pipeline.py"))["grid_round_text"]
+    assert text({"successes": 3}) == ""  # no third round
+    gr = {"trials_per_condition": 40, "seed": 3, "conditions_met": 11, "conditions": 16, "threshold": 0.8}
+    assert text({"grid_round": gr}) == " on the Fig. 2a grid, 40 per condition, seed 3: 11 of 16 conditions at >= 80 %"
 
 
 def test_lineage_attributes_genotypes_to_the_pooled_sources(tmp_path, capsys):

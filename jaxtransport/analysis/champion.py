@@ -1,6 +1,7 @@
 """Champion selection (MODEL.md section 5): re-evaluate the best genotype of
 every generation in a range on a varied trial set, rank, optionally
-re-evaluate the finalists on new trials, pick the best.
+re-evaluate the finalists on new trials, optionally evaluate the best of
+those on the Fig. 2a grid itself, pick the best.
 
 Pure analysis over genotype arrays; reading run directories and writing
 champion.json is :func:`jaxtransport.results.select_champion`.
@@ -15,7 +16,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxtransport import policies, rollout, scenarios
-from jaxtransport.analysis.grid import FIG2A_STEPS, SUCCESS_DISTANCE, fig2a_conditions
+from jaxtransport.analysis.grid import FIG2A_STEPS, SUCCESS_DISTANCE, evaluate_grid, fig2a_conditions
 from jaxtransport.config import MASS_PER_ROBOT, OBJECT_LENGTHS, ConfigError, SimConfig, check_world, default_params
 from jaxtransport.struct import stack_trees
 
@@ -38,12 +39,28 @@ class ChampionConfig:
     #: paper's single round.
     finalists: int = 0
     finalist_trials: int = 40
+    #: (C) a third round on the Fig. 2a grid itself: the best
+    #: ``grid_finalists`` of the ranking so far (the second round's order
+    #: first) are evaluated on every Fig. 2a condition of ``groups`` with
+    #: ``grid_finalist_trials`` trials each (seed + 2) and ranked by the number
+    #: of conditions at >= ``grid_threshold`` success, then by successes. Why:
+    #: the target counts conditions at 80 %, and a score summed over group sizes
+    #: can rank a controller that is strong where it is easy above one that
+    #: clears more conditions. 0: no third round.
+    grid_finalists: int = 0
+    grid_finalist_trials: int = 40
+    grid_threshold: float = 0.8
 
     def validate(self) -> ChampionConfig:
-        if self.stride < 1 or self.trials < 1 or self.steps < 1 or self.finalist_trials < 1:
-            raise ConfigError("stride, trials, finalist_trials and steps must be >= 1")
+        if (self.stride < 1 or self.trials < 1 or self.steps < 1 or self.finalist_trials < 1
+                or self.grid_finalist_trials < 1):
+            raise ConfigError("stride, trials, finalist_trials, grid_finalist_trials and steps must be >= 1")
         if self.finalists < 0:
             raise ConfigError(f"finalists must be >= 0, got {self.finalists}")
+        if self.grid_finalists < 0:
+            raise ConfigError(f"grid_finalists must be >= 0, got {self.grid_finalists}")
+        if not 0.0 < self.grid_threshold <= 1.0:
+            raise ConfigError(f"grid_threshold must be in (0, 1], got {self.grid_threshold}")
         if self.first < 0 or self.last <= self.first:
             raise ConfigError(f"empty generation range {self.first}-{self.last}")
         fig2a_conditions(self.groups)
@@ -109,6 +126,26 @@ def rank_candidates(genotypes: np.ndarray, cc: ChampionConfig, sim: SimConfig | 
     return succ, disp / total
 
 
+def grid_round(genotypes: np.ndarray, cc: ChampionConfig, sim: SimConfig | None = None, mask=None,
+               world: dict | None = None):
+    """The third round: every genotype on the Fig. 2a grid of ``cc.groups``
+    (``cc.grid_finalist_trials`` trials per condition, seed ``cc.seed + 2``,
+    no event recording). Returns conditions at >= ``cc.grid_threshold`` (G,),
+    successes (G,), mean displacement per trial (G,) and successes per
+    condition (G, C), the conditions in :func:`fig2a_conditions` order."""
+    per = []
+    disp = []
+    for g in genotypes:
+        res = evaluate_grid(g, cc.groups, cc.grid_finalist_trials, cc.seed + 2, cc.steps, record_events=False,
+                            sim=sim, mask=mask, world=world)
+        per.append([r.successes for r in res])
+        disp.append(np.mean([r.mean_displacement for r in res]))
+    per = np.asarray(per, dtype=int).reshape(len(genotypes), -1)
+    # an integer comparison: successes >= threshold x trials, without rounding at the boundary
+    met = (per >= np.ceil(cc.grid_threshold * cc.grid_finalist_trials - 1e-9)).sum(1)
+    return met, per.sum(1), np.asarray(disp, dtype=float), per
+
+
 @dataclasses.dataclass(frozen=True)
 class Selection:
     """The outcome of :func:`select`: candidates best first, with both rounds' scores."""
@@ -119,6 +156,9 @@ class Selection:
     trials: int  # first-round trials per candidate
     final: dict  # finalist index -> (successes, mean displacement) of the second round
     final_trials: int
+    #: grid finalist index -> (conditions met, successes, mean displacement, successes per condition)
+    grid: dict = dataclasses.field(default_factory=dict)
+    grid_trials: int = 0  # third-round trials per candidate (conditions x trials per condition)
 
     @property
     def champion(self) -> int:
@@ -126,6 +166,8 @@ class Selection:
 
     def score(self, i: int) -> tuple[float, int, float]:
         """``(successes, trials, mean displacement)`` that decided candidate ``i``'s place."""
+        if i in self.grid:
+            return self.grid[i][1], self.grid_trials, self.grid[i][2]
         if i in self.final:
             return self.final[i][0], self.final_trials, self.final[i][1]
         return self.successes[i], self.trials, self.displacement[i]
@@ -134,11 +176,14 @@ class Selection:
         """``(header, rows)`` of the ranking, best first: the ``labels``
         columns (name -> one value per candidate, e.g. run, generation), the
         first round (successes, trials, rate, displacement), the ``extra``
-        columns and, with finalists, the second round (empty for the others)."""
+        columns and, with finalists, the second round (empty for the others),
+        with grid finalists the third (conditions met, successes, trials)."""
         extra = extra or {}
         head = list(labels) + ["successes", "trials", "success_rate", "mean_displacement"] + list(extra)
         if self.final_trials:
             head += ["final_successes", "final_trials", "final_success_rate", "final_mean_displacement"]
+        if self.grid_trials:
+            head += ["grid_conditions_met", "grid_successes", "grid_trials"]
         rows = []
         for i in self.order:
             row = [v[i] for v in labels.values()] + [int(self.successes[i]), self.trials,
@@ -147,6 +192,9 @@ class Selection:
             if self.final_trials:
                 s, d = self.final.get(i, (None, None))
                 row += ["", "", "", ""] if s is None else [int(s), self.final_trials, s / self.final_trials, float(d)]
+            if self.grid_trials:
+                gr = self.grid.get(i)
+                row += ["", "", ""] if gr is None else [int(gr[0]), int(gr[1]), self.grid_trials]
             rows.append(row)
         return head, rows
 
@@ -156,7 +204,9 @@ def select(genotypes: np.ndarray, cc: ChampionConfig, sim: SimConfig | None = No
     """Rank the candidate ``genotypes`` (K, 165) by successes over the varied
     trial set, ties broken by mean displacement, then by index; with
     ``cc.finalists``, re-rank the best that many on ``cc.finalist_trials``
-    new trials per group size (seed + 1). ``mask``, ``world``: as for
+    new trials per group size (seed + 1); with ``cc.grid_finalists``, re-rank
+    the best that many of that order by :func:`grid_round` (conditions met,
+    then successes, then mean displacement). ``mask``, ``world``: as for
     :func:`rank_candidates`."""
     cc.validate()
     succ, disp = rank_candidates(genotypes, cc, sim, progress, mask, world)
@@ -168,6 +218,14 @@ def select(genotypes: np.ndarray, cc: ChampionConfig, sim: SimConfig | None = No
         f_succ, f_disp = rank_candidates(genotypes[top], second, sim, None, mask, world)
         final = {i: (f_succ[k], f_disp[k]) for k, i in enumerate(top)}
         order = sorted(top, key=lambda i: (-final[i][0], -final[i][1], i)) + order[cc.finalists:]
+    grid = {}
+    if cc.grid_finalists:
+        top = order[: cc.grid_finalists]
+        met, g_succ, g_disp, per = grid_round(genotypes[top], cc, sim, mask, world)
+        grid = {i: (int(met[k]), int(g_succ[k]), float(g_disp[k]), per[k].tolist()) for k, i in enumerate(top)}
+        order = sorted(top, key=lambda i: (-grid[i][0], -grid[i][1], -grid[i][2], i)) + order[cc.grid_finalists:]
     n_groups = len(cc.groups)
+    n_conditions = len(fig2a_conditions(cc.groups))
     return Selection(order, succ, disp, cc.trials * n_groups, final,
-                     cc.finalist_trials * n_groups if cc.finalists else 0)
+                     cc.finalist_trials * n_groups if cc.finalists else 0, grid,
+                     cc.grid_finalist_trials * n_conditions if cc.grid_finalists else 0)
