@@ -263,7 +263,7 @@ def _cmd_champion(a) -> int:
     cc = ChampionConfig(first=first, last=last, stride=a.stride, groups=a.groups, trials=a.trials, steps=a.steps,
                         seed=a.seed, finalists=a.finalists, finalist_trials=a.finalist_trials,
                         grid_finalists=a.grid_finalists, grid_finalist_trials=a.grid_finalist_trials,
-                        grid_threshold=a.grid_threshold).validate()
+                        grid_threshold=a.grid_threshold, distinct=a.distinct).validate()
     dirs, ranges = [], []
     for arg in a.run_dir:
         d, r = arg, None
@@ -606,6 +606,9 @@ def _add_evaluation(sub) -> None:
                         "conditions at >= --grid-threshold, then successes (default 0: none)")
     c.add_argument("--grid-finalist-trials", type=int, default=40, help="trials per condition in the third round")
     c.add_argument("--grid-threshold", type=float, default=0.8, help="success rate a condition must reach there")
+    c.add_argument("--distinct", action="store_true",
+                   help="evaluate each distinct genotype once (elitism repeats the best for generations; copies "
+                        "follow their first occurrence in the ranking and take no finalist's place)")
     c.add_argument("--out", default=None, help="write the champion files here instead of into RUN_DIR")
     c.add_argument("--overwrite", action="store_true", help="replace an existing champion.json")
     c.add_argument("--no-progress", action="store_true")

@@ -224,11 +224,18 @@ def directory_configs(cc: ChampionConfig, ranges: list[tuple[int, int] | None]) 
 
 def candidate_count(dirs: list[str], cc: ChampionConfig, ranges: list[tuple[int, int] | None]) -> int:
     """How many (genotype, group size) evaluations the first round of
-    :func:`select_champion` runs over ``dirs`` (for a progress bar)."""
-    total = 0
+    :func:`select_champion` runs over ``dirs`` (for a progress bar; with
+    ``cc.distinct``, of the distinct genotypes)."""
+    total, rows = 0, []
     for d, c in zip(dirs, directory_configs(cc, ranges)):
-        runs, n_gen = load_run_history(d)[1].shape[:2]
-        total += runs * len(candidate_generations(n_gen, c)[0]) * len(cc.groups)
+        best, stats = load_run_history(d)
+        runs, n_gen = stats.shape[:2]
+        gens = candidate_generations(n_gen, c)[0]
+        total += runs * len(gens) * len(cc.groups)
+        if cc.distinct:
+            rows += [best[r, g] for r in range(runs) for g in gens]
+    if cc.distinct and rows:
+        return len(np.unique(np.stack(rows).astype(np.float32), axis=0)) * len(cc.groups)
     return total
 
 

@@ -113,6 +113,7 @@ def main(argv=None) -> int:
     p.add_argument("--grid-finalists", type=int, default=0,
                    help="champion: a third round on the Fig. 2a grid for the best K (default 0: none)")
     p.add_argument("--grid-finalist-trials", type=int, default=40, help="champion: trials per condition there")
+    p.add_argument("--distinct", action="store_true", help="champion: evaluate each distinct genotype once")
     p.add_argument("--trials", type=int, default=100, help="Fig. 2a trials per condition")
     p.add_argument("--scalability", default="3-16", help="group sizes of the scalability study")
     p.add_argument("--scalability-trials", type=int, default=40, help="trials per condition there")
@@ -133,7 +134,8 @@ def main(argv=None) -> int:
     if not os.path.exists(os.path.join(run, "champion.json")):
         _run(["champion", *srcs, "--generations", a.generations, "--finalists", str(a.finalists), "--steps",
               str(a.steps), "--grid-finalists", str(a.grid_finalists), "--grid-finalist-trials",
-              str(a.grid_finalist_trials), *quiet] + (["--out", run] if run != srcs[0] else []))
+              str(a.grid_finalist_trials), *(["--distinct"] if a.distinct else []), *quiet]
+             + (["--out", run] if run != srcs[0] else []))
     fig2a, scal, beh = (os.path.join(run, n) for n in ("evaluation", "scalability", "behaviour"))
     if not os.path.exists(os.path.join(fig2a, "evaluation.json")):
         _run(["evaluate", run, "--trials", str(a.trials), "--steps", str(a.steps), "--out", fig2a, *quiet])

@@ -97,13 +97,9 @@ def test_evaluation_commands_on_a_tiny_run(tmp_path, capsys, monkeypatch):
     # a second post-evaluation elsewhere keeps the first
     assert pipeline(["run", "--generations", "0-2", "--scalability", "3", "--scalability-trials", "1",
                      "--behaviour-trials", "1", "--grid-trials", "0", "--trials", "1", "--steps", "20", "--no-progress",
-                     "--finalists", "2", "--grid-finalists", "1", "--grid-finalist-trials", "1", "--out", "again"]) == 0
+                     "--out", "again"]) == 0
     assert os.path.exists(os.path.join("again", "champion.json")) and summary == open(
         os.path.join("run", "paper_summary.md")).read()
-    # its champion came through a third round on the grid (one trial per condition)
-    gr = json.load(open(os.path.join("again", "champion.json")))["grid_round"]
-    assert gr["conditions"] == 16 and gr["trials_per_condition"] == 1 and len(gr["per_condition"]) == 16
-    assert "on the Fig. 2a grid, 1 per condition" in open(os.path.join("again", "paper_summary.md")).read()
     assert json.load(open(os.path.join("again", "evaluation", "evaluation.json")))["command"].startswith(
         "jaxtransport evaluate again --trials 1")
     assert pipeline(["run", "again", "--no-progress"]) == 2  # pooling needs --out

@@ -360,6 +360,10 @@ def test_grid_round_counts_conditions_at_the_threshold(monkeypatch):
     assert seen[0] == ((3,), 10, 6, 30, False)  # seed + 2, the champion's steps, no events
     met, _, _, _ = champion.grid_round(genos, dataclasses.replace(cc, grid_threshold=0.9))
     assert met.tolist() == [1, 3]
+    monkeypatch.undo()
+    # the real round (4 conditions of 3 robots): no genotype moves the object 1 m in 10 steps
+    real = champion.grid_round(genos[:1], dataclasses.replace(cc, steps=10, grid_finalist_trials=2))
+    assert real[0].tolist() == [0] and real[1].tolist() == [0] and real[3].shape == (1, 4)
 
 
 def test_champion_grid_round_decides_by_conditions_met(tmp_path, monkeypatch, capsys):
@@ -401,6 +405,44 @@ def test_champion_grid_round_decides_by_conditions_met(tmp_path, monkeypatch, ca
         assert main(["champion", run, "--overwrite", "--no-progress", *bad]) == 2
         assert message in capsys.readouterr().err
     assert json.loads((tmp_path / "run" / "champion.json").read_text())["grid_round"]["conditions_met"] == 4
+
+
+def test_champion_distinct_evaluates_each_genotype_once(tmp_path, monkeypatch):
+    """With distinct, a genotype kept by elitism over several generations is
+    evaluated once, takes one finalist's place, and its copies follow it in
+    the ranking with same_as naming the first occurrence."""
+    run = str(tmp_path / "run")
+    cfg = EvoConfig(runs=1, generations=5, population=4, trials=2, steps=10)
+    prepare_run_dir(run, cfg)
+    best = np.random.default_rng(1).uniform(size=(1, 5, ctrnn.N_GENES)).astype(np.float32)
+    best[0, 1] = best[0, 0]  # generations 0-1 one genotype, 2-4 another, 3 is new
+    best[0, 4] = best[0, 2]
+    best[0, :, 0] = best[0, :, 0].round(3)
+    st = RunState(np.zeros((1, 4, ctrnn.N_GENES), np.float32), 5, np.zeros((1, 5, 3), np.float32), best)
+    write_outputs(run, cfg, st, plot=False)
+    score = {float(best[0, g, 0]): s for g, s in ((0, 9.0), (2, 8.0), (3, 1.0))}
+    calls = []
+
+    def fake_rank(genotypes, cc, sim=None, progress=None, mask=None, world=None):
+        calls.append(len(genotypes))
+        s = np.array([score[float(g[0])] for g in genotypes])
+        return (s if cc.seed == 1 else -s), np.zeros(len(genotypes))  # the second round reverses the order
+
+    monkeypatch.setattr(champion, "rank_candidates", fake_rank)
+    cc = champion.ChampionConfig(groups=(3,), trials=2, steps=20, finalists=2, finalist_trials=4, distinct=True)
+    assert results.candidate_count([run], cc, [None]) == 3  # distinct genotypes x 1 group size
+    champ = results.select_champion(run, cc)
+    assert calls == [3, 2]  # 3 distinct genotypes; 2 finalists, both distinct (not generations 0 and 1)
+    assert champ["generation"] == 2 and champ["successes"] == -8.0
+    rows = [r.split(",") for r in (tmp_path / "run" / "champion_ranking.csv").read_text().splitlines()]
+    assert rows[0][-1] == "same_as"
+    assert [(r[1], r[2], r[-1]) for r in rows[1:]] == [("2", "8", ""), ("4", "8", "0/2"), ("0", "9", ""),
+                                                     ("1", "9", "0/0"), ("3", "1", "")]
+    assert rows[2][-5] == ""  # a copy takes no part in the second round
+    monkeypatch.setattr(champion, "rank_candidates", lambda g, cc, *a, **k: (np.zeros(len(g)), np.zeros(len(g))))
+    plain = results.select_champion(run, dataclasses.replace(cc, distinct=False), overwrite=True)
+    assert plain["candidates"] == 5 and results.candidate_count([run], dataclasses.replace(cc, distinct=False),
+                                                                 [None]) == 5
 
 
 def test_single_robot_tests_with_a_scripted_pusher():

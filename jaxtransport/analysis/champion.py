@@ -50,6 +50,13 @@ class ChampionConfig:
     grid_finalists: int = 0
     grid_finalist_trials: int = 40
     grid_threshold: float = 0.8
+    #: (C) evaluate each distinct genotype once: elitism keeps one best
+    #: genotype for many generations (in one pooled run 880 candidates were
+    #: 641 genotypes, and 7 of 10 third-round places went to one of them), so
+    #: copies waste the first round and the finalists' places. A copy keeps its
+    #: first occurrence's first-round score and follows it in the ranking.
+    #: False (the default) keeps the selections made before 0.8.8 as they were.
+    distinct: bool = False
 
     def validate(self) -> ChampionConfig:
         if (self.stride < 1 or self.trials < 1 or self.steps < 1 or self.finalist_trials < 1
@@ -126,6 +133,12 @@ def rank_candidates(genotypes: np.ndarray, cc: ChampionConfig, sim: SimConfig | 
     return succ, disp / total
 
 
+def distinct_rows(genotypes: np.ndarray) -> np.ndarray:
+    """For each row, the index of the first row equal to it (gene by gene)."""
+    _, first, inverse = np.unique(genotypes, axis=0, return_index=True, return_inverse=True)
+    return first[np.asarray(inverse).reshape(-1)]
+
+
 def grid_round(genotypes: np.ndarray, cc: ChampionConfig, sim: SimConfig | None = None, mask=None,
                world: dict | None = None):
     """The third round: every genotype on the Fig. 2a grid of ``cc.groups``
@@ -159,6 +172,8 @@ class Selection:
     #: grid finalist index -> (conditions met, successes, mean displacement, successes per condition)
     grid: dict = dataclasses.field(default_factory=dict)
     grid_trials: int = 0  # third-round trials per candidate (conditions x trials per condition)
+    #: with ``distinct``: each candidate's first identical candidate (itself when it is the first)
+    same_as: np.ndarray | None = None
 
     @property
     def champion(self) -> int:
@@ -177,13 +192,17 @@ class Selection:
         columns (name -> one value per candidate, e.g. run, generation), the
         first round (successes, trials, rate, displacement), the ``extra``
         columns and, with finalists, the second round (empty for the others),
-        with grid finalists the third (conditions met, successes, trials)."""
+        with grid finalists the third (conditions met, successes, trials), with
+        ``distinct`` the first identical candidate of a copy (its labels joined
+        by "/", empty for a first occurrence)."""
         extra = extra or {}
         head = list(labels) + ["successes", "trials", "success_rate", "mean_displacement"] + list(extra)
         if self.final_trials:
             head += ["final_successes", "final_trials", "final_success_rate", "final_mean_displacement"]
         if self.grid_trials:
             head += ["grid_conditions_met", "grid_successes", "grid_trials"]
+        if self.same_as is not None:
+            head += ["same_as"]
         rows = []
         for i in self.order:
             row = [v[i] for v in labels.values()] + [int(self.successes[i]), self.trials,
@@ -195,6 +214,9 @@ class Selection:
             if self.grid_trials:
                 gr = self.grid.get(i)
                 row += ["", "", ""] if gr is None else [int(gr[0]), int(gr[1]), self.grid_trials]
+            if self.same_as is not None:
+                r = int(self.same_as[i])
+                row += ["" if r == i else "/".join(str(v[r]) for v in labels.values())]
             rows.append(row)
         return head, rows
 
@@ -206,11 +228,18 @@ def select(genotypes: np.ndarray, cc: ChampionConfig, sim: SimConfig | None = No
     ``cc.finalists``, re-rank the best that many on ``cc.finalist_trials``
     new trials per group size (seed + 1); with ``cc.grid_finalists``, re-rank
     the best that many of that order by :func:`grid_round` (conditions met,
-    then successes, then mean displacement). ``mask``, ``world``: as for
+    then successes, then mean displacement); with ``cc.distinct``, each
+    distinct genotype is evaluated once (:func:`distinct_rows`; later rounds
+    take first occurrences only). ``mask``, ``world``: as for
     :func:`rank_candidates`."""
     cc.validate()
-    succ, disp = rank_candidates(genotypes, cc, sim, progress, mask, world)
-    order = sorted(range(len(genotypes)), key=lambda i: (-succ[i], -disp[i], i))
+    rep = distinct_rows(genotypes) if cc.distinct else np.arange(len(genotypes))
+    uniq = np.flatnonzero(rep == np.arange(len(genotypes)))
+    s_u, d_u = rank_candidates(genotypes[uniq], cc, sim, progress, mask, world)
+    pos = np.zeros(len(genotypes), int)
+    pos[uniq] = np.arange(len(uniq))
+    succ, disp = s_u[pos[rep]], d_u[pos[rep]]  # a copy: its first occurrence's score
+    order = sorted(uniq.tolist(), key=lambda i: (-succ[i], -disp[i], i))
     final = {}
     if cc.finalists:
         top = order[: cc.finalists]
@@ -224,8 +253,15 @@ def select(genotypes: np.ndarray, cc: ChampionConfig, sim: SimConfig | None = No
         met, g_succ, g_disp, per = grid_round(genotypes[top], cc, sim, mask, world)
         grid = {i: (int(met[k]), int(g_succ[k]), float(g_disp[k]), per[k].tolist()) for k, i in enumerate(top)}
         order = sorted(top, key=lambda i: (-grid[i][0], -grid[i][1], -grid[i][2], i)) + order[cc.grid_finalists:]
+    if len(uniq) < len(genotypes):  # each copy right after its first occurrence
+        copies = {}
+        for i in range(len(genotypes)):
+            if rep[i] != i:
+                copies.setdefault(int(rep[i]), []).append(i)
+        order = [j for i in order for j in [i] + copies.get(i, [])]
     n_groups = len(cc.groups)
     n_conditions = len(fig2a_conditions(cc.groups))
     return Selection(order, succ, disp, cc.trials * n_groups, final,
                      cc.finalist_trials * n_groups if cc.finalists else 0, grid,
-                     cc.grid_finalist_trials * n_conditions if cc.grid_finalists else 0)
+                     cc.grid_finalist_trials * n_conditions if cc.grid_finalists else 0,
+                     rep if cc.distinct else None)
