@@ -70,6 +70,9 @@ _EVO_FLAGS = {
     "--init-from": ("init_from", str, "start from the last populations of this run directory (its first --runs "
                     "runs) instead of random genes; DIR1,DIR2,...: run r starts from run r of every "
                     "directory pooled, an equal share of each population (its elites first)"),
+    "--fitness-worst": ("fitness_worst", float, "a named deviation: fitness = mean over the worst FRACTION of "
+                        "each genotype's trials (by trial fitness; e.g. 0.5: the worst 6 of 12), paying for the "
+                        "trials it fails (default 1: the paper's mean over all)"),
     "--substeps": ("substeps", int, "physics substeps per control step"),
     "--iterations": ("iterations", int, "solver passes per substep"),
 }
@@ -196,6 +199,9 @@ def _cmd_evolve(a) -> int:
             print(_world_line(dict(cfg.world)))
         if cfg.init_from:
             print(f"starting from the populations of {cfg.init_from}")
+        if cfg.fitness_worst < 1.0:
+            print(f"fitness: mean over each genotype's worst {cfg.worst_trials()} of its {cfg.trials} trials "
+                  "(a deviation from the paper's mean over all)")
     summary = evolve(run_dir, cfg, resume=bool(a.resume), progress=not a.no_progress, overwrite=a.overwrite)
     if a.json:
         print(json.dumps(summary))

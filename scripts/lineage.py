@@ -109,7 +109,8 @@ def main(argv=None) -> int:
         best = np.load(os.path.join(a.run_dir, "best_genotypes.npy"))
         st = load_checkpoint(a.run_dir, cfg)
         champ = read_json(os.path.join(a.champion, "champion.json")) if a.champion else None
-        if champ is not None and champ.get("provenance", {}).get("run_dir", "").rstrip("/") != a.run_dir.rstrip("/"):
+        src = None if champ is None else champ.get("provenance", {}).get("run_dir")
+        if champ is not None and (not src or os.path.normpath(src) != os.path.normpath(a.run_dir)):
             raise ConfigError(f"{a.champion}/champion.json was not selected from {a.run_dir}")
     except (ConfigError, OSError, ValueError) as e:
         print(f"lineage: error: {e}", file=sys.stderr)

@@ -73,6 +73,49 @@ def test_fig2a_f1_is_scaled_to_the_reference_group():
     assert np.all(comp[:, 1] < 0.01)
 
 
+def test_worst_trials_mean_by_hand():
+    """The mean components over the worst k trials by F = f1 + f2 - f3
+    (F = 1, 3, 2, 0.5 here: the worst two are trials 3 and 0)."""
+    comps = np.array([[[1, 0, 0], [3, 0, 0], [2, 0, 0], [0, 1, 0.5]]], np.float32)
+    np.testing.assert_allclose(E.worst_trials_mean(comps, 2), [[0.5, 0.5, 0.25]])
+    np.testing.assert_allclose(E.worst_trials_mean(comps, 1), [[0, 1, 0.5]])
+    np.testing.assert_allclose(E.worst_trials_mean(comps, 4), comps.mean(1))
+    assert [FIG2A.replace(fitness_worst=q).worst_trials() for q in (1.0, 0.5, 0.3, 0.01)] == [8, 4, 3, 1]
+
+
+def test_fitness_worst_averages_the_worst_trials():
+    """fitness_worst 0.25 on 8 one-step grid trials: the components are the
+    mean over each genotype's two worst trials, each trial run on its own
+    here (f1 scaled as the engine does), not over all eight; at 1 they are
+    the paper's mean, bit for bit."""
+    from jaxtransport import policies
+    from jaxtransport.fitness import fitness_components
+    from jaxtransport.rollout import run_population
+
+    cfg = FIG2A.replace(fitness_worst=0.25).validate()
+    params = cfg.sim_params()
+    key = jax.random.key(11)
+    pop = jax.random.uniform(jax.random.key(0), (cfg.population, 165))
+    comp = np.asarray(E.evaluate_generation(key, pop, params, cfg))
+    per_trial = []
+    for n, (keys, bodies, tp) in E.fig2a_trials(key, params, cfg).items():
+        final = run_population(keys, bodies, pop, tp, cfg.sim_config().replace(n_robots=n), policies.CTRNN,
+                               cfg.steps, None, share=cfg.runs, params_batched=True)
+        per_trial.append(np.asarray(fitness_components(final, cfg.steps)) * np.array([4 / n, 1.0, 1.0]))
+    per_trial = np.concatenate(per_trial, 1)  # (P, 8, 3)
+    f = per_trial[..., 0] + per_trial[..., 1] - per_trial[..., 2]
+    worst2 = np.take_along_axis(per_trial, np.argsort(f, 1, kind="stable")[:, :2, None], 1).mean(1)
+    np.testing.assert_allclose(comp, worst2, rtol=1e-5, atol=1e-6)
+    mean = np.asarray(E.evaluate_generation(key, pop, params, FIG2A))
+    np.testing.assert_allclose(mean, per_trial.mean(1), rtol=1e-5, atol=1e-6)
+    assert np.all(mean[:, 0] - comp[:, 0] > 0.02)  # the two differ far beyond float rounding
+    np.testing.assert_array_equal(mean, np.asarray(E.evaluate_generation(key, pop, params,
+                                                                          FIG2A.replace(fitness_worst=1.0))))
+    for bad in (0.0, 1.5, -0.5):
+        with pytest.raises(ConfigError, match="fitness_worst must be in"):
+            FIG2A.replace(fitness_worst=bad).validate()
+
+
 def test_mixed_scores_paper_and_grid_trials_together():
     """"mixed" = the mean over its 3 paper trials (4 robots on a 0.5 m circle
     around the configured 40 cm / 500 g object) and its 4 grid trials (2 per
@@ -265,8 +308,16 @@ def test_paper_groups_from_the_command_line(tmp_path, capsys):
         (["--trial-set", "mixed", "--paper-trials", "3", "--paper-groups", "4,6"],
          "paper trials (3) must be a multiple of the 2 paper_groups"),
         (["--trial-set", "mixed", "--paper-trials", "4", "--paper-groups", "4,4"], "paper_groups must be distinct"),
+        (["--fitness-worst", "0"], "fitness_worst must be in (0, 1], got 0.0"),
+        (["--fitness-worst", "2"], "fitness_worst must be in (0, 1]"),
     ):
         rc = main(["evolve", "--out", out, "--no-progress"] + args)
         err = capsys.readouterr().err
         assert rc == 2 and message in err and len(err.strip().splitlines()) == 1
         assert not os.path.exists(out)
+    # a valid one is recorded and named in the banner (the worst 2 of 4 trials)
+    rc = main(["evolve", "--out", out, "--no-progress", "--runs", "1", "--generations", "1", "--population", "4",
+               "--elite", "1", "--parents", "3", "--trials", "4", "--steps", "3", "--fitness-worst", "0.5"])
+    assert rc == 0 and "mean over each genotype's worst 2 of its 4 trials" in capsys.readouterr().out
+    with open(os.path.join(out, "config.json")) as f:
+        assert json.load(f)["config"]["fitness_worst"] == 0.5

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import math
 from functools import partial
 from typing import NamedTuple
 
@@ -123,6 +124,13 @@ class EvoConfig:
     #: config.json as a dict; champion selection, evaluate, behaviour and
     #: render read it back and run the run's genotypes in the same world.
     world: tuple[tuple[str, float], ...] = ()
+    #: (C, a named deviation below 1) a genotype's fitness is the mean over
+    #: its worst ``ceil(fitness_worst x trials)`` trials of the generation
+    #: (by trial fitness F_e; the conditional value at risk), not over all of
+    #: them: it pays for the trials a genotype fails rather than for more
+    #: of what it already does well. stats.csv's f1, f2, f3 are then those of
+    #: the same worst trials. 1: the paper's mean over every trial.
+    fitness_worst: float = 1.0
 
     def validate(self) -> "EvoConfig":
         ints = dict(runs=1, generations=1, population=2, trials=1, steps=1, n_robots=1, checkpoint_every=1)
@@ -186,6 +194,8 @@ class EvoConfig:
             if self.grid_trials() % len(sizes):
                 raise ConfigError(f"trial_set {self.trial_set}: the grid trials ({self.grid_trials()}) must be "
                                   f"a multiple of the {len(sizes)} group sizes")
+        if not 0.0 < self.fitness_worst <= 1.0:
+            raise ConfigError(f"fitness_worst must be in (0, 1], got {self.fitness_worst}")
         if self.init_from and self.algorithm != "ga":
             raise ConfigError("init_from starts the GA from saved populations; the ES has no population")
         self.sim_config()
@@ -202,6 +212,11 @@ class EvoConfig:
         """The group sizes of the paper trials (the circle start around the
         configured object): ``(n_robots,)`` unless ``paper_groups`` names others."""
         return tuple(self.paper_groups) or (self.n_robots,)
+
+    def worst_trials(self) -> int:
+        """How many of a genotype's trials its fitness averages: the worst
+        ``ceil(fitness_worst x trials)`` (all of them at 1)."""
+        return max(1, math.ceil(self.fitness_worst * self.trials - 1e-9))
 
     def grid_trials(self) -> int:
         """How many of the generation's trials come from the Fig. 2a grid."""
@@ -328,7 +343,8 @@ def _es(cfg: EvoConfig, rates: dict) -> ESParams:
 
 def evaluate_generation(key: jax.Array, pop: jnp.ndarray, params: SimParams, cfg: EvoConfig) -> jnp.ndarray:
     """Fitness components (P, 3) = mean f1, f2, f3 of every genotype over the
-    generation's shared trials (fitness = f1 + f2 - f3)."""
+    generation's shared trials (fitness = f1 + f2 - f3); with
+    ``cfg.fitness_worst`` < 1, over its worst trials (:func:`worst_trials_mean`)."""
     mask = sensor_mask(cfg.disable_sensors) if cfg.disable_sensors else None
     comps = []
     if cfg.trial_set in GRID_TRIAL_SETS:
@@ -356,7 +372,20 @@ def evaluate_generation(key: jax.Array, pop: jnp.ndarray, params: SimParams, cfg
         final = run_population(keys, bodies, pop, p, sim, policies.CTRNN, cfg.steps, mask, share=cfg.runs)
         comp = fitness_components(final, cfg.steps)
         comps.append(comp if n == cfg.n_robots else comp * jnp.array([cfg.n_robots / n, 1.0, 1.0]))
-    return jnp.mean(jnp.concatenate(comps, -2), -2)
+    comps = jnp.concatenate(comps, -2)  # (P, E, 3)
+    if cfg.fitness_worst < 1.0:
+        return worst_trials_mean(comps, cfg.worst_trials())
+    return jnp.mean(comps, -2)
+
+
+def worst_trials_mean(comps: jnp.ndarray, k: int) -> jnp.ndarray:
+    """Mean components (..., 3) over each genotype's worst ``k`` of its
+    trials (..., E, 3), ranked by trial fitness f1 + f2 - f3 (ties: the
+    earlier trial counts as worse). Fitness, linear in the components, is
+    then the mean trial fitness of those trials."""
+    f = comps[..., 0] + comps[..., 1] - comps[..., 2]
+    idx = jnp.argsort(f, axis=-1, stable=True)[..., :k]
+    return jnp.mean(jnp.take_along_axis(comps, idx[..., None], axis=-2), -2)
 
 
 def fig2a_trials(key: jax.Array, params: SimParams, cfg: EvoConfig) -> dict:
