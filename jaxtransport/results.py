@@ -234,8 +234,9 @@ def candidate_count(dirs: list[str], cc: ChampionConfig, ranges: list[tuple[int,
         total += runs * len(gens) * len(cc.groups)
         if cc.distinct:
             rows += [best[r, g] for r in range(runs) for g in gens]
-    if cc.distinct and rows:
-        return len(np.unique(np.stack(rows).astype(np.float32), axis=0)) * len(cc.groups)
+    if cc.distinct and rows:  # the first occurrences, as champion.select evaluates them
+        first = champion.distinct_rows(np.stack(rows).astype(np.float32))
+        return int((first == np.arange(len(first))).sum()) * len(cc.groups)
     return total
 
 
