@@ -52,6 +52,8 @@ _EVO_FLAGS = {
     "--mutation-rate": ("mutation_rate", float, "per-gene mutation probability"),
     "--mutation-sigma": ("mutation_sigma", float, "std of the Gaussian mutation"),
     "--checkpoint-every": ("checkpoint_every", int, "write a checkpoint every K generations"),
+    "--keep-every": ("keep_every", int, "also keep the populations every K generations (a multiple of "
+                     "--checkpoint-every) as populations/gen-G.npz, for --init-from DIR@G (default 0: keep none)"),
     "--algorithm": ("algorithm", str, "ga (the paper's GA, default) or openai-es (OpenAI-ES with an optax optimiser)"),
     "--es-sigma": ("es_sigma", float, "openai-es: std of the perturbations in gene units (default 0.05)"),
     "--es-learning-rate": ("es_learning_rate", float, "openai-es: optimiser learning rate (default 0.02)"),
@@ -68,8 +70,9 @@ _EVO_FLAGS = {
                        "evenly (default: --robots); N robots get the --length object with --mass x N / --robots "
                        "and f1 scaled to --robots"),
     "--init-from": ("init_from", str, "start from the last populations of this run directory (its first --runs "
-                    "runs) instead of random genes; DIR1,DIR2,...: run r starts from run r of every "
-                    "directory pooled, an equal share of each population (its elites first)"),
+                    "runs) instead of random genes; DIR@G: those it kept at generation G (--keep-every); "
+                    "DIR1,DIR2,...: run r starts from run r of every directory pooled, an equal share of each "
+                    "population (its elites first)"),
     "--fitness-worst": ("fitness_worst", float, "a named deviation: fitness = mean over the worst FRACTION of "
                         "each genotype's trials (by trial fitness; e.g. 0.5: the worst 6 of 12), paying for the "
                         "trials it fails (default 1: the paper's mean over all)"),
@@ -216,7 +219,9 @@ def _cmd_evolve(a) -> int:
                   f"({rate:,.0f} env-steps/s incl. compilation) on {summary['backend']}")
         else:
             print(f"nothing to run: {run_dir} already has {summary['generations']} generations")
-        print(f"wrote {run_dir}/: config.json stats.csv best_genotypes.npy checkpoint.npz fitness.png summary.json")
+        kept = " populations/" if cfg.keep_every else ""
+        print(f"wrote {run_dir}/: config.json stats.csv best_genotypes.npy checkpoint.npz{kept} fitness.png "
+              "summary.json")
     return 0
 
 

@@ -77,6 +77,12 @@ class EvoConfig:
     mutation_sigma: float = 0.1
     disable_sensors: tuple[str, ...] = ()
     checkpoint_every: int = 5
+    #: keep the populations (the algorithm state) every K generations as
+    #: ``populations/gen-GGGGG.npz`` beside the checkpoint, which holds the
+    #: last only; a multiple of ``checkpoint_every``; 0: keep none. A later
+    #: evolution starts from one with ``init_from = "DIR@G"`` (a peak of a
+    #: lineage that declined, say) without regenerating it.
+    keep_every: int = 0
     substeps: int = SimConfig.substeps
     iterations: int = SimConfig.iterations
     friction_nx: int = SimConfig.friction_nx
@@ -108,7 +114,8 @@ class EvoConfig:
     #: and keep its 4-robot ones (and f1's weight) as they were.
     paper_groups: tuple[int, ...] = ()
     #: start from the last populations of this run directory instead of
-    #: random genes (its first ``runs`` runs); several, comma-separated:
+    #: random genes (its first ``runs`` runs); ``DIR@G``: those it kept at
+    #: generation G (``keep_every``); several, comma-separated:
     #: each run starts from the same run of every directory, pooled
     #: (``rundir.initial_populations``); "" = random (the paper)
     init_from: str = ""
@@ -137,6 +144,9 @@ class EvoConfig:
         for name, lo in ints.items():
             if getattr(self, name) < lo:
                 raise ConfigError(f"{name} must be >= {lo}, got {getattr(self, name)}")
+        if self.keep_every < 0 or self.keep_every % self.checkpoint_every:
+            raise ConfigError(f"keep_every must be 0 or a multiple of checkpoint_every ({self.checkpoint_every}), "
+                              f"got {self.keep_every}")
         if self.algorithm == "ga" and not 0 <= self.n_elite < self.population:
             raise ConfigError(f"n_elite must be in [0, population), got {self.n_elite}")
         if self.algorithm == "ga" and not 1 <= self.n_parents <= self.population:
@@ -514,7 +524,7 @@ def evolve_chunk(states, start: jnp.ndarray, rkeys: jax.Array, inputs: ProgramIn
 
 #: Compiled generation programs of this process, keyed by what fixes the
 #: program: the config without the fields that are its inputs (seed, object,
-#: rates) or never enter it (generations, checkpoint_every: the chunk length
+#: rates) or never enter it (generations, checkpoint_every, keep_every: the chunk length
 #: is its own key), the chunk length, and the shapes and placement of the
 #: inputs. A second run with another seed, mutation rate, object mass or
 #: length, or world (they enter through the SimParams input) reuses the program.
@@ -524,7 +534,7 @@ _PROGRAMS: dict = {}
 def program_config(cfg: EvoConfig) -> EvoConfig:
     """``cfg`` with every field that does not fix the compiled program set to its default."""
     base = EvoConfig()
-    fixed = ("seed", "generations", "checkpoint_every", "obj_length", "obj_mass", "success_distance",
+    fixed = ("seed", "generations", "checkpoint_every", "keep_every", "obj_length", "obj_mass", "success_distance",
              "init_from", "init_generations", "world") + RATE_FIELDS
     return cfg.replace(**{f: getattr(base, f) for f in fixed})
 

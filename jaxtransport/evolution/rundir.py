@@ -11,6 +11,9 @@ Run directory layout (all files written atomically):
 * ``best_genotypes.npy``  (runs, generations, 165) best genotype of every generation
 * ``checkpoint.npz`` populations (the ES: its mean and optimiser state) and
   generation counter, every K generations
+* ``populations/gen-GGGGG.npz`` with ``keep_every`` K > 0: the state after
+  generation G (entries as the checkpoint's, and ``done``), every K
+  generations; ``init_from = "DIR@G"`` starts a new evolution from one
 * ``fitness.png``   fitness curves; ``summary.json`` at the end
 * ``init_populations.npy`` (runs, population, 165) the populations a run
   started with ``init_from`` began from (copied from that run directory, or
@@ -22,6 +25,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import shutil
 import time
 
 import jax
@@ -37,7 +41,7 @@ from jaxtransport.files import atomic_write, npy_bytes, npz_bytes
 FORMAT_VERSION = 1
 
 
-def config_diff(a: EvoConfig, b: EvoConfig, ignore=("generations", "checkpoint_every")) -> list[str]:
+def config_diff(a: EvoConfig, b: EvoConfig, ignore=("generations", "checkpoint_every", "keep_every")) -> list[str]:
     da, db = a.to_json(), b.to_json()
     return [k for k in da if k not in ignore and da[k] != db[k]]
 
@@ -119,10 +123,66 @@ def load_checkpoint(run_dir: str, cfg: EvoConfig) -> RunState:
     return RunState(state, done, stats, best)
 
 
+def kept_path(run_dir: str, generation: int) -> str:
+    """Where ``run_dir`` keeps its populations after ``generation`` (``keep_every``)."""
+    return os.path.join(run_dir, "populations", f"gen-{generation:05d}.npz")
+
+
+def kept_generations(run_dir: str) -> list[int]:
+    """The generations whose populations ``run_dir`` kept, in order."""
+    try:
+        names = os.listdir(os.path.join(run_dir, "populations"))
+    except OSError:
+        return []
+    out = []
+    for n in names:
+        stem = n[len("gen-"):-len(".npz")]
+        if n.startswith("gen-") and n.endswith(".npz") and stem.isdigit():
+            out.append(int(stem))
+    return sorted(out)
+
+
+def load_kept(run_dir: str, cfg: EvoConfig, generation: int):
+    """The algorithm state ``run_dir`` kept after ``generation``, shapes checked."""
+    path = kept_path(run_dir, generation)
+    try:
+        with np.load(path) as z:
+            z = {k: z[k] for k in z.files}
+        done = int(z["done"])
+    except FileNotFoundError:
+        kept = kept_generations(run_dir)
+        raise ConfigError(f"{run_dir} kept no populations at generation {generation} (kept: "
+                          f"{', '.join(map(str, kept)) if kept else 'none; evolve with --keep-every K'})") from None
+    except Exception as e:  # zip/npy format errors, missing entries
+        raise ConfigError(f"{path} is corrupt: {e}") from None
+    if done != generation:
+        raise ConfigError(f"{path} holds generation {done}, not {generation}")
+    try:
+        return _state_from(z, cfg)
+    except ValueError as e:
+        raise ConfigError(f"{path} does not match config.json: {e}") from None
+
+
+def split_source(source: str) -> tuple[str, int | None]:
+    """``"DIR@G"`` -> (DIR, G); ``"DIR"`` -> (DIR, None): its last checkpoint."""
+    d, at, g = source.rpartition("@")
+    if not at:
+        return source, None
+    if not g.isdigit():
+        raise ConfigError(f"--init-from: {source!r}: after '@' comes a generation number")
+    return d, int(g)
+
+
 def init_sources(init_from: str) -> list[str]:
-    """The run directories of ``init_from``: one, or several separated by
-    commas (a pooled start), each normalised ("a/" is "a")."""
-    return [os.path.normpath(d.strip()) for d in init_from.split(",") if d.strip()]
+    """The sources of ``init_from``: one run directory, or several separated
+    by commas (a pooled start), each normalised ("a/" is "a"), each with its
+    "@G" (the populations kept at generation G) if it has one."""
+    out = []
+    for s in init_from.split(","):
+        if s.strip():
+            d, g = split_source(s.strip())
+            out.append(os.path.normpath(d) + ("" if g is None else f"@{g}"))
+    return out
 
 
 def pool_shares(population: int, k: int) -> list[int]:
@@ -135,7 +195,9 @@ def initial_populations(cfg: EvoConfig) -> tuple[np.ndarray, int]:
     """The populations (R, P, 165) that ``cfg.init_from`` holds and the most
     generations any of its run directories had done.
 
-    One directory: the last checkpoint of its first ``cfg.runs`` runs. Several
+    One directory: the last checkpoint of its first ``cfg.runs`` runs
+    (``DIR@G``: the populations it kept at generation G, which is then the
+    generations it had done). Several
     (``A,B,C``): run r starts from run r of every directory, pooled: the
     first P/k rows of each of the k populations (the first holding one more
     while P is not a multiple of k), in the order given. The rows of a saved
@@ -150,6 +212,7 @@ def initial_populations(cfg: EvoConfig) -> tuple[np.ndarray, int]:
         raise ConfigError(f"--init-from: {len(srcs)} run directories to pool into {cfg.population} genotypes")
     pops, done = [], 0
     for src in srcs:
+        src, at = split_source(src)
         try:
             src_cfg = load_config(src)
         except ConfigError as e:
@@ -161,9 +224,13 @@ def initial_populations(cfg: EvoConfig) -> tuple[np.ndarray, int]:
                               f"{cfg.population}")
         if src_cfg.runs < cfg.runs:
             raise ConfigError(f"--init-from: {src} has {src_cfg.runs} run(s), fewer than the {cfg.runs} asked for")
-        st = load_checkpoint(src, src_cfg)
-        pops.append(np.asarray(st.pops[: cfg.runs], np.float32))
-        done = max(done, st.done)
+        if at is None:
+            st = load_checkpoint(src, src_cfg)
+            state, src_done = st.state, st.done
+        else:
+            state, src_done = load_kept(src, src_cfg, at), at
+        pops.append(np.asarray(state[: cfg.runs], np.float32))
+        done = max(done, src_done)
     shares = pool_shares(cfg.population, len(pops))
     return np.concatenate([p[:, :n] for p, n in zip(pops, shares)], 1), done
 
@@ -175,6 +242,9 @@ def write_outputs(run_dir: str, cfg: EvoConfig, st: RunState, plot: bool = True)
         npz_bytes(**_state_arrays(st.state, cfg), done=np.asarray(st.done), stats=st.stats, best=st.best),
     )
     atomic_write(os.path.join(run_dir, "best_genotypes.npy"), npy_bytes(st.best))
+    if cfg.keep_every and st.done % cfg.keep_every == 0:
+        os.makedirs(os.path.join(run_dir, "populations"), exist_ok=True)
+        atomic_write(kept_path(run_dir, st.done), npz_bytes(**_state_arrays(st.state, cfg), done=np.asarray(st.done)))
     lines = ["run,generation," + ",".join(STATS_COLUMNS)]
     for r in range(st.stats.shape[0]):
         for g in range(st.stats.shape[1]):
@@ -204,6 +274,8 @@ def prepare_run_dir(run_dir: str, cfg: EvoConfig, overwrite: bool = False) -> No
                  "init_populations.npy"):
         if overwrite and os.path.exists(os.path.join(run_dir, name)):
             os.remove(os.path.join(run_dir, name))
+    if overwrite:  # the kept populations of the run replaced
+        shutil.rmtree(os.path.join(run_dir, "populations"), ignore_errors=True)
     meta = run_meta(cfg)
     atomic_write(os.path.join(run_dir, "config.json"), (json.dumps(meta, indent=2) + "\n").encode())
 
@@ -282,7 +354,8 @@ def evolve(
         cfg.validate()
         if resume:
             st = load_checkpoint(run_dir, saved)
-            if procs.lead and (cfg.generations != saved.generations or cfg.checkpoint_every != saved.checkpoint_every):
+            if procs.lead and any(getattr(cfg, f) != getattr(saved, f)
+                                  for f in ("generations", "checkpoint_every", "keep_every")):
                 meta = run_meta(cfg)
                 atomic_write(os.path.join(run_dir, "config.json"), (json.dumps(meta, indent=2) + "\n").encode())
         else:
