@@ -267,7 +267,7 @@ def _meta(a, source: str, desc: str, **extra) -> dict:
 
 
 def _cmd_champion(a) -> int:
-    from jaxtransport.analysis.champion import ChampionConfig
+    from jaxtransport.analysis.champion import ChampionConfig, selection_trials
     from jaxtransport.results import candidate_count, select_champion
 
     first, last = a.generations
@@ -290,7 +290,9 @@ def _cmd_champion(a) -> int:
         ranges.append(r)
     if len(dirs) > 1 and not a.out:
         raise ConfigError("pooling several run directories needs --out DIR for the champion files")
-    bar = _bar(candidate_count(dirs, cc, ranges), "genotype x group", not a.no_progress and not a.json)
+    # every round's trials (the first round's alone would leave the bar at 100 % through the later ones)
+    total = selection_trials(candidate_count(dirs, cc, ranges) // len(cc.groups), cc)
+    bar = _bar(total, "trial", not a.no_progress and not a.json)
     log = (lambda m: None) if a.json else print
     champ = select_champion(dirs, cc, overwrite=a.overwrite, progress=bar.update if bar else None, log=log,
                             out_dir=a.out, ranges=ranges)

@@ -293,8 +293,15 @@ def test_champion_pooled_with_a_range_per_directory(tmp_path, capsys):
     _fake_run(a, runs=2, gens=3)
     _fake_run(b, runs=1, gens=4)
     cc = champion.ChampionConfig(first=1, last=3, groups=(3,), trials=2, steps=20)
-    champ = results.select_champion([a, b], cc, out_dir=str(tmp_path / "p"), ranges=[None, (2, 4)])
+    done = []
+    champ = results.select_champion([a, b], cc, out_dir=str(tmp_path / "p"), ranges=[None, (2, 4)],
+                                    progress=done.append)
     assert champ["candidates"] == 2 * 2 + 1 * 2
+    assert sum(done) == champion.selection_trials(6, cc) == 6 * 2  # the bar ends at its total
+    # by hand: 5 candidates x 2 groups x 2 trials; finalists capped at 5 (x 2 groups x 40); 3 x 8 conditions x 10
+    later = dataclasses.replace(cc, groups=(3, 4), finalists=20, finalist_trials=40, grid_finalists=3,
+                                grid_finalist_trials=10)
+    assert champion.selection_trials(5, later) == 5 * 2 * 2 + 5 * 2 * 40 + 3 * 8 * 10
     # the progress bar's count: candidates x group sizes
     assert results.candidate_count([a, b], cc, [None, (2, 4)]) == 6 * 1
     assert results.candidate_count([a, b], dataclasses.replace(cc, groups=(3, 4)), [None, None]) == 2 * (4 + 2)
@@ -345,7 +352,7 @@ def test_grid_round_counts_conditions_at_the_threshold(monkeypatch):
     table = {0: [8, 7, 10, 0], 1: [9, 9, 9, 2]}  # genotype -> successes per condition (10 trials)
     seen = []
 
-    def fake_grid(g, groups, trials, seed, steps, record_events=True, sim=None, mask=None, world=None):
+    def fake_grid(g, groups, trials, seed, steps, record_events=True, sim=None, mask=None, world=None, progress=None):
         seen.append((groups, trials, seed, steps, record_events))
         k = int(np.asarray(g)[0])
         return [grid.ConditionResult(c, trials, s, 0, 5, None, 0.1 * s, None) for c, s in zip(conds, table[k])]
@@ -362,8 +369,10 @@ def test_grid_round_counts_conditions_at_the_threshold(monkeypatch):
     assert met.tolist() == [1, 3]
     monkeypatch.undo()
     # the real round (4 conditions of 3 robots): no genotype moves the object 1 m in 10 steps
-    real = champion.grid_round(genos[:1], dataclasses.replace(cc, steps=10, grid_finalist_trials=2))
+    done = []
+    real = champion.grid_round(genos[:1], dataclasses.replace(cc, steps=10, grid_finalist_trials=2), progress=done.append)
     assert real[0].tolist() == [0] and real[1].tolist() == [0] and real[3].shape == (1, 4)
+    assert sum(done) == 4 * 2  # every trial of the round reported
 
 
 def test_champion_grid_round_decides_by_conditions_met(tmp_path, monkeypatch, capsys):
@@ -378,7 +387,7 @@ def test_champion_grid_round_decides_by_conditions_met(tmp_path, monkeypatch, ca
             return np.array([5.0, 4.0, 3.0, 2.0, 0.0, 0.0]), np.zeros(6)
         return np.array([9.0, 8.0, 1.0]), np.ones(3)  # second round: candidates 0 > 1 > 2
 
-    def fake_grid(genotypes, cc, sim=None, mask=None, world=None):
+    def fake_grid(genotypes, cc, sim=None, mask=None, world=None, progress=None):
         assert len(genotypes) == 2  # the second round's best two
         per = np.array([[40, 40, 40, 10], [33, 32, 32, 32]])  # 0: 130 successes, 3 met; 1: 129, 4 met
         return (per >= 32).sum(1), per.sum(1), np.array([0.9, 0.8]), per

@@ -113,7 +113,8 @@ def rank_candidates(genotypes: np.ndarray, cc: ChampionConfig, sim: SimConfig | 
     """Successes (G,) and mean displacement (G,) of every genotype over the
     varied trial set (``cc.trials`` per group size); ``mask`` (15,) zeroes the
     inputs the genotypes were evolved without; ``world`` is the world they
-    were evolved in (SimParams overrides, ``EvoConfig.world``)."""
+    were evolved in (SimParams overrides, ``EvoConfig.world``);
+    ``progress(n)`` is called with the trials of each chunk done."""
     sim = sim or SimConfig()
     g = genotypes.shape[0]
     succ = np.zeros(g)
@@ -128,9 +129,21 @@ def rank_candidates(genotypes: np.ndarray, cc: ChampionConfig, sim: SimConfig | 
             d = np.linalg.norm(np.asarray(final.bodies.obj_pos - final.obj_start), axis=-1)
             disp[start:start + m] += d[:m].sum(1)
             if progress is not None:
-                progress(m)
+                progress(m * cc.trials)
     total = cc.trials * len(cc.groups)
     return succ, disp / total
+
+
+def selection_trials(candidates: int, cc: ChampionConfig) -> int:
+    """The trials :func:`select` runs over ``candidates`` (distinct ones with
+    ``cc.distinct``) in all its rounds: a progress bar's total."""
+    n = len(cc.groups)
+    total = candidates * n * cc.trials
+    if cc.finalists:
+        total += min(cc.finalists, candidates) * n * cc.finalist_trials
+    if cc.grid_finalists:
+        total += min(cc.grid_finalists, candidates) * len(fig2a_conditions(cc.groups)) * cc.grid_finalist_trials
+    return total
 
 
 def distinct_rows(genotypes: np.ndarray) -> np.ndarray:
@@ -140,17 +153,18 @@ def distinct_rows(genotypes: np.ndarray) -> np.ndarray:
 
 
 def grid_round(genotypes: np.ndarray, cc: ChampionConfig, sim: SimConfig | None = None, mask=None,
-               world: dict | None = None):
+               world: dict | None = None, progress=None):
     """The third round: every genotype on the Fig. 2a grid of ``cc.groups``
     (``cc.grid_finalist_trials`` trials per condition, seed ``cc.seed + 2``,
     no event recording). Returns conditions at >= ``cc.grid_threshold`` (G,),
     successes (G,), mean displacement per trial (G,) and successes per
-    condition (G, C), the conditions in :func:`fig2a_conditions` order."""
+    condition (G, C), the conditions in :func:`fig2a_conditions` order;
+    ``progress(n)``: as for :func:`rank_candidates`."""
     per = []
     disp = []
     for g in genotypes:
         res = evaluate_grid(g, cc.groups, cc.grid_finalist_trials, cc.seed + 2, cc.steps, record_events=False,
-                            sim=sim, mask=mask, world=world)
+                            sim=sim, mask=mask, world=world, progress=progress)
         per.append([r.successes for r in res])
         disp.append(np.mean([r.mean_displacement for r in res]))
     per = np.asarray(per, dtype=int).reshape(len(genotypes), -1)
@@ -231,7 +245,8 @@ def select(genotypes: np.ndarray, cc: ChampionConfig, sim: SimConfig | None = No
     then successes, then mean displacement); with ``cc.distinct``, each
     distinct genotype is evaluated once (:func:`distinct_rows`; later rounds
     take first occurrences only). ``mask``, ``world``: as for
-    :func:`rank_candidates`."""
+    :func:`rank_candidates`; ``progress(n)`` counts the trials of every
+    round (:func:`selection_trials` in all)."""
     cc.validate()
     rep = distinct_rows(genotypes) if cc.distinct else np.arange(len(genotypes))
     uniq = np.flatnonzero(rep == np.arange(len(genotypes)))
@@ -244,13 +259,13 @@ def select(genotypes: np.ndarray, cc: ChampionConfig, sim: SimConfig | None = No
     if cc.finalists:
         top = order[: cc.finalists]
         second = dataclasses.replace(cc, trials=cc.finalist_trials, seed=cc.seed + 1)
-        f_succ, f_disp = rank_candidates(genotypes[top], second, sim, None, mask, world)
+        f_succ, f_disp = rank_candidates(genotypes[top], second, sim, progress, mask, world)
         final = {i: (f_succ[k], f_disp[k]) for k, i in enumerate(top)}
         order = sorted(top, key=lambda i: (-final[i][0], -final[i][1], i)) + order[cc.finalists:]
     grid = {}
     if cc.grid_finalists:
         top = order[: cc.grid_finalists]
-        met, g_succ, g_disp, per = grid_round(genotypes[top], cc, sim, mask, world)
+        met, g_succ, g_disp, per = grid_round(genotypes[top], cc, sim, mask, world, progress)
         grid = {i: (int(met[k]), int(g_succ[k]), float(g_disp[k]), per[k].tolist()) for k, i in enumerate(top)}
         order = sorted(top, key=lambda i: (-grid[i][0], -grid[i][1], -grid[i][2], i)) + order[cc.grid_finalists:]
     if len(uniq) < len(genotypes):  # each copy right after its first occurrence
