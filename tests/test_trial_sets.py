@@ -51,15 +51,21 @@ def test_fig2a_trials_are_grid_conditions_and_valid_scenes():
     assert not np.array_equal(np.asarray(a), np.asarray(b))
 
 
+def _one_generation(cfg):
+    """The world, trial key, a random population and its fitness components
+    (P, 3) under ``cfg``: one generation's evaluation."""
+    params = cfg.sim_params()
+    key = jax.random.key(11)
+    pop = jax.random.uniform(jax.random.key(0), (cfg.population, 165))
+    return params, key, pop, np.asarray(E.evaluate_generation(key, pop, params, cfg))
+
+
 def test_fig2a_f1_is_scaled_to_the_reference_group():
     """After one control step every robot is still ~its start distance d from
     the object: f1 = (4 / N) * sum(1 - d) per trial, whatever N (unscaled, the
     6-robot trials would weigh 1.5 times the 4-robot ones)."""
     cfg = FIG2A
-    params = cfg.sim_params()
-    key = jax.random.key(11)
-    pop = jax.random.uniform(jax.random.key(0), (cfg.population, 165))
-    comp = np.asarray(E.evaluate_generation(key, pop, params, cfg))
+    params, key, pop, comp = _one_generation(cfg)
     expect = []
     for n, (_, bodies, _) in E.fig2a_trials(key, params, cfg).items():
         d = np.linalg.norm(np.asarray(bodies.robot_pos), axis=-1)  # object at the origin
@@ -93,10 +99,7 @@ def test_fitness_worst_averages_the_worst_trials():
     from jaxtransport.rollout import run_population
 
     cfg = FIG2A.replace(fitness_worst=0.25).validate()
-    params = cfg.sim_params()
-    key = jax.random.key(11)
-    pop = jax.random.uniform(jax.random.key(0), (cfg.population, 165))
-    comp = np.asarray(E.evaluate_generation(key, pop, params, cfg))
+    params, key, pop, comp = _one_generation(cfg)
     per_trial = []
     for n, (keys, bodies, tp) in E.fig2a_trials(key, params, cfg).items():
         final = run_population(keys, bodies, pop, tp, cfg.sim_config().replace(n_robots=n), policies.CTRNN,
