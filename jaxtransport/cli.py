@@ -76,6 +76,10 @@ _EVO_FLAGS = {
     "--fitness-worst": ("fitness_worst", float, "a named deviation: fitness = mean over the worst FRACTION of "
                         "each genotype's trials (by trial fitness; e.g. 0.5: the worst 6 of 12), paying for the "
                         "trials it fails (default 1: the paper's mean over all)"),
+    "--migrate-every": ("migrate_every", int, "a named deviation, islands: every K generations (a multiple of "
+                        "--checkpoint-every) each run's --migrants best replace as many children of the next run "
+                        "(a ring; default 0: independent runs, the paper)"),
+    "--migrants": ("migrants", int, "--migrate-every: genotypes each run sends (at most --elite; default 1)"),
     "--substeps": ("substeps", int, "physics substeps per control step"),
     "--iterations": ("iterations", int, "solver passes per substep"),
 }
@@ -202,6 +206,9 @@ def _cmd_evolve(a) -> int:
             print(_world_line(dict(cfg.world)))
         if cfg.init_from:
             print(f"starting from the populations of {cfg.init_from}")
+        if cfg.migrate_every:
+            print(f"islands: every {cfg.migrate_every} generations each run's {cfg.migrants} best replace "
+                  f"{cfg.migrants} children of the next run (a ring; a deviation from the paper's independent runs)")
         if cfg.fitness_worst < 1.0:
             print(f"fitness: mean over each genotype's worst {cfg.worst_trials()} of its {cfg.trials} trials "
                   "(a deviation from the paper's mean over all)")

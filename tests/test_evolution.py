@@ -12,7 +12,9 @@ import pytest
 
 from jaxtransport import parallel
 from jaxtransport.cli import main
+from jaxtransport.config import ConfigError
 from jaxtransport.evolution import engine as E
+from jaxtransport.evolution import ga as ga_ops
 from jaxtransport.evolution import rundir as R
 
 SMALL = E.EvoConfig(
@@ -169,3 +171,47 @@ def test_world_config_round_trips_and_bad_worlds_are_refused():
             E.world_pairs(world)
     with pytest.raises(E.ConfigError, match="sorted by name"):
         SMALL.replace(world=(("mu_contact", 0.35), ("flow_noise", 0.05))).validate()
+
+
+def test_migrate_on_a_ring_by_hand():
+    """Run r's first m rows (its elites, best first) replace the last m rows of run r + 1."""
+    pops = jnp.arange(3 * 4 * 2, dtype=jnp.float32).reshape(3, 4, 2)
+    out = np.asarray(ga_ops.migrate(pops, 1))
+    p = np.asarray(pops)
+    np.testing.assert_array_equal(out[:, :3], p[:, :3])  # elites and the other children stay
+    np.testing.assert_array_equal(out[0, 3], p[2, 0])
+    np.testing.assert_array_equal(out[1, 3], p[0, 0])
+    np.testing.assert_array_equal(out[2, 3], p[1, 0])
+    two = np.asarray(ga_ops.migrate(pops, 2))
+    np.testing.assert_array_equal(two[1, 2:], p[0, :2])
+
+
+def test_islands_migrate_between_chunks_and_resume_bit_for_bit(tmp_path):
+    """migrate_every 2: after generation 2 the checkpoint is the independent
+    runs' populations with run r's 2 elites in the last rows of run r + 1;
+    the runs then differ from independent ones, and a resume across the
+    migration is the uninterrupted run, bit for bit."""
+    free, isl, res = (str(tmp_path / x) for x in ("free", "isl", "res"))
+    islands = SMALL.replace(migrate_every=2, migrants=2)
+    R.evolve(free, SMALL.replace(generations=2), progress=False)
+    R.evolve(isl, islands.replace(generations=2), progress=False)
+    a = R.load_checkpoint(free, SMALL).pops
+    b = R.load_checkpoint(isl, islands).pops
+    np.testing.assert_array_equal(b[:, :6], a[:, :6])
+    np.testing.assert_array_equal(b[1, 6:], a[0, :2])
+    np.testing.assert_array_equal(b[0, 6:], a[1, :2])
+    np.testing.assert_array_equal(R.load_stats(isl), R.load_stats(free))  # generations 0-1: no migration yet
+    R.evolve(free, SMALL, resume=True, progress=False)
+    R.evolve(isl, islands, resume=True, progress=False)
+    R.evolve(res, islands, progress=False)  # uninterrupted
+    assert not np.array_equal(R.load_stats(isl)[:, 2:], R.load_stats(free)[:, 2:])
+    np.testing.assert_array_equal(R.load_stats(res), R.load_stats(isl))
+    np.testing.assert_array_equal(R.load_checkpoint(res, islands).pops, R.load_checkpoint(isl, islands).pops)
+    for changes, message in ((dict(migrate_every=3), "multiple of checkpoint_every"),
+                             (dict(migrate_every=2, runs=1), "runs >= 2"),
+                             (dict(migrate_every=2, migrants=3), r"migrants must be in 1\.\.2"),
+                             (dict(migrate_every=2, migrants=0), "migrants must be in")):
+        with pytest.raises(ConfigError, match=message):
+            SMALL.replace(**changes).validate()
+    with pytest.raises(ConfigError, match="migrate_every"):  # not silently changed on resume
+        R.evolve(isl, SMALL.replace(generations=6), resume=True, progress=False)

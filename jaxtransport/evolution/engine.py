@@ -138,6 +138,15 @@ class EvoConfig:
     #: of what it already does well. stats.csv's f1, f2, f3 are then those of
     #: the same worst trials. 1: the paper's mean over every trial.
     fitness_worst: float = 1.0
+    #: (C, a named deviation when > 0) islands: every ``migrate_every``
+    #: generations (a multiple of ``checkpoint_every``) the ``migrants``
+    #: best of each run replace as many children of the next run, on a ring
+    #: (``ga.migrate``; run r receives from run r - 1). The paper's runs are
+    #: independent (0). Lineages that each solve other conditions then meet
+    #: by crossover without one population pooling them all at once (where
+    #: one lineage takes all, RESULTS.md "Pooled lineages").
+    migrate_every: int = 0
+    migrants: int = 1
 
     def validate(self) -> "EvoConfig":
         ints = dict(runs=1, generations=1, population=2, trials=1, steps=1, n_robots=1, checkpoint_every=1)
@@ -206,6 +215,17 @@ class EvoConfig:
                                   f"a multiple of the {len(sizes)} group sizes")
         if not 0.0 < self.fitness_worst <= 1.0:
             raise ConfigError(f"fitness_worst must be in (0, 1], got {self.fitness_worst}")
+        if self.migrate_every < 0 or self.migrate_every % self.checkpoint_every:
+            raise ConfigError(f"migrate_every must be 0 or a multiple of checkpoint_every ({self.checkpoint_every}), "
+                              f"got {self.migrate_every}")
+        if self.migrate_every:
+            if self.algorithm != "ga" or self.runs < 2:
+                raise ConfigError("migrate_every moves genotypes between the populations of the GA's runs: it "
+                                  "needs algorithm ga and runs >= 2")
+            if not 1 <= self.migrants <= min(self.n_elite, self.population - self.n_elite):
+                raise ConfigError(f"migrants must be in 1..{min(self.n_elite, self.population - self.n_elite)} "
+                                  f"(the elites, the rows known to be best; replacing children only), "
+                                  f"got {self.migrants}")
         if self.init_from and self.algorithm != "ga":
             raise ConfigError("init_from starts the GA from saved populations; the ES has no population")
         self.sim_config()
@@ -524,7 +544,8 @@ def evolve_chunk(states, start: jnp.ndarray, rkeys: jax.Array, inputs: ProgramIn
 
 #: Compiled generation programs of this process, keyed by what fixes the
 #: program: the config without the fields that are its inputs (seed, object,
-#: rates) or never enter it (generations, checkpoint_every, keep_every: the chunk length
+#: rates) or never enter it (generations, checkpoint_every, keep_every,
+#: migration between the chunks: the chunk length
 #: is its own key), the chunk length, and the shapes and placement of the
 #: inputs. A second run with another seed, mutation rate, object mass or
 #: length, or world (they enter through the SimParams input) reuses the program.
@@ -534,7 +555,7 @@ _PROGRAMS: dict = {}
 def program_config(cfg: EvoConfig) -> EvoConfig:
     """``cfg`` with every field that does not fix the compiled program set to its default."""
     base = EvoConfig()
-    fixed = ("seed", "generations", "checkpoint_every", "keep_every", "obj_length", "obj_mass", "success_distance",
+    fixed = ("seed", "generations", "checkpoint_every", "keep_every", "migrate_every", "migrants", "obj_length", "obj_mass", "success_distance",
              "init_from", "init_generations", "world") + RATE_FIELDS
     return cfg.replace(**{f: getattr(base, f) for f in fixed})
 

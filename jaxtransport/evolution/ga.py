@@ -74,3 +74,12 @@ def next_generation(key: jax.Array, pop: jnp.ndarray, fitness: jnp.ndarray, ga: 
     pb = pop[select_parents(k_b, fitness, n_child, ga.n_parents)]
     children = mutate(k_m, crossover(k_x, pa, pb, ga.crossover), ga.mutation_rate, ga.mutation_sigma)
     return jnp.concatenate([elites, children], 0)
+
+
+def migrate(pops: jnp.ndarray, migrants: int) -> jnp.ndarray:
+    """Islands on a ring: the ``migrants`` best of every run's population
+    (its first rows, the elites of :func:`next_generation`, best first)
+    replace the last ``migrants`` rows (children) of the next run's;
+    ``pops`` is (runs, P, genes) and run r receives from run r - 1 (mod runs)."""
+    incoming = jnp.roll(pops[:, :migrants], 1, axis=0)
+    return pops.at[:, pops.shape[1] - migrants:].set(incoming)

@@ -34,7 +34,7 @@ import numpy as np
 
 from jaxtransport import ctrnn, parallel
 from jaxtransport.config import ConfigError
-from jaxtransport.evolution import engine
+from jaxtransport.evolution import engine, ga
 from jaxtransport.evolution.engine import STATS_COLUMNS, EvoConfig
 from jaxtransport.files import atomic_write, npy_bytes, npz_bytes
 
@@ -402,12 +402,17 @@ def evolve(
             tc = time.time()
             states, (stats, best_g) = program(states, jnp.int32(st.done), rkeys, inputs)
             all_states, stats, best_g = procs.gather((states, stats, best_g))
+            done = st.done + length
+            if cfg.migrate_every and done % cfg.migrate_every == 0:
+                # between chunks, before the checkpoint: a resume continues from the migrated populations
+                all_states = np.asarray(ga.migrate(jnp.asarray(all_states), cfg.migrants))
+                states = engine.shard_state(jnp.asarray(procs.local(all_states)), local_cfg)
             best, mean = stats[..., 0], stats[..., 1]
             dt = time.time() - tc
             run_env += env_per_gen * length
             st = RunState(
                 all_states,
-                st.done + length,
+                done,
                 np.concatenate([st.stats, stats], 1),
                 np.concatenate([st.best, best_g], 1),
             )
