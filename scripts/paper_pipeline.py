@@ -109,6 +109,7 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("run_dir", nargs="+", help="run directory (several: pooled in the champion selection)")
     p.add_argument("--generations", default="1000-3000", help="champion range FIRST-LAST (as `champion`)")
+    p.add_argument("--stride", type=int, default=1, help="champion: every K-th generation of the range")
     p.add_argument("--finalists", type=int, default=10, help="champion: second round for the best K")
     p.add_argument("--grid-finalists", type=int, default=0,
                    help="champion: a third round on the Fig. 2a grid for the best K (default 0: none)")
@@ -132,7 +133,8 @@ def main(argv=None) -> int:
     run = (a.out or srcs[0]).rstrip("/")  # where the champion and every stage go
     quiet = ["--no-progress"] if a.no_progress else []
     if not os.path.exists(os.path.join(run, "champion.json")):
-        _run(["champion", *srcs, "--generations", a.generations, "--finalists", str(a.finalists), "--steps",
+        _run(["champion", *srcs, "--generations", a.generations, "--stride", str(a.stride), "--finalists",
+              str(a.finalists), "--steps",
               str(a.steps), "--grid-finalists", str(a.grid_finalists), "--grid-finalist-trials",
               str(a.grid_finalist_trials), *(["--distinct"] if a.distinct else []), *quiet]
              + (["--out", run] if run != srcs[0] else []))
