@@ -370,7 +370,8 @@ def test_grid_round_counts_conditions_at_the_threshold(monkeypatch):
     monkeypatch.undo()
     # the real round (4 conditions of 3 robots): no genotype moves the object 1 m in 10 steps
     done = []
-    real = champion.grid_round(genos[:1], dataclasses.replace(cc, steps=10, grid_finalist_trials=2), progress=done.append)
+    real = champion.grid_round(genos[:1], dataclasses.replace(cc, steps=10, grid_finalist_trials=2),
+                               progress=done.append)
     assert real[0].tolist() == [0] and real[1].tolist() == [0] and real[3].shape == (1, 4)
     assert sum(done) == 4 * 2  # every trial of the round reported
 

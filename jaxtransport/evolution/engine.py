@@ -555,8 +555,8 @@ _PROGRAMS: dict = {}
 def program_config(cfg: EvoConfig) -> EvoConfig:
     """``cfg`` with every field that does not fix the compiled program set to its default."""
     base = EvoConfig()
-    fixed = ("seed", "generations", "checkpoint_every", "keep_every", "migrate_every", "migrants", "obj_length", "obj_mass", "success_distance",
-             "init_from", "init_generations", "world") + RATE_FIELDS
+    fixed = ("seed", "generations", "checkpoint_every", "keep_every", "migrate_every", "migrants", "obj_length",
+             "obj_mass", "success_distance", "init_from", "init_generations", "world") + RATE_FIELDS
     return cfg.replace(**{f: getattr(base, f) for f in fixed})
 
 
