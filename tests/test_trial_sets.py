@@ -313,6 +313,9 @@ def test_paper_groups_from_the_command_line(tmp_path, capsys):
         (["--trial-set", "mixed", "--paper-trials", "4", "--paper-groups", "4,4"], "paper_groups must be distinct"),
         (["--fitness-worst", "0"], "fitness_worst must be in (0, 1], got 0.0"),
         (["--fitness-worst", "2"], "fitness_worst must be in (0, 1]"),
+        (["--checkpoint-every", "2", "--keep-every", "3"], "keep_every must be 0 or a multiple of checkpoint_every"),
+        (["--runs", "1", "--migrate-every", "5"], "needs algorithm ga and runs >= 2"),
+        (["--runs", "2", "--migrate-every", "5", "--migrants", "9"], "migrants must be in 1..8"),
     ):
         rc = main(["evolve", "--out", out, "--no-progress"] + args)
         err = capsys.readouterr().err
