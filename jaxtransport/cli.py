@@ -70,9 +70,9 @@ _EVO_FLAGS = {
                        "evenly (default: --robots); N robots get the --length object with --mass x N / --robots "
                        "and f1 scaled to --robots"),
     "--init-from": ("init_from", str, "start from the last populations of this run directory (its first --runs "
-                    "runs) instead of random genes; DIR@G: those it kept at generation G (--keep-every); "
-                    "DIR1,DIR2,...: run r starts from run r of every directory pooled, an equal share of each "
-                    "population (its elites first)"),
+                    "runs) instead of random genes; DIR@G: those it kept at generation G (--keep-every); DIR#R: "
+                    "its run R for every run; DIR1,DIR2,...: run r starts from run r of every directory pooled, "
+                    "an equal share of each population (its elites first)"),
     "--fitness-worst": ("fitness_worst", float, "a named deviation: fitness = mean over the worst FRACTION of "
                         "each genotype's trials (by trial fitness; e.g. 0.5: the worst 6 of 12), paying for the "
                         "trials it fails (default 1: the paper's mean over all)"),
@@ -104,6 +104,9 @@ def _add_evolve(sub):
         default=None,
         help="zero these inputs (repeatable): the ablation of the paper's claim",
     )
+    p.add_argument("--init-islands", action="store_true",
+                   help="with --init-from A#R,B#R,...: run r starts from the r-th source alone (one lineage per "
+                        "run, for --migrate-every), not from all of them pooled")
     p.add_argument("--world", action="append", metavar="NAME=VALUE", default=None,
                    help="evolve in a changed world (a SimParams field, e.g. mu_contact=0.35, flow_noise=0.05; "
                         "repeatable; a named deviation from the calibrated model): recorded in config.json, and "
@@ -153,6 +156,8 @@ def _cmd_evolve(a) -> int:
     overrides = {k: v for k, v in overrides.items() if v is not None}
     if a.disable_sensor is not None:
         overrides["disable_sensors"] = tuple(sorted(set(a.disable_sensor)))
+    if a.init_islands:
+        overrides["init_islands"] = True
     if a.world is not None:
         from jaxtransport.evolution.engine import world_pairs
 
@@ -205,7 +210,8 @@ def _cmd_evolve(a) -> int:
         if cfg.world:
             print(_world_line(dict(cfg.world)))
         if cfg.init_from:
-            print(f"starting from the populations of {cfg.init_from}")
+            print(f"starting from the populations of {cfg.init_from}"
+                  + (" (one per run: islands)" if cfg.init_islands else ""))
         if cfg.migrate_every:
             print(f"islands: every {cfg.migrate_every} generations each run's {cfg.migrants} best replace "
                   f"{cfg.migrants} children of the next run (a ring; a deviation from the paper's independent runs)")

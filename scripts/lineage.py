@@ -103,6 +103,8 @@ def main(argv=None) -> int:
             raise ConfigError(f"--margin must be >= 1 (a ratio of distances), got {a.margin}")
         cfg = load_config(a.run_dir)
         sources = init_sources(cfg.init_from)
+        if cfg.init_islands:
+            raise ConfigError(f"{a.run_dir} started each run from one source (--init-islands), not pooled")
         if len(sources) < 2:
             raise ConfigError(f"{a.run_dir} did not start from pooled populations (--init-from A,B,...)")
         init = np.load(os.path.join(a.run_dir, "init_populations.npy"))

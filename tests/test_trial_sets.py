@@ -371,3 +371,40 @@ def test_kept_populations_start_a_run_from_a_past_generation(tmp_path, capsys):
     # an overwritten run keeps no populations of the run it replaced
     R.evolve(src, cfg.replace(keep_every=0), overwrite=True, progress=False)
     assert R.kept_generations(src) == []
+
+
+def test_init_islands_starts_each_run_from_its_own_source(tmp_path, capsys):
+    """``DIR#R`` names one run of a directory; with ``init_islands`` run r
+    starts from the whole population of the r-th source (one lineage per
+    run), and pooled ``A#1,B`` gives every run A's run 1 beside B's run r."""
+    a, b, dst = (str(tmp_path / x) for x in ("a", "b", "dst"))
+    R.evolve(a, FIG2A.replace(runs=2), progress=False)
+    R.evolve(b, FIG2A.replace(runs=2, seed=5), progress=False)
+    pa, pb = R.load_checkpoint(a, FIG2A.replace(runs=2)).pops, R.load_checkpoint(b, FIG2A.replace(runs=2)).pops
+    cfg = FIG2A.replace(runs=2, init_from=f"{a}#1,{b}#0", init_islands=True, seed=3)
+    R.evolve(dst, cfg, progress=False)
+    init = np.load(os.path.join(dst, "init_populations.npy"))
+    np.testing.assert_array_equal(init[0], pa[1])
+    np.testing.assert_array_equal(init[1], pb[0])
+    assert R.load_config(dst).init_islands and R.init_sources(f"{a}/#1@2") == [f"{a}#1@2"]
+    import runpy  # the pooled-lineage attribution does not apply to islands
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    lineage = runpy.run_path(os.path.join(root, "scripts", "lineage.py"))["main"]
+    assert lineage([dst, "--out", str(tmp_path / "lin")]) == 2
+    assert "not pooled" in capsys.readouterr().err
+    pooled, _ = R.initial_populations(FIG2A.replace(runs=2, init_from=f"{a}#1,{b}"))
+    for r in range(2):
+        np.testing.assert_array_equal(pooled[r, :2], pa[1, :2])
+        np.testing.assert_array_equal(pooled[r, 2:], pb[r, :2])
+    out = str(tmp_path / "bad")
+    base = ["evolve", "--trial-set", "fig2a", "--group-sizes", "3,6", "--population", "4", "--trials", "8",
+            "--steps", "1", "--generations", "1", "--out", out, "--no-progress"]
+    for args, message in ((["--runs", "2", "--init-islands", "--init-from", f"{a}#0"], "1 source(s) for 2 runs"),
+                          (["--runs", "2", "--init-islands", "--init-from", f"{a},{b}#0"], f"name the run of {a}"),
+                          (["--init-from", f"{a}#2"], "it has no run 2"),
+                          (["--init-from", f"{a}#x"], "after '#' comes a run number"),
+                          (["--init-islands"], "give init_from")):
+        rc = main(base + args)
+        assert rc == 2 and message in capsys.readouterr().err, args
+        assert not os.path.exists(os.path.join(out, "config.json"))

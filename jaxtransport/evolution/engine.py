@@ -115,10 +115,14 @@ class EvoConfig:
     paper_groups: tuple[int, ...] = ()
     #: start from the last populations of this run directory instead of
     #: random genes (its first ``runs`` runs); ``DIR@G``: those it kept at
-    #: generation G (``keep_every``); several, comma-separated:
+    #: generation G (``keep_every``); ``DIR#R``: its run R; several, comma-separated:
     #: each run starts from the same run of every directory, pooled
     #: (``rundir.initial_populations``); "" = random (the paper)
     init_from: str = ""
+    #: with ``init_from`` A,B,...: run r starts from the whole population of
+    #: the r-th source (``DIR#R``: that directory's run R) instead of all of
+    #: them pooled: one lineage per run, for islands (``migrate_every``)
+    init_islands: bool = False
     #: the generations that run directory (the most of several) had done
     #: when this run started from it (filled in by ``rundir.evolve``; its populations are saved as
     #: ``init_populations.npy`` in the new run directory)
@@ -226,6 +230,8 @@ class EvoConfig:
                 raise ConfigError(f"migrants must be in 1..{min(self.n_elite, self.population - self.n_elite)} "
                                   f"(the elites, the rows known to be best; replacing children only), "
                                   f"got {self.migrants}")
+        if self.init_islands and not self.init_from:
+            raise ConfigError("init_islands starts each run from one source of init_from; give init_from")
         if self.init_from and self.algorithm != "ga":
             raise ConfigError("init_from starts the GA from saved populations; the ES has no population")
         self.sim_config()
@@ -556,7 +562,7 @@ def program_config(cfg: EvoConfig) -> EvoConfig:
     """``cfg`` with every field that does not fix the compiled program set to its default."""
     base = EvoConfig()
     fixed = ("seed", "generations", "checkpoint_every", "keep_every", "migrate_every", "migrants", "obj_length",
-             "obj_mass", "success_distance", "init_from", "init_generations", "world") + RATE_FIELDS
+             "obj_mass", "success_distance", "init_from", "init_islands", "init_generations", "world") + RATE_FIELDS
     return cfg.replace(**{f: getattr(base, f) for f in fixed})
 
 

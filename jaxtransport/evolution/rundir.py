@@ -123,6 +123,38 @@ def load_checkpoint(run_dir: str, cfg: EvoConfig) -> RunState:
     return RunState(state, done, stats, best)
 
 
+def split_source(source: str) -> tuple[str, int | None, int | None]:
+    """``"DIR#R@G"`` -> (DIR, R, G): run R of DIR (None: every run r of this
+    evolution takes DIR's run r), at generation G (None: its last
+    checkpoint); ``#R`` and ``@G`` are optional."""
+    d, at, g = source.rpartition("@")
+    if not at:
+        d, gen = source, None
+    elif not g.isdigit():
+        raise ConfigError(f"--init-from: {source!r}: after '@' comes a generation number")
+    else:
+        gen = int(g)
+    base, hashed, r = d.rpartition("#")
+    if not hashed:
+        return d, None, gen
+    if not r.isdigit():
+        raise ConfigError(f"--init-from: {source!r}: after '#' comes a run number")
+    return base, int(r), gen
+
+
+def init_sources(init_from: str) -> list[str]:
+    """The sources of ``init_from``: one run directory, or several separated
+    by commas (a pooled start, or islands), each normalised ("a/" is "a"),
+    each with its "#R" (one run of it) and "@G" (the populations kept at
+    generation G) if it has them."""
+    out = []
+    for s in init_from.split(","):
+        if s.strip():
+            d, r, g = split_source(s.strip())
+            out.append(os.path.normpath(d) + ("" if r is None else f"#{r}") + ("" if g is None else f"@{g}"))
+    return out
+
+
 def kept_path(run_dir: str, generation: int) -> str:
     """Where ``run_dir`` keeps its populations after ``generation`` (``keep_every``)."""
     return os.path.join(run_dir, "populations", f"gen-{generation:05d}.npz")
@@ -163,28 +195,6 @@ def load_kept(run_dir: str, cfg: EvoConfig, generation: int):
         raise ConfigError(f"{path} does not match config.json: {e}") from None
 
 
-def split_source(source: str) -> tuple[str, int | None]:
-    """``"DIR@G"`` -> (DIR, G); ``"DIR"`` -> (DIR, None): its last checkpoint."""
-    d, at, g = source.rpartition("@")
-    if not at:
-        return source, None
-    if not g.isdigit():
-        raise ConfigError(f"--init-from: {source!r}: after '@' comes a generation number")
-    return d, int(g)
-
-
-def init_sources(init_from: str) -> list[str]:
-    """The sources of ``init_from``: one run directory, or several separated
-    by commas (a pooled start), each normalised ("a/" is "a"), each with its
-    "@G" (the populations kept at generation G) if it has one."""
-    out = []
-    for s in init_from.split(","):
-        if s.strip():
-            d, g = split_source(s.strip())
-            out.append(os.path.normpath(d) + ("" if g is None else f"@{g}"))
-    return out
-
-
 def pool_shares(population: int, k: int) -> list[int]:
     """Rows of a pooled start taken from each of k populations: P/k each, the
     first P % k one more."""
@@ -193,26 +203,32 @@ def pool_shares(population: int, k: int) -> list[int]:
 
 def initial_populations(cfg: EvoConfig) -> tuple[np.ndarray, int]:
     """The populations (R, P, 165) that ``cfg.init_from`` holds and the most
-    generations any of its run directories had done.
+    generations any of its sources had done.
 
     One directory: the last checkpoint of its first ``cfg.runs`` runs
     (``DIR@G``: the populations it kept at generation G, which is then the
-    generations it had done). Several
-    (``A,B,C``): run r starts from run r of every directory, pooled: the
-    first P/k rows of each of the k populations (the first holding one more
-    while P is not a multiple of k), in the order given. The rows of a saved
-    GA population begin with its elites, best first (``ga.next_generation``),
-    so each lineage brings its elites and then its newest children."""
+    generations it had done; ``DIR#R``: its run R for every run). Several
+    (``A,B,C``): run r starts from run r of every directory (or the run
+    ``#R`` names), pooled: the first P/k rows of each of the k populations
+    (the first holding one more while P is not a multiple of k), in the
+    order given. The rows of a saved GA population begin with its elites,
+    best first (``ga.next_generation``), so each lineage brings its elites
+    and then its newest children. With ``cfg.init_islands``: one source per
+    run, run r starting from the whole population of the r-th (each naming
+    its run, ``DIR#R``, unless its directory holds one run)."""
     srcs = init_sources(cfg.init_from)
+    islands = cfg.init_islands
     if not srcs:
         raise ConfigError(f"--init-from: no run directory in {cfg.init_from!r}")
     if len(set(srcs)) != len(srcs):
         raise ConfigError(f"--init-from: a run directory is named twice in {cfg.init_from}")
-    if len(srcs) > cfg.population:
+    if islands and len(srcs) != cfg.runs:
+        raise ConfigError(f"--init-islands: {len(srcs)} source(s) for {cfg.runs} runs; name one per run")
+    if not islands and len(srcs) > cfg.population:
         raise ConfigError(f"--init-from: {len(srcs)} run directories to pool into {cfg.population} genotypes")
     pops, done = [], 0
     for src in srcs:
-        src, at = split_source(src)
+        src, run, at = split_source(src)
         try:
             src_cfg = load_config(src)
         except ConfigError as e:
@@ -222,15 +238,28 @@ def initial_populations(cfg: EvoConfig) -> tuple[np.ndarray, int]:
         if src_cfg.population != cfg.population:
             raise ConfigError(f"--init-from: {src} has {src_cfg.population} genotypes per run, this run "
                               f"{cfg.population}")
-        if src_cfg.runs < cfg.runs:
+        if run is not None and run >= src_cfg.runs:
+            raise ConfigError(f"--init-from: {src} has {src_cfg.runs} run(s); it has no run {run}")
+        if islands and run is None:
+            if src_cfg.runs > 1:
+                raise ConfigError(f"--init-islands: name the run of {src} (it has {src_cfg.runs}): "
+                                  f"{src}#0 to {src}#{src_cfg.runs - 1}")
+            run = 0
+        if run is None and src_cfg.runs < cfg.runs:
             raise ConfigError(f"--init-from: {src} has {src_cfg.runs} run(s), fewer than the {cfg.runs} asked for")
         if at is None:
             st = load_checkpoint(src, src_cfg)
             state, src_done = st.state, st.done
         else:
             state, src_done = load_kept(src, src_cfg, at), at
-        pops.append(np.asarray(state[: cfg.runs], np.float32))
+        state = np.asarray(state, np.float32)
+        if islands:
+            pops.append(state[run][None])
+        else:
+            pops.append(state[: cfg.runs] if run is None else np.repeat(state[run][None], cfg.runs, 0))
         done = max(done, src_done)
+    if islands:
+        return np.concatenate(pops, 0), done
     shares = pool_shares(cfg.population, len(pops))
     return np.concatenate([p[:, :n] for p, n in zip(pops, shares)], 1), done
 
