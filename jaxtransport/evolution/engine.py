@@ -157,9 +157,11 @@ class EvoConfig:
         for name, lo in ints.items():
             if getattr(self, name) < lo:
                 raise ConfigError(f"{name} must be >= {lo}, got {getattr(self, name)}")
-        if self.keep_every < 0 or self.keep_every % self.checkpoint_every:
-            raise ConfigError(f"keep_every must be 0 or a multiple of checkpoint_every ({self.checkpoint_every}), "
-                              f"got {self.keep_every}")
+        for name in ("keep_every", "migrate_every"):  # both act at chunk ends, i.e. at checkpoints
+            k = getattr(self, name)
+            if k < 0 or k % self.checkpoint_every:
+                raise ConfigError(f"{name} must be 0 or a multiple of checkpoint_every ({self.checkpoint_every}), "
+                                  f"got {k}")
         if self.algorithm == "ga" and not 0 <= self.n_elite < self.population:
             raise ConfigError(f"n_elite must be in [0, population), got {self.n_elite}")
         if self.algorithm == "ga" and not 1 <= self.n_parents <= self.population:
@@ -219,9 +221,6 @@ class EvoConfig:
                                   f"a multiple of the {len(sizes)} group sizes")
         if not 0.0 < self.fitness_worst <= 1.0:
             raise ConfigError(f"fitness_worst must be in (0, 1], got {self.fitness_worst}")
-        if self.migrate_every < 0 or self.migrate_every % self.checkpoint_every:
-            raise ConfigError(f"migrate_every must be 0 or a multiple of checkpoint_every ({self.checkpoint_every}), "
-                              f"got {self.migrate_every}")
         if self.migrate_every:
             if self.algorithm != "ga" or self.runs < 2:
                 raise ConfigError("migrate_every moves genotypes between the populations of the GA's runs: it "

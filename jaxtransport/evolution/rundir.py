@@ -41,7 +41,11 @@ from jaxtransport.files import atomic_write, npy_bytes, npz_bytes
 FORMAT_VERSION = 1
 
 
-def config_diff(a: EvoConfig, b: EvoConfig, ignore=("generations", "checkpoint_every", "keep_every")) -> list[str]:
+#: what a resume may change (config.json is rewritten with the new values)
+RESUMABLE = ("generations", "checkpoint_every", "keep_every")
+
+
+def config_diff(a: EvoConfig, b: EvoConfig, ignore=RESUMABLE) -> list[str]:
     da, db = a.to_json(), b.to_json()
     return [k for k in da if k not in ignore and da[k] != db[k]]
 
@@ -101,6 +105,14 @@ def _state_from(z, cfg: EvoConfig):
     return jax.tree_util.tree_unflatten(tree, out)
 
 
+def _checked_state(z: dict, cfg: EvoConfig, path: str):
+    """:func:`_state_from` with its mismatch as a ConfigError naming ``path``."""
+    try:
+        return _state_from(z, cfg)
+    except ValueError as e:
+        raise ConfigError(f"{path} does not match config.json: {e}") from None
+
+
 def load_checkpoint(run_dir: str, cfg: EvoConfig) -> RunState:
     path = os.path.join(run_dir, "checkpoint.npz")
     try:
@@ -113,10 +125,7 @@ def load_checkpoint(run_dir: str, cfg: EvoConfig) -> RunState:
         raise ConfigError(f"{run_dir} has no checkpoint.npz to resume from") from None
     except Exception as e:  # zip/npy format errors, missing entries
         raise ConfigError(f"{path} is corrupt: {e}") from None
-    try:
-        state = _state_from(z, cfg)
-    except ValueError as e:
-        raise ConfigError(f"{path} does not match config.json: {e}") from None
+    state = _checked_state(z, cfg, path)
     if stats.shape[:2] != (cfg.runs, done) or best.shape != (cfg.runs, done, ctrnn.N_GENES):
         raise ConfigError(f"{path} does not match config.json (history {stats.shape[:2]} for {cfg.runs} runs x "
                           f"{done} generations)")
@@ -189,10 +198,7 @@ def load_kept(run_dir: str, cfg: EvoConfig, generation: int):
         raise ConfigError(f"{path} is corrupt: {e}") from None
     if done != generation:
         raise ConfigError(f"{path} holds generation {done}, not {generation}")
-    try:
-        return _state_from(z, cfg)
-    except ValueError as e:
-        raise ConfigError(f"{path} does not match config.json: {e}") from None
+    return _checked_state(z, cfg, path)
 
 
 def pool_shares(population: int, k: int) -> list[int]:
@@ -266,14 +272,15 @@ def initial_populations(cfg: EvoConfig) -> tuple[np.ndarray, int]:
 
 def write_outputs(run_dir: str, cfg: EvoConfig, st: RunState, plot: bool = True) -> None:
     """Checkpoint, statistics CSV, best genotypes and the fitness plot (atomic)."""
+    state = _state_arrays(st.state, cfg)
     atomic_write(
         os.path.join(run_dir, "checkpoint.npz"),
-        npz_bytes(**_state_arrays(st.state, cfg), done=np.asarray(st.done), stats=st.stats, best=st.best),
+        npz_bytes(**state, done=np.asarray(st.done), stats=st.stats, best=st.best),
     )
     atomic_write(os.path.join(run_dir, "best_genotypes.npy"), npy_bytes(st.best))
     if cfg.keep_every and st.done % cfg.keep_every == 0:
         os.makedirs(os.path.join(run_dir, "populations"), exist_ok=True)
-        atomic_write(kept_path(run_dir, st.done), npz_bytes(**_state_arrays(st.state, cfg), done=np.asarray(st.done)))
+        atomic_write(kept_path(run_dir, st.done), npz_bytes(**state, done=np.asarray(st.done)))
     lines = ["run,generation," + ",".join(STATS_COLUMNS)]
     for r in range(st.stats.shape[0]):
         for g in range(st.stats.shape[1]):
@@ -383,8 +390,7 @@ def evolve(
         cfg.validate()
         if resume:
             st = load_checkpoint(run_dir, saved)
-            if procs.lead and any(getattr(cfg, f) != getattr(saved, f)
-                                  for f in ("generations", "checkpoint_every", "keep_every")):
+            if procs.lead and any(getattr(cfg, f) != getattr(saved, f) for f in RESUMABLE):
                 meta = run_meta(cfg)
                 atomic_write(os.path.join(run_dir, "config.json"), (json.dumps(meta, indent=2) + "\n").encode())
         else:
