@@ -76,6 +76,9 @@ _EVO_FLAGS = {
     "--fitness-worst": ("fitness_worst", float, "a named deviation: fitness = mean over the worst FRACTION of "
                         "each genotype's trials (by trial fitness; e.g. 0.5: the worst 6 of 12), paying for the "
                         "trials it fails (default 1: the paper's mean over all)"),
+    "--fitness-mean-share": ("fitness_mean_share", float, "a named deviation with --fitness-worst: fitness = "
+                             "(1 - W) x the worst-trials mean + W x the mean over all trials, keeping a "
+                             "displacement signal when the worst trials all fail (default 0)"),
     "--migrate-every": ("migrate_every", int, "a named deviation, islands: every K generations (a multiple of "
                         "--checkpoint-every) each run's --migrants best replace as many children of the next run "
                         "(a ring; default 0: independent runs, the paper)"),
@@ -216,7 +219,8 @@ def _cmd_evolve(a) -> int:
             print(f"islands: every {cfg.migrate_every} generations each run's {cfg.migrants} best replace "
                   f"{cfg.migrants} children of the next run (a ring; a deviation from the paper's independent runs)")
         if cfg.fitness_worst < 1.0:
-            print(f"fitness: mean over each genotype's worst {cfg.worst_trials()} of its {cfg.trials} trials "
+            mix = (f", {cfg.fitness_mean_share:g} of it the mean over all" if cfg.fitness_mean_share else "")
+            print(f"fitness: mean over each genotype's worst {cfg.worst_trials()} of its {cfg.trials} trials{mix} "
                   "(a deviation from the paper's mean over all)")
     summary = evolve(run_dir, cfg, resume=bool(a.resume), progress=not a.no_progress, overwrite=a.overwrite)
     if a.json:

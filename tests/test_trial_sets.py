@@ -114,9 +114,17 @@ def test_fitness_worst_averages_the_worst_trials():
     assert np.all(mean[:, 0] - comp[:, 0] > 0.02)  # the two differ far beyond float rounding
     np.testing.assert_array_equal(mean, np.asarray(E.evaluate_generation(key, pop, params,
                                                                           FIG2A.replace(fitness_worst=1.0))))
+    # fitness_mean_share 0.25: a quarter of the mean over all eight, three quarters the worst two
+    mixed = np.asarray(E.evaluate_generation(key, pop, params, cfg.replace(fitness_mean_share=0.25).validate()))
+    np.testing.assert_allclose(mixed, 0.75 * worst2 + 0.25 * per_trial.mean(1), rtol=1e-5, atol=1e-6)
     for bad in (0.0, 1.5, -0.5):
         with pytest.raises(ConfigError, match="fitness_worst must be in"):
             FIG2A.replace(fitness_worst=bad).validate()
+    for bad in (-0.1, 1.0):
+        with pytest.raises(ConfigError, match="fitness_mean_share must be in"):
+            cfg.replace(fitness_mean_share=bad).validate()
+    with pytest.raises(ConfigError, match="it needs fitness_worst < 1"):
+        FIG2A.replace(fitness_mean_share=0.2).validate()
 
 
 def test_mixed_scores_paper_and_grid_trials_together():
@@ -313,6 +321,7 @@ def test_paper_groups_from_the_command_line(tmp_path, capsys):
         (["--trial-set", "mixed", "--paper-trials", "4", "--paper-groups", "4,4"], "paper_groups must be distinct"),
         (["--fitness-worst", "0"], "fitness_worst must be in (0, 1], got 0.0"),
         (["--fitness-worst", "2"], "fitness_worst must be in (0, 1]"),
+        (["--fitness-mean-share", "0.2"], "fitness_mean_share mixes the mean into the worst-trials fitness"),
         (["--checkpoint-every", "2", "--keep-every", "3"], "keep_every must be 0 or a multiple of checkpoint_every"),
         (["--runs", "1", "--migrate-every", "5"], "needs algorithm ga and runs >= 2"),
         (["--runs", "2", "--migrate-every", "5", "--migrants", "9"], "migrants must be in 1..8"),
@@ -323,10 +332,12 @@ def test_paper_groups_from_the_command_line(tmp_path, capsys):
         assert not os.path.exists(out)
     # a valid one is recorded and named in the banner (the worst 2 of 4 trials)
     rc = main(["evolve", "--out", out, "--no-progress", "--runs", "1", "--generations", "1", "--population", "4",
-               "--elite", "1", "--parents", "3", "--trials", "4", "--steps", "3", "--fitness-worst", "0.5"])
-    assert rc == 0 and "mean over each genotype's worst 2 of its 4 trials" in capsys.readouterr().out
+               "--elite", "1", "--parents", "3", "--trials", "4", "--steps", "3", "--fitness-worst", "0.5",
+               "--fitness-mean-share", "0.1"])
+    assert rc == 0 and "worst 2 of its 4 trials, 0.1 of it the mean over all" in capsys.readouterr().out
     with open(os.path.join(out, "config.json")) as f:
-        assert json.load(f)["config"]["fitness_worst"] == 0.5
+        config = json.load(f)["config"]
+    assert (config["fitness_worst"], config["fitness_mean_share"]) == (0.5, 0.1)
 
 
 def test_kept_populations_start_a_run_from_a_past_generation(tmp_path, capsys):

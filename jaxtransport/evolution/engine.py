@@ -142,6 +142,14 @@ class EvoConfig:
     #: of what it already does well. stats.csv's f1, f2, f3 are then those of
     #: the same worst trials. 1: the paper's mean over every trial.
     fitness_worst: float = 1.0
+    #: (C, a named deviation when > 0, with fitness_worst < 1) the share W
+    #: of the paper's mean in the fitness: (1 - W) x the worst-trials mean +
+    #: W x the mean over all trials. The worst-trials mean alone holds no
+    #: displacement signal once a genotype's worst trials all fail (a run
+    #: that mostly does not transport then loses transport: RESULTS.md,
+    #: "From the peak"); a small W keeps that signal while the worst trials
+    #: still weigh most. 0: the worst-trials mean alone.
+    fitness_mean_share: float = 0.0
     #: (C, a named deviation when > 0) islands: every ``migrate_every``
     #: generations (a multiple of ``checkpoint_every``) the ``migrants``
     #: best of each run replace as many children of the next run, on a ring
@@ -221,6 +229,11 @@ class EvoConfig:
                                   f"a multiple of the {len(sizes)} group sizes")
         if not 0.0 < self.fitness_worst <= 1.0:
             raise ConfigError(f"fitness_worst must be in (0, 1], got {self.fitness_worst}")
+        if not 0.0 <= self.fitness_mean_share < 1.0:
+            raise ConfigError(f"fitness_mean_share must be in [0, 1), got {self.fitness_mean_share}")
+        if self.fitness_mean_share and self.fitness_worst == 1.0:
+            raise ConfigError("fitness_mean_share mixes the mean into the worst-trials fitness: it needs "
+                              "fitness_worst < 1")
         if self.migrate_every:
             if self.algorithm != "ga" or self.runs < 2:
                 raise ConfigError("migrate_every moves genotypes between the populations of the GA's runs: it "
@@ -379,7 +392,8 @@ def _es(cfg: EvoConfig, rates: dict) -> ESParams:
 def evaluate_generation(key: jax.Array, pop: jnp.ndarray, params: SimParams, cfg: EvoConfig) -> jnp.ndarray:
     """Fitness components (P, 3) = mean f1, f2, f3 of every genotype over the
     generation's shared trials (fitness = f1 + f2 - f3); with
-    ``cfg.fitness_worst`` < 1, over its worst trials (:func:`worst_trials_mean`)."""
+    ``cfg.fitness_worst`` < 1, over its worst trials (:func:`worst_trials_mean`),
+    mixed with the mean over all by ``cfg.fitness_mean_share``."""
     mask = sensor_mask(cfg.disable_sensors) if cfg.disable_sensors else None
     comps = []
     if cfg.trial_set in GRID_TRIAL_SETS:
@@ -408,9 +422,13 @@ def evaluate_generation(key: jax.Array, pop: jnp.ndarray, params: SimParams, cfg
         comp = fitness_components(final, cfg.steps)
         comps.append(comp if n == cfg.n_robots else comp * jnp.array([cfg.n_robots / n, 1.0, 1.0]))
     comps = jnp.concatenate(comps, -2)  # (P, E, 3)
+    mean = jnp.mean(comps, -2)
     if cfg.fitness_worst < 1.0:
-        return worst_trials_mean(comps, cfg.worst_trials())
-    return jnp.mean(comps, -2)
+        worst = worst_trials_mean(comps, cfg.worst_trials())
+        if cfg.fitness_mean_share:
+            return (1.0 - cfg.fitness_mean_share) * worst + cfg.fitness_mean_share * mean
+        return worst
+    return mean
 
 
 def worst_trials_mean(comps: jnp.ndarray, k: int) -> jnp.ndarray:
