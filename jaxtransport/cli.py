@@ -308,7 +308,7 @@ def _cmd_champion(a) -> int:
     if len(dirs) > 1 and not a.out:
         raise ConfigError("pooling several run directories needs --out DIR for the champion files")
     # every round's trials (the first round's alone would leave the bar at 100 % through the later ones)
-    total = selection_trials(candidate_count(dirs, cc, ranges) // len(cc.groups), cc)
+    total = selection_trials(candidate_count(dirs, cc, ranges), cc)
     bar = _bar(total, "trial", not a.no_progress and not a.json)
     log = (lambda m: None) if a.json else print
     champ = select_champion(dirs, cc, overwrite=a.overwrite, progress=bar.update if bar else None, log=log,

@@ -223,20 +223,21 @@ def directory_configs(cc: ChampionConfig, ranges: list[tuple[int, int] | None]) 
 
 
 def candidate_count(dirs: list[str], cc: ChampionConfig, ranges: list[tuple[int, int] | None]) -> int:
-    """How many (genotype, group size) evaluations the first round of
-    :func:`select_champion` runs over ``dirs`` (for a progress bar; with
-    ``cc.distinct``, of the distinct genotypes)."""
+    """How many candidates (genotypes) the first round of
+    :func:`select_champion` evaluates over ``dirs`` (with ``cc.distinct``,
+    the distinct ones): champion.json's ``candidates``, and with
+    :func:`champion.selection_trials` a progress bar's total."""
     total, rows = 0, []
     for d, c in zip(dirs, directory_configs(cc, ranges)):
         best, stats = load_run_history(d)
         runs, n_gen = stats.shape[:2]
         gens = candidate_generations(n_gen, c)[0]
-        total += runs * len(gens) * len(cc.groups)
+        total += runs * len(gens)
         if cc.distinct:
             rows += [best[r, g] for r in range(runs) for g in gens]
     if cc.distinct and rows:  # the first occurrences, as champion.select evaluates them
         first = champion.distinct_rows(np.stack(rows).astype(np.float32))
-        return int((first == np.arange(len(first))).sum()) * len(cc.groups)
+        return int((first == np.arange(len(first))).sum())
     return total
 
 

@@ -302,9 +302,9 @@ def test_champion_pooled_with_a_range_per_directory(tmp_path, capsys):
     later = dataclasses.replace(cc, groups=(3, 4), finalists=20, finalist_trials=40, grid_finalists=3,
                                 grid_finalist_trials=10)
     assert champion.selection_trials(5, later) == 5 * 2 * 2 + 5 * 2 * 40 + 3 * 8 * 10
-    # the progress bar's count: candidates x group sizes
-    assert results.candidate_count([a, b], cc, [None, (2, 4)]) == 6 * 1
-    assert results.candidate_count([a, b], dataclasses.replace(cc, groups=(3, 4)), [None, None]) == 2 * (4 + 2)
+    # the candidates, whatever the group sizes (the bar's total multiplies them in)
+    assert results.candidate_count([a, b], cc, [None, (2, 4)]) == champ["candidates"] == 6
+    assert results.candidate_count([a, b], dataclasses.replace(cc, groups=(3, 4)), [None, None]) == 4 + 2
     assert [p["generations"] for p in champ["pooled"]] == [[1, 3], [2, 4]]
     rows = [r.split(",") for r in (tmp_path / "p" / "champion_ranking.csv").read_text().splitlines()[1:]]
     gens = {(os.path.basename(r[0]), int(r[2])) for r in rows}
@@ -440,7 +440,7 @@ def test_champion_distinct_evaluates_each_genotype_once(tmp_path, monkeypatch):
 
     monkeypatch.setattr(champion, "rank_candidates", fake_rank)
     cc = champion.ChampionConfig(groups=(3,), trials=2, steps=20, finalists=2, finalist_trials=4, distinct=True)
-    assert results.candidate_count([run], cc, [None]) == 3  # distinct genotypes x 1 group size
+    assert results.candidate_count([run], cc, [None]) == 3  # distinct genotypes
     champ = results.select_champion(run, cc)
     assert calls == [3, 2]  # 3 distinct genotypes; 2 finalists, both distinct (not generations 0 and 1)
     assert champ["generation"] == 2 and champ["successes"] == -8.0
