@@ -86,7 +86,7 @@ def grid_table(path: str) -> list[str]:
 def behaviour_table(path: str) -> list[str]:
     d = read_json(os.path.join(path, "behaviour.json"))
     out = ["| test | object | repositioning events per trial (mean) | on the first long side (mean) | "
-           "trials without one | contact (s of 60) | object moved (m) |", "|---|---|---|---|---|---|---|"]
+           "trials without one there | contact (s of 60) | object moved (m) |", "|---|---|---|---|---|---|---|"]
     for r in d["summary"]:
         out.append(f"| {r['test']} | {r['object']} | {r['repositioning_mean']:.2f} | {r['first_long_side_mean']:.2f} "
                    f"| {r['trials_without_repositioning']}/{r['trials']} | {r['contact_s_mean']:.1f} | "
