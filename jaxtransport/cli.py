@@ -219,7 +219,7 @@ def _cmd_evolve(a) -> int:
             print(f"islands: every {cfg.migrate_every} generations each run's {cfg.migrants} best replace "
                   f"{cfg.migrants} children of the next run (a ring; a deviation from the paper's independent runs)")
         if cfg.fitness_worst < 1.0:
-            mix = (f", {cfg.fitness_mean_share:g} of it the mean over all" if cfg.fitness_mean_share else "")
+            mix = f", {cfg.fitness_mean_share:g} of it the mean over all" if cfg.fitness_mean_share else ""
             print(f"fitness: mean over each genotype's worst {cfg.worst_trials()} of its {cfg.trials} trials{mix} "
                   "(a deviation from the paper's mean over all)")
     summary = evolve(run_dir, cfg, resume=bool(a.resume), progress=not a.no_progress, overwrite=a.overwrite)
@@ -261,7 +261,11 @@ def _out_dir(a, source: str, name: str, marker: str) -> str:
     if a.out:
         prepare_out(a.out, marker, a.overwrite)
         return a.out
-    source = source or "champion"  # the packaged champion
+    from jaxtransport.results import PACKAGED_CHAMPIONS, packaged_name
+
+    packaged = packaged_name(source)
+    if packaged is not None:  # a packaged champion: named after its file
+        source = os.path.basename(PACKAGED_CHAMPIONS[packaged])
     if os.path.isdir(source):
         base = os.path.join(source, name)
     else:
@@ -487,7 +491,7 @@ def _cmd_behaviour(a) -> int:
     for r in rows:
         t = f"{r['time_to_other_side_s']:.1f}" if r["time_to_other_side_s"] is not None else "-"
         print(f"{r['test']:<11} {r['object']:<14} {r['contact_s_mean']:>9.1f} {r['repositioning_mean']:>13.2f} "
-              f"{r['first_long_side_mean']:>16.2f} {r['trials_without_repositioning']:>2}/{r['trials']:<2} "
+              f"{r['first_long_side_mean']:>16.2f} {r['trials_none_on_first_long_side']:>2}/{r['trials']:<2} "
               f"{r['reached_other_side']:>7}/{r['trials']:<2} {t:>7} {r['displacement_mean']:>7.3f}")
     print("(means per trial; 'none': trials without a repositioning on the first long side; 'other side': trials "
           "in which the robot reached the opposite long face, 'after s' seconds in)")
@@ -596,8 +600,9 @@ def _controller_args(p, name: str, printed: str, progress: bool = True) -> None:
     source, seed, ablated sensors, a changed world, output directory,
     --overwrite, --json."""
     p.add_argument("source", nargs="?", default=None,
-                   help="run directory, genotype .npy, or .json with a 'genotype' list (default: the champion "
-                   "shipped with the package)")
+                   help="run directory, genotype .npy, or .json with a 'genotype' list; packaged:best for the "
+                   "packaged champion evolved with deviations (default: packaged:paper, the champion of the "
+                   "paper's protocol shipped with the package)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--disable-sensor", action="append", choices=["optic_flow", "camera", "ir"], default=None,
                    help="zero these inputs too (those a run was evolved without are zeroed anyway)")

@@ -25,17 +25,41 @@ from jaxtransport.evolution.rundir import load_config, load_stats
 from jaxtransport.files import atomic_write, npy_bytes, read_json, write_csv, write_json
 from jaxtransport.sensors import SENSOR_SLICES, sensor_mask
 
-#: the champion shipped with the package (``jaxtransport/data/champion.json``):
-#: genotype, provenance (run directory, run, generation, evolution config,
-#: package version) and its scores; ``scripts/ship_champion.py`` writes it.
-PACKAGED_CHAMPION = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "champion.json")
+_DATA = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data")
+#: the champions shipped with the package (``jaxtransport/data/``), by the
+#: name a SOURCE gives as ``packaged:NAME``: genotype, provenance (run
+#: directory, run, generation, evolution config, package version) and its
+#: scores; ``scripts/ship_champion.py`` writes them. "paper" (the default
+#: SOURCE, also ``champion``) is the best of the paper's own protocol; "best"
+#: the most successful on the Fig. 2a grid, evolved with named deviations
+#: (its provenance says which; commands run it in the world it was evolved in).
+PACKAGED_CHAMPIONS = {"paper": os.path.join(_DATA, "champion.json"),
+                      "best": os.path.join(_DATA, "champion-best.json")}
+PACKAGED_CHAMPION = PACKAGED_CHAMPIONS["paper"]
 
 
-def packaged_champion() -> dict:
-    """The shipped champion as a dict (``genotype``, ``provenance``, ``selection``, ...)."""
-    if not os.path.exists(PACKAGED_CHAMPION):
-        raise ConfigError("this installation has no packaged champion (jaxtransport/data/champion.json)")
-    d = read_json(PACKAGED_CHAMPION)
+def packaged_name(source: str | None) -> str | None:
+    """The packaged champion a SOURCE names (``None``, ``champion`` where no
+    such file exists, or ``packaged:NAME``), else ``None`` for a path."""
+    if source is None or (source == "champion" and not os.path.exists(source)):
+        return "paper"
+    if source.startswith("packaged:"):
+        name = source.split(":", 1)[1]
+        if name not in PACKAGED_CHAMPIONS:
+            raise ConfigError(f"unknown packaged champion {name!r} (packaged: {', '.join(PACKAGED_CHAMPIONS)})")
+        return name
+    return None
+
+
+def packaged_champion(name: str = "paper") -> dict:
+    """A shipped champion as a dict (``genotype``, ``provenance``, ``fig2a``, ...)."""
+    if name not in PACKAGED_CHAMPIONS:
+        raise ConfigError(f"unknown packaged champion {name!r} (packaged: {', '.join(PACKAGED_CHAMPIONS)})")
+    path = PACKAGED_CHAMPIONS[name]
+    if not os.path.exists(path):
+        raise ConfigError(f"this installation has no packaged champion {name!r} (jaxtransport/data/"
+                          f"{os.path.basename(path)})")
+    d = read_json(path)
     check_genotype(d.get("genotype"))
     return d
 
@@ -66,9 +90,11 @@ def _read_source(source: str | None) -> tuple[np.ndarray, str, tuple[str, ...], 
     """``(genotype, description, sensors it was evolved without, world it was
     evolved in)`` of any genotype source (see :func:`load_genotype`); each
     file is read once."""
-    if source is None or (source == "champion" and not os.path.exists(source)):
-        d = packaged_champion()
-        return check_genotype(d["genotype"]), describe_champion(d, "the packaged champion"), *_evolved_in(d)
+    name = packaged_name(source)
+    if name is not None:
+        d = packaged_champion(name)
+        where = "the packaged champion" + ("" if name == "paper" else f" {name!r}")
+        return check_genotype(d["genotype"]), describe_champion(d, where), *_evolved_in(d)
     if os.path.isdir(source):
         champ = os.path.join(source, "champion.json")
         if os.path.exists(champ):
@@ -97,7 +123,8 @@ def load_genotype(source: str | None = None) -> tuple[np.ndarray, str]:
     genotype of the last generation of the run with the best final fitness),
     a ``.npy`` file (165 genes), or a ``.json`` file with a ``genotype`` list
     (e.g. champion.json). ``None`` or ``"champion"`` (when no such file
-    exists): the champion shipped with the package. Returns
+    exists): the champion shipped with the package; ``"packaged:NAME"``
+    one of :data:`PACKAGED_CHAMPIONS`. Returns
     ``(genotype, description)``."""
     genotype, desc, _, _ = _read_source(source)
     return genotype, desc

@@ -29,6 +29,7 @@ import os
 import sys
 
 from jaxtransport import configure_cpu
+from jaxtransport.analysis import behaviour
 from jaxtransport.cli import main as cli
 from jaxtransport.results import load_evaluation
 from jaxtransport.config import world_text
@@ -87,9 +88,11 @@ def behaviour_table(path: str) -> list[str]:
     d = read_json(os.path.join(path, "behaviour.json"))
     out = ["| test | object | repositioning events per trial (mean) | on the first long side (mean) | "
            "trials without one there | contact (s of 60) | object moved (m) |", "|---|---|---|---|---|---|---|"]
-    for r in d["summary"]:
+    # recomputed from the per-trial lists, not the saved summary: the same
+    # numbers, with the field names of this version for files saved by older ones
+    for r in behaviour.summarize(d["tests"]):
         out.append(f"| {r['test']} | {r['object']} | {r['repositioning_mean']:.2f} | {r['first_long_side_mean']:.2f} "
-                   f"| {r['trials_without_repositioning']}/{r['trials']} | {r['contact_s_mean']:.1f} | "
+                   f"| {r['trials_none_on_first_long_side']}/{r['trials']} | {r['contact_s_mean']:.1f} | "
                    f"{r['displacement_mean']:.3f} |")
     out.append("")
     out.append(f"Command: `{d.get('command', '')}`")

@@ -2,10 +2,11 @@
 
 Copies RUN_DIR/champion.json (genotype, run, generation, selection score and
 provenance: the run directory, its evolution config, the package version) to
-``jaxtransport/data/champion.json``, adding the Fig. 2a success rate per
-condition when --evaluation names an evaluation of it. On a fresh install,
-``jaxtransport render``, ``evaluate`` and ``behaviour`` with no SOURCE then run
-on this champion.
+``jaxtransport/data/champion.json`` (``--name best``: ``champion-best.json``),
+adding the Fig. 2a success rate per condition when --evaluation names an
+evaluation of it. On a fresh install, ``jaxtransport render``, ``evaluate``
+and ``behaviour`` with no SOURCE then run on this champion (``--name best``:
+with SOURCE ``packaged:best``).
 
     jaxtransport champion results/paper-r2-s0 --generations 200-1000
     jaxtransport evaluate results/paper-r2-s0 --trials 100
@@ -19,15 +20,18 @@ import os
 import sys
 
 from jaxtransport.config import ConfigError
-from jaxtransport.results import PACKAGED_CHAMPION, ship_champion
+from jaxtransport.results import PACKAGED_CHAMPIONS, ship_champion
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("run_dir", help="run directory with a champion.json (`jaxtransport champion RUN_DIR`)")
     p.add_argument("--evaluation", default=None, help="evaluation directory of that champion (Fig. 2a rates)")
-    p.add_argument("--out", default=PACKAGED_CHAMPION, help="where to write (default: the package's champion)")
+    p.add_argument("--name", choices=sorted(PACKAGED_CHAMPIONS), default="paper",
+                   help="which packaged champion to replace: paper (the default SOURCE) or best (packaged:best)")
+    p.add_argument("--out", default=None, help="where to write (default: the package's champion --name)")
     a = p.parse_args(argv)
+    a.out = a.out or PACKAGED_CHAMPIONS[a.name]
     try:
         d = ship_champion(a.run_dir, a.evaluation, a.out)
     except ConfigError as e:

@@ -69,6 +69,11 @@ def test_evaluation_commands_on_a_tiny_run(tmp_path, capsys, monkeypatch):
     r = json.loads(_out(capsys))
     assert "packaged champion" in r["genotype"] and r["out"] == os.path.join("renders", "champion")
     assert r["world"] == {}
+    # the packaged champion evolved with deviations: run in the world it was evolved in
+    assert main(["render", "packaged:best", "--groups", "3", "--steps", "15", "--no-gif", "--json"]) == 0
+    r = json.loads(_out(capsys))
+    assert "packaged champion 'best'" in r["genotype"] and r["out"] == os.path.join("renders", "champion-best")
+    assert r["world"] == {"mu_contact": 0.35}
     # a changed world is announced and recorded
     assert main(["render", "--groups", "3", "--steps", "15", "--no-gif", "--world", "mu_contact=0.35",
                  "--out", "w"]) == 0
@@ -151,6 +156,7 @@ def test_evaluation_commands_refuse_bad_input(tmp_path, capsys, monkeypatch):
         (["render", "ok.npy", "--groups", "2", "--world", "mu_contact=x"], "NAME=VALUE"),
         (["evaluate", "ok.npy", "--world", "ext_force=1"], "only scalar world parameters"),
         (["champion", "nowhere"], "not a directory"),
+        (["render", "packaged:nope"], "unknown packaged champion 'nope'"),
         (["champion", ".", "--generations", "5-5"], "empty generation range"),
     ]
     for argv, msg in cases:

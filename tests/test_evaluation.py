@@ -469,7 +469,7 @@ def test_single_robot_tests_with_a_scripted_pusher():
     assert min(t["non-static"]["displacement"]) > 0.1
     rows = behaviour.summarize(t)
     assert [r["test"] for r in rows] == ["L", "H", "R", "static", "non-static"]
-    assert rows[0]["trials"] == 4 and rows[0]["trials_without_repositioning"] == 4
+    assert rows[0]["trials"] == 4 and rows[0]["trials_none_on_first_long_side"] == 4
     # in a world with half the traction force (below mu_o m g of L) it cannot
     weak = behaviour.single_robot_tests(PUSH, trials=4, policy=policies.CONSTANT, world={"push_force": 0.43})
     assert max(weak["L"]["displacement"]) < 0.01
@@ -496,7 +496,7 @@ def test_counter_push_moves_the_object_towards_the_robot():
 def test_packaged_champion_is_a_committed_runs_best_genotype():
     """The shipped champion names its run directory, run and generation; that
     run directory (committed under results/) holds the same genotype there."""
-    from jaxtransport.results import load_genotype, load_run_history, packaged_champion
+    from jaxtransport.results import load_controller, load_genotype, load_run_history, packaged_champion
 
     d = packaged_champion()
     g, desc = load_genotype(None)
@@ -505,6 +505,16 @@ def test_packaged_champion_is_a_committed_runs_best_genotype():
     best, stats = load_run_history(os.path.join(root, d["provenance"]["run_dir"]))
     assert np.array_equal(best[d["run"], d["generation"]], g)
     assert d["provenance"]["evolution"]["n_robots"] == 4 and 0 < d["score"] <= 1
+    # the most successful one, evolved in a changed world: SOURCE packaged:best, run in that world
+    b = packaged_champion("best")
+    g, desc, sensors, world = load_controller("packaged:best")
+    assert "packaged champion 'best'" in desc and np.array_equal(g, np.asarray(b["genotype"], np.float32))
+    assert world == b["world"] == {"mu_contact": 0.35} and sensors == ()
+    best, _ = load_run_history(os.path.join(root, b["provenance"]["run_dir"]))
+    assert np.array_equal(best[b["run"], b["generation"]], g)
+    assert b["fig2a"]["successes"] > d["fig2a"]["successes"]  # what makes it "best"
+    with pytest.raises(ConfigError, match="unknown packaged champion 'nope' \\(packaged: paper, best\\)"):
+        load_genotype("packaged:nope")
 
 
 def test_group_sizes_are_balanced_over_the_devices():

@@ -150,6 +150,28 @@ def test_paper_summary_names_the_world_and_sensors_of_the_evolution():
     assert text({"grid_round": gr}) == " on the Fig. 2a grid, 40 per condition, seed 3: 11 of 16 conditions at >= 80 %"
 
 
+def test_paper_summary_behaviour_table_reads_files_of_older_versions(tmp_path):
+    """The single-robot table is recomputed from the per-trial lists: a
+    behaviour.json saved before the summary's field was renamed (0.8.11)
+    gives the same table, counted by hand."""
+    import runpy
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    table = runpy.run_path(os.path.join(root, "scripts", "paper_pipeline.py"))["behaviour_table"]
+    test = {"length": 0.3, "mass": 0.6, "counter_push": False, "dt": 0.13, "repositioning": [0, 2, 1],
+            "first_long_side": [0, 1, 0], "other_side_step": [-1, 10, -1], "contact_s": [50.0, 40.0, 30.0],
+            "displacement": [0.1, 0.2, 0.3]}
+    old = {"command": "jaxtransport behaviour g.npy", "tests": {"H": test},
+           "summary": [{"test": "H", "trials_without_repositioning": 2}]}  # the old name, incomplete
+    d = tmp_path / "b"
+    d.mkdir()
+    (d / "behaviour.json").write_text(json.dumps(old))
+    lines = table(str(d))
+    # 3 events in 3 trials; 1 on the first long side; 2 trials with none there
+    assert lines[2] == "| H | 30 cm / 600 g | 1.00 | 0.33 | 2/3 | 40.0 | 0.200 |"
+    assert lines[-1] == "Command: `jaxtransport behaviour g.npy`"
+
+
 def test_lineage_attributes_genotypes_to_the_pooled_sources(tmp_path, capsys):
     """scripts/lineage.py: by hand, the distance to each lineage's nearest
     start row and the 'mixed' rule; on a pooled run, the first best genotype

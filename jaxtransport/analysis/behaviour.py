@@ -107,7 +107,9 @@ def summarize(tests: dict, dt: float | None = None) -> list[dict]:
             "repositioning_mean": float(rep.mean()),
             "repositioning_median": float(np.median(rep)),
             "first_long_side_mean": float(first.mean()),
-            "trials_without_repositioning": int((first == 0).sum()),
+            # trials with no repositioning event on the first long side (named
+            # trials_without_repositioning before 0.8.11: saved files keep that)
+            "trials_none_on_first_long_side": int((first == 0).sum()),
             "reached_other_side": int(reached.sum()),
             "time_to_other_side_s": float(other[reached].mean() * dt_s) if reached.any() else None,
             "displacement_mean": float(np.mean(d["displacement"])),

@@ -422,13 +422,11 @@ def evaluate_generation(key: jax.Array, pop: jnp.ndarray, params: SimParams, cfg
         comp = fitness_components(final, cfg.steps)
         comps.append(comp if n == cfg.n_robots else comp * jnp.array([cfg.n_robots / n, 1.0, 1.0]))
     comps = jnp.concatenate(comps, -2)  # (P, E, 3)
-    mean = jnp.mean(comps, -2)
-    if cfg.fitness_worst < 1.0:
-        worst = worst_trials_mean(comps, cfg.worst_trials())
-        if cfg.fitness_mean_share:
-            return (1.0 - cfg.fitness_mean_share) * worst + cfg.fitness_mean_share * mean
-        return worst
-    return mean
+    if cfg.fitness_worst == 1.0:
+        return jnp.mean(comps, -2)
+    worst = worst_trials_mean(comps, cfg.worst_trials())
+    w = cfg.fitness_mean_share
+    return (1.0 - w) * worst + w * jnp.mean(comps, -2) if w else worst
 
 
 def worst_trials_mean(comps: jnp.ndarray, k: int) -> jnp.ndarray:
