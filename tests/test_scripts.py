@@ -206,3 +206,40 @@ def test_lineage_attributes_genotypes_to_the_pooled_sources(tmp_path, capsys):
     assert mod["main"]([a, "--out", str(tmp_path / "bad")]) == 2
     assert "did not start from pooled populations" in capsys.readouterr().err
     assert mod["main"]([pooled, "--margin", "0.5", "--out", str(tmp_path / "bad")]) == 2
+
+
+def test_ranking_blocks_by_hand(tmp_path, capsys):
+    """Mean and best first-round successes per run and block of generations,
+    counted by hand; pooled selections keep their directories apart; bad
+    input exits 2 and says why."""
+    rb = _script("ranking_blocks")
+    head = "run,generation,successes,trials,same_as\n"
+    rows = ["0,10,4,8,", "0,12,6,8,", "0,14,2,8,0/12", "0,16,8,8,", "1,10,1,8,", "1,16,3,8,", "0,18,7,8,"]
+    (tmp_path / "champion_ranking.csv").write_text(head + "\n".join(rows) + "\n")
+    assert rb([str(tmp_path), "--generations", "10-17", "--blocks", "2", "--json"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    # width 4: 10-13 and 14-17; generation 18 is outside the range
+    assert r["blocks"] == [[10, 13], [14, 17]] and r["trials"] == 8
+    assert r["runs"]["0"] == [{"mean": 5.0, "best": 6, "candidates": 2}, {"mean": 5.0, "best": 8, "candidates": 2}]
+    assert r["runs"]["1"] == [{"mean": 1.0, "best": 1, "candidates": 1}, {"mean": 3.0, "best": 3, "candidates": 1}]
+    assert rb([str(tmp_path / "champion_ranking.csv"), "--blocks", "3"]) == 0  # 10-18: 10-12, 13-15, 16-18
+    out = capsys.readouterr().out.splitlines()
+    assert out[0] == "| run | 10-12 | 13-15 | 16-18 |" and out[2] == "| 0 | 5.0 / 6 | 2.0 / 2 | 7.5 / 8 |"
+    assert out[3] == "| 1 | 1.0 / 1 | - | 3.0 / 3 |"
+    # --distinct: generation 14 (a copy of 12) left out
+    assert rb([str(tmp_path), "--generations", "10-17", "--blocks", "2", "--distinct", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["runs"]["0"][1] == {"mean": 8.0, "best": 8, "candidates": 1}
+
+    pooled = tmp_path / "pooled"
+    pooled.mkdir()
+    (pooled / "champion_ranking.csv").write_text("run_dir,run,generation,successes,trials\na,0,1,2,4\nb,0,1,3,4\n")
+    assert rb([str(pooled), "--json"]) == 0
+    assert set(json.loads(capsys.readouterr().out)["runs"]) == {"a:0", "b:0"}
+
+    (tmp_path / "bad.csv").write_text("x,y\n1,2\n")
+    cases = [([str(tmp_path / "nowhere")], "does not exist"), ([str(tmp_path / "bad.csv")], "not a champion"),
+             ([str(tmp_path), "--generations", "30-40"], "no candidate"),
+             ([str(tmp_path), "--blocks", "0"], "at least 1")]
+    for argv, msg in cases:
+        assert rb(argv) == 2
+        assert msg in capsys.readouterr().err
