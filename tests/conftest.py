@@ -1,20 +1,6 @@
-import atexit
 import os
-import shutil
-import tempfile
 
 os.environ.setdefault("JAX_PLATFORMS", "cpu")
-# XLA's persistent compilation cache, fresh for each test session (and the
-# subprocesses its tests start, which inherit the variable): the command-line
-# tests build new jitted closures for every command, and the module fixture
-# below drops every compiled program, so the same programs are compiled again
-# and again; from this cache a repeat costs its tracing and lowering alone
-# (an evaluation program: 22-24 s compiled, ~10 s from the cache, measured on
-# the 2-core development CPU). The compiled code is the same, so are results.
-if "JAX_COMPILATION_CACHE_DIR" not in os.environ:
-    _cache = tempfile.mkdtemp(prefix="jaxtransport-test-xla-")
-    os.environ["JAX_COMPILATION_CACHE_DIR"] = _cache
-    atexit.register(shutil.rmtree, _cache, ignore_errors=True)
 
 import jax  # noqa: E402
 
