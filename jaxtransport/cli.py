@@ -302,7 +302,7 @@ def _cmd_champion(a) -> int:
         if not os.path.isdir(arg) and ":" in arg:  # DIR:FIRST-LAST, this directory's own range
             d, text = arg.rsplit(":", 1)
             try:
-                r = _gen_range(text)
+                r = gen_range(text)
             except argparse.ArgumentTypeError as e:
                 raise ConfigError(f"{arg}: {e}") from None
         if not os.path.isdir(d):
@@ -587,7 +587,7 @@ def _cmd_figures(a) -> int:
     return 0
 
 
-def _gen_range(text: str) -> tuple[int, int]:
+def gen_range(text: str) -> tuple[int, int]:
     try:
         a, b = text.split("-")
         return int(a), int(b)
@@ -625,7 +625,7 @@ def _add_evaluation(sub) -> None:
                        "--out is then required.")
     c.add_argument("run_dir", nargs="+", help="run directory (several: pooled); DIR:FIRST-LAST gives that "
                    "directory its own generation range instead of --generations")
-    c.add_argument("--generations", type=_gen_range, default=(1000, 3000),
+    c.add_argument("--generations", type=gen_range, default=(1000, 3000),
                    help="FIRST-LAST generations (0-based, LAST excluded; default 1000-3000; a shorter run: all)")
     c.add_argument("--stride", type=int, default=1, help="every K-th generation")
     c.add_argument("--groups", type=int_list, default=(3, 4, 5, 6), help="group sizes (1-16)")

@@ -38,6 +38,12 @@ PACKAGED_CHAMPIONS = {"paper": os.path.join(_DATA, "champion.json"),
 PACKAGED_CHAMPION = PACKAGED_CHAMPIONS["paper"]
 
 
+def _packaged_path(name: str) -> str:
+    if name not in PACKAGED_CHAMPIONS:
+        raise ConfigError(f"unknown packaged champion {name!r} (packaged: {', '.join(PACKAGED_CHAMPIONS)})")
+    return PACKAGED_CHAMPIONS[name]
+
+
 def packaged_name(source: str | None) -> str | None:
     """The packaged champion a SOURCE names (``None``, ``champion`` where no
     such file exists, or ``packaged:NAME``), else ``None`` for a path."""
@@ -45,17 +51,14 @@ def packaged_name(source: str | None) -> str | None:
         return "paper"
     if source.startswith("packaged:"):
         name = source.split(":", 1)[1]
-        if name not in PACKAGED_CHAMPIONS:
-            raise ConfigError(f"unknown packaged champion {name!r} (packaged: {', '.join(PACKAGED_CHAMPIONS)})")
+        _packaged_path(name)
         return name
     return None
 
 
 def packaged_champion(name: str = "paper") -> dict:
     """A shipped champion as a dict (``genotype``, ``provenance``, ``fig2a``, ...)."""
-    if name not in PACKAGED_CHAMPIONS:
-        raise ConfigError(f"unknown packaged champion {name!r} (packaged: {', '.join(PACKAGED_CHAMPIONS)})")
-    path = PACKAGED_CHAMPIONS[name]
+    path = _packaged_path(name)
     if not os.path.exists(path):
         raise ConfigError(f"this installation has no packaged champion {name!r} (jaxtransport/data/"
                           f"{os.path.basename(path)})")

@@ -22,6 +22,8 @@ import json
 import os
 import sys
 
+from jaxtransport.cli import gen_range  # the FIRST-LAST parser of `jaxtransport champion --generations`
+
 
 class InputError(ValueError):
     pass
@@ -89,18 +91,10 @@ def table(result: dict) -> list[str]:
     return out
 
 
-def _range(text: str) -> tuple[int, int]:
-    try:
-        lo, hi = (int(x) for x in text.split("-"))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected FIRST-LAST like 122-365, got {text!r}") from None
-    return lo, hi
-
-
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("ranking", help="a champion selection directory or its champion_ranking.csv")
-    p.add_argument("--generations", type=_range, default=None,
+    p.add_argument("--generations", type=gen_range, default=None,
                    help="FIRST-LAST: the range to cut into blocks (default: the ranking's own)")
     p.add_argument("--blocks", type=int, default=4, help="blocks of equal width (default 4)")
     p.add_argument("--distinct", action="store_true",
