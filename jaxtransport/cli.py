@@ -295,7 +295,7 @@ def _cmd_champion(a) -> int:
     cc = ChampionConfig(first=first, last=last, stride=a.stride, groups=a.groups, trials=a.trials, steps=a.steps,
                         seed=a.seed, finalists=a.finalists, finalist_trials=a.finalist_trials,
                         grid_finalists=a.grid_finalists, grid_finalist_trials=a.grid_finalist_trials,
-                        grid_threshold=a.grid_threshold, distinct=a.distinct).validate()
+                        grid_threshold=a.grid_threshold, grid_rank=a.grid_rank, distinct=a.distinct).validate()
     dirs, ranges = [], []
     for arg in a.run_dir:
         d, r = arg, None
@@ -323,7 +323,8 @@ def _cmd_champion(a) -> int:
         print(json.dumps({k: v for k, v in champ.items() if k != "genotype"}))
     else:
         gr = champ.get("grid_round")
-        rnd = " in the Fig. 2a round" if gr else " in the second round" if a.finalists else ""
+        rnd = (f" in the Fig. 2a round (ranked by {gr.get('ranked_by', 'conditions')})" if gr
+               else " in the second round" if a.finalists else "")
         met = (f", {gr['conditions_met']} of {gr['conditions']} conditions at >= {100 * gr['threshold']:.0f} %"
                if gr else "")
         where = f"{champ['run_dir']} " if "run_dir" in champ else ""
@@ -615,6 +616,7 @@ def _controller_args(p, name: str, printed: str, progress: bool = True) -> None:
 
 
 def _add_evaluation(sub) -> None:
+    from jaxtransport.analysis.champion import GRID_RANKS
     from jaxtransport.analysis.grid import FIG2A_STEPS
 
     c = sub.add_parser("champion", help="select the champion: re-evaluate each generation's best genotype",
@@ -641,6 +643,9 @@ def _add_evaluation(sub) -> None:
                         "conditions at >= --grid-threshold, then successes (default 0: none)")
     c.add_argument("--grid-finalist-trials", type=int, default=40, help="trials per condition in the third round")
     c.add_argument("--grid-threshold", type=float, default=0.8, help="success rate a condition must reach there")
+    c.add_argument("--grid-rank", choices=GRID_RANKS, default="conditions",
+                   help="what the third round ranks by first: conditions met (default) or successes (the steadier "
+                        "score at a few dozen trials per condition)")
     c.add_argument("--distinct", action="store_true",
                    help="evaluate each distinct genotype once (elitism repeats the best for generations; copies "
                         "follow their first occurrence in the ranking and take no finalist's place)")

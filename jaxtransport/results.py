@@ -282,6 +282,7 @@ def _later_rounds(sel, i: int, cc: ChampionConfig) -> dict:
         labels = [c.label for c in fig2a_conditions(cc.groups)]
         out["grid_round"] = {"conditions_met": met, "conditions": len(labels), "threshold": cc.grid_threshold,
                              "trials_per_condition": cc.grid_finalist_trials, "seed": cc.seed + 2,
+                             "ranked_by": cc.grid_rank,
                              "successes": succ, "per_condition": dict(zip(labels, per))}
     return out
 

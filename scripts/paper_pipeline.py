@@ -105,7 +105,8 @@ def grid_round_text(champ: dict) -> str:
     if not gr:
         return ""
     return (f" on the Fig. 2a grid, {gr['trials_per_condition']} per condition, seed {gr['seed']}: "
-            f"{gr['conditions_met']} of {gr['conditions']} conditions at >= {100 * gr['threshold']:.0f} %")
+            f"{gr['conditions_met']} of {gr['conditions']} conditions at >= {100 * gr['threshold']:.0f} %"
+            + (", ranked by successes" if gr.get("ranked_by") == "successes" else ""))
 
 
 def main(argv=None) -> int:
@@ -117,6 +118,8 @@ def main(argv=None) -> int:
     p.add_argument("--grid-finalists", type=int, default=0,
                    help="champion: a third round on the Fig. 2a grid for the best K (default 0: none)")
     p.add_argument("--grid-finalist-trials", type=int, default=40, help="champion: trials per condition there")
+    p.add_argument("--grid-rank", choices=("conditions", "successes"), default="conditions",
+                   help="champion: what the third round ranks by first (as `champion --grid-rank`)")
     p.add_argument("--distinct", action="store_true", help="champion: evaluate each distinct genotype once")
     p.add_argument("--trials", type=int, default=100, help="Fig. 2a trials per condition")
     p.add_argument("--scalability", default="3-16", help="group sizes of the scalability study")
@@ -139,7 +142,8 @@ def main(argv=None) -> int:
         _run(["champion", *srcs, "--generations", a.generations, "--stride", str(a.stride), "--finalists",
               str(a.finalists), "--steps",
               str(a.steps), "--grid-finalists", str(a.grid_finalists), "--grid-finalist-trials",
-              str(a.grid_finalist_trials), *(["--distinct"] if a.distinct else []), *quiet]
+              str(a.grid_finalist_trials), "--grid-rank", a.grid_rank, *(["--distinct"] if a.distinct else []),
+              *quiet]
              + (["--out", run] if run != srcs[0] else []))
     fig2a, scal, beh = (os.path.join(run, n) for n in ("evaluation", "scalability", "behaviour"))
     if not os.path.exists(os.path.join(fig2a, "evaluation.json")):

@@ -102,9 +102,10 @@ def test_evaluation_commands_on_a_tiny_run(tmp_path, capsys, monkeypatch):
     # a second post-evaluation elsewhere keeps the first
     assert pipeline(["run", "--generations", "0-2", "--stride", "2", "--scalability", "3", "--scalability-trials", "1",
                      "--behaviour-trials", "1", "--grid-trials", "0", "--trials", "1", "--steps", "20", "--no-progress",
-                     "--out", "again"]) == 0
+                     "--grid-rank", "successes", "--out", "again"]) == 0
     again = json.load(open(os.path.join("again", "champion.json")))
     assert again["candidates"] == 1 and again["config"]["stride"] == 2  # generation 0 alone of 0-1
+    assert again["config"]["grid_rank"] == "successes"  # passed on to `champion`
     assert summary == open(
         os.path.join("run", "paper_summary.md")).read()
     assert json.load(open(os.path.join("again", "evaluation", "evaluation.json")))["command"].startswith(

@@ -415,6 +415,17 @@ def test_champion_grid_round_decides_by_conditions_met(tmp_path, monkeypatch, ca
         assert main(["champion", run, "--overwrite", "--no-progress", *bad]) == 2
         assert message in capsys.readouterr().err
     assert json.loads((tmp_path / "run" / "champion.json").read_text())["grid_round"]["conditions_met"] == 4
+    assert json.loads((tmp_path / "run" / "champion.json").read_text())["grid_round"]["ranked_by"] == "conditions"
+    # ranked by successes, the same rounds give candidate 0 (130 successes, 3 met) the place
+    champ = results.select_champion(run, dataclasses.replace(cc, grid_rank="successes"), overwrite=True)
+    assert (champ["run"], champ["generation"]) == (0, 0) and champ["successes"] == 130
+    assert champ["grid_round"]["conditions_met"] == 3 and champ["grid_round"]["ranked_by"] == "successes"
+    assert json.loads((tmp_path / "run" / "champion.json").read_text())["config"]["grid_rank"] == "successes"
+    with pytest.raises(ConfigError, match="grid_rank must be one of conditions, successes"):
+        dataclasses.replace(cc, grid_rank="luck").validate()
+    with pytest.raises(SystemExit) as exc:
+        main(["champion", run, "--overwrite", "--no-progress", "--grid-rank", "luck"])
+    assert exc.value.code == 2 and "invalid choice: 'luck'" in capsys.readouterr().err
 
 
 def test_champion_distinct_evaluates_each_genotype_once(tmp_path, monkeypatch):

@@ -148,6 +148,7 @@ def test_paper_summary_names_the_world_and_sensors_of_the_evolution():
     assert text({"successes": 3}) == ""  # no third round
     gr = {"trials_per_condition": 40, "seed": 3, "conditions_met": 11, "conditions": 16, "threshold": 0.8}
     assert text({"grid_round": gr}) == " on the Fig. 2a grid, 40 per condition, seed 3: 11 of 16 conditions at >= 80 %"
+    assert text({"grid_round": {**gr, "ranked_by": "successes"}}).endswith("at >= 80 %, ranked by successes")
 
 
 def test_paper_summary_behaviour_table_reads_files_of_older_versions(tmp_path):

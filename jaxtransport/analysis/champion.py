@@ -21,6 +21,9 @@ from jaxtransport.config import MASS_PER_ROBOT, OBJECT_LENGTHS, ConfigError, Sim
 from jaxtransport.struct import stack_trees
 
 
+GRID_RANKS = ("conditions", "successes")
+
+
 @dataclasses.dataclass(frozen=True)
 class ChampionConfig:
     """Re-evaluation of the best genotype of every generation in a range."""
@@ -50,6 +53,14 @@ class ChampionConfig:
     grid_finalists: int = 0
     grid_finalist_trials: int = 40
     grid_threshold: float = 0.8
+    #: (C) what the third round ranks by: "conditions" (conditions met, then
+    #: successes; the default, as before 0.8.12) or "successes" (successes,
+    #: then conditions met). Why the second: at 40-80 trials per condition a
+    #: condition near 80 % falls on either side of the mark by chance, so the
+    #: count of conditions met is a noisy score (one champion's 11 of 16 in the
+    #: third round became 9 and 10 on fresh trials) and the total is the
+    #: steadier estimate of how good a controller is.
+    grid_rank: str = "conditions"
     #: (C) evaluate each distinct genotype once: elitism keeps one best
     #: genotype for many generations (in one pooled run 880 candidates were
     #: 641 genotypes, and 7 of 10 third-round places went to one of them), so
@@ -68,6 +79,8 @@ class ChampionConfig:
             raise ConfigError(f"grid_finalists must be >= 0, got {self.grid_finalists}")
         if not 0.0 < self.grid_threshold <= 1.0:
             raise ConfigError(f"grid_threshold must be in (0, 1], got {self.grid_threshold}")
+        if self.grid_rank not in GRID_RANKS:
+            raise ConfigError(f"grid_rank must be one of {', '.join(GRID_RANKS)}, got {self.grid_rank!r}")
         if self.first < 0 or self.last <= self.first:
             raise ConfigError(f"empty generation range {self.first}-{self.last}")
         fig2a_conditions(self.groups)
@@ -242,7 +255,8 @@ def select(genotypes: np.ndarray, cc: ChampionConfig, sim: SimConfig | None = No
     ``cc.finalists``, re-rank the best that many on ``cc.finalist_trials``
     new trials per group size (seed + 1); with ``cc.grid_finalists``, re-rank
     the best that many of that order by :func:`grid_round` (conditions met,
-    then successes, then mean displacement); with ``cc.distinct``, each
+    then successes, then mean displacement; with ``cc.grid_rank`` "successes"
+    successes first); with ``cc.distinct``, each
     distinct genotype is evaluated once (:func:`distinct_rows`; later rounds
     take first occurrences only). ``mask``, ``world``: as for
     :func:`rank_candidates`; ``progress(n)`` counts the trials of every
@@ -267,7 +281,9 @@ def select(genotypes: np.ndarray, cc: ChampionConfig, sim: SimConfig | None = No
         top = order[: cc.grid_finalists]
         met, g_succ, g_disp, per = grid_round(genotypes[top], cc, sim, mask, world, progress)
         grid = {i: (int(met[k]), int(g_succ[k]), float(g_disp[k]), per[k].tolist()) for k, i in enumerate(top)}
-        order = sorted(top, key=lambda i: (-grid[i][0], -grid[i][1], -grid[i][2], i)) + order[cc.grid_finalists:]
+        first, second = (0, 1) if cc.grid_rank == "conditions" else (1, 0)
+        order = (sorted(top, key=lambda i: (-grid[i][first], -grid[i][second], -grid[i][2], i))
+                 + order[cc.grid_finalists:])
     if len(uniq) < len(genotypes):  # each copy right after its first occurrence
         copies = {}
         for i in range(len(genotypes)):
