@@ -213,7 +213,8 @@ def _cmd_evolve(a) -> int:
         if cfg.world:
             print(_world_line(dict(cfg.world)))
         if cfg.init_from:
-            print(f"starting from the populations of {cfg.init_from}"
+            # on --resume the populations come from the checkpoint; say where the run began
+            print(f"{'resumed; the run started' if a.resume else 'starting'} from the populations of {cfg.init_from}"
                   + (" (one per run: islands)" if cfg.init_islands else ""))
         if cfg.migrate_every:
             print(f"islands: every {cfg.migrate_every} generations each run's {cfg.migrants} best replace "

@@ -263,6 +263,10 @@ def test_init_from_starts_from_the_saved_populations(tmp_path, capsys):
     np.testing.assert_array_equal(R.load_stats(again), R.load_stats(dst))
     R.evolve(dst, saved.replace(generations=3), resume=True, progress=False)
     assert R.load_stats(dst).shape[1] == 3
+    capsys.readouterr()
+    assert main(["evolve", "--resume", dst, "--generations", "4", "--no-progress"]) == 0
+    out = capsys.readouterr().out  # the populations come from the checkpoint now: said as where it began
+    assert f"resumed; the run started from the populations of {src}" in out and R.load_stats(dst).shape[1] == 4
     # bad sources: a clear message, exit code 2, nothing written
     for args, message in (
         (["--init-from", str(tmp_path / "none")], "not a run directory"),
