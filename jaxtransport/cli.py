@@ -641,7 +641,8 @@ def _add_evaluation(sub) -> None:
     c.add_argument("--finalist-trials", type=int, default=40, help="trials per group size in the second round")
     c.add_argument("--grid-finalists", type=int, default=0,
                    help="a third round: evaluate the best K so far on the Fig. 2a grid (seed + 2) and rank them by "
-                        "conditions at >= --grid-threshold, then successes (default 0: none)")
+                        "conditions at >= --grid-threshold, then successes (--grid-rank: the other way round; "
+                        "default 0: none)")
     c.add_argument("--grid-finalist-trials", type=int, default=40, help="trials per condition in the third round")
     c.add_argument("--grid-threshold", type=float, default=0.8, help="success rate a condition must reach there")
     c.add_argument("--grid-rank", choices=GRID_RANKS, default="conditions",
