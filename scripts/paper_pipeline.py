@@ -30,6 +30,7 @@ import sys
 
 from jaxtransport import configure_cpu
 from jaxtransport.analysis import behaviour
+from jaxtransport.analysis.champion import GRID_RANKS
 from jaxtransport.cli import main as cli
 from jaxtransport.results import load_evaluation
 from jaxtransport.config import world_text
@@ -118,7 +119,7 @@ def main(argv=None) -> int:
     p.add_argument("--grid-finalists", type=int, default=0,
                    help="champion: a third round on the Fig. 2a grid for the best K (default 0: none)")
     p.add_argument("--grid-finalist-trials", type=int, default=40, help="champion: trials per condition there")
-    p.add_argument("--grid-rank", choices=("conditions", "successes"), default="conditions",
+    p.add_argument("--grid-rank", choices=GRID_RANKS, default="conditions",
                    help="champion: what the third round ranks by first (as `champion --grid-rank`)")
     p.add_argument("--distinct", action="store_true", help="champion: evaluate each distinct genotype once")
     p.add_argument("--trials", type=int, default=100, help="Fig. 2a trials per condition")
