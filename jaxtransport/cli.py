@@ -11,7 +11,7 @@ import json
 import os
 import sys
 
-from jaxtransport.config import ConfigError, world_text
+from jaxtransport.config import COUNTER_RULES, ConfigError, world_text
 
 
 def int_list(text: str) -> tuple[int, ...]:
@@ -459,7 +459,7 @@ def _cmd_behaviour(a) -> int:
         print(f"genotype: {desc}")
         if world:
             print(_world_line(world))
-    tests = behaviour.single_robot_tests(genotype, trials=a.trials, seed=a.seed, mask=mask, world=world)
+    tests = behaviour.single_robot_tests(genotype, trials=a.trials, seed=a.seed, mask=mask, world=world, hand=a.hand)
     rows = behaviour.summarize(tests)
     grid = []
     if a.grid_trials:
@@ -471,9 +471,9 @@ def _cmd_behaviour(a) -> int:
         if bar:
             bar.close()
     meta = _meta(a, a.source, desc, trials=a.trials, grid_trials=a.grid_trials, disable_sensors=list(disabled),
-                 world=world, counter_factor=behaviour.COUNTER_FACTOR,
+                 world=world, counter_factor=behaviour.COUNTER_FACTOR, hand=a.hand,
                  protocol="one robot 0.2 m from a long face, facing it, 60 s, unbounded plane; non-static: the object "
-                          "pushed against the robot's heading while it touches it")
+                          f"pushed against the robot's heading while it {HAND_WORDS[a.hand]}")
     result = {**meta, "summary": rows, "tests": tests, "detachments": [r.as_dict() for r in grid]}
     write_json(os.path.join(out, "behaviour.json"), result)
     write_csv(os.path.join(out, "table1.csv"), list(rows[0]), [[("" if v is None else v) for v in r.values()]
@@ -488,14 +488,16 @@ def _cmd_behaviour(a) -> int:
     if a.json:
         print(json.dumps({**meta, "out": out, "summary": rows, "detachments": result["detachments"]}))
         return 0
-    print(f"{'test':<11} {'object':<14} {'contact s':>9} {'repositioning':>13} {'first long side':>16} "
+    print(f"{'test':<11} {'object':<14} {'contact s':>9} {'head-on':>7} {'repositioning':>13} {'first long side':>16} "
           f"{'none':>5} {'other side':>10} {'after s':>7} {'disp m':>7}")
     for r in rows:
         t = f"{r['time_to_other_side_s']:.1f}" if r["time_to_other_side_s"] is not None else "-"
-        print(f"{r['test']:<11} {r['object']:<14} {r['contact_s_mean']:>9.1f} {r['repositioning_mean']:>13.2f} "
+        h = f"{100 * r['head_on_share']:.0f}%" if r["head_on_share"] is not None else "-"
+        print(f"{r['test']:<11} {r['object']:<14} {r['contact_s_mean']:>9.1f} {h:>7} {r['repositioning_mean']:>13.2f} "
               f"{r['first_long_side_mean']:>16.2f} {r['trials_none_on_first_long_side']:>2}/{r['trials']:<2} "
               f"{r['reached_other_side']:>7}/{r['trials']:<2} {t:>7} {r['displacement_mean']:>7.3f}")
-    print("(means per trial; 'none': trials without a repositioning on the first long side; 'other side': trials "
+    print("(means per trial; 'head-on': the share of the contact time the robot pushes into the face, heading within "
+          "45 deg of its normal; 'none': trials without a repositioning on the first long side; 'other side': trials "
           "in which the robot reached the opposite long face, 'after s' seconds in)")
     if grid:
         print("detachment events per trial:")
@@ -677,6 +679,9 @@ def _add_evaluation(sub) -> None:
     b.add_argument("--trials", type=int, default=10, help="trials per single-robot test")
     b.add_argument("--grid-trials", type=int, default=10, help="trials per Fig. 2a condition for detachments (0: skip)")
     b.add_argument("--groups", type=int_list, default=(3, 4, 5, 6), help="group sizes for the detachment counts")
+    b.add_argument("--hand", choices=COUNTER_RULES, default="pushing",
+                   help="when the non-static test's hand pushes the object back: while the robot pushes it (heading "
+                        "into it, driving forward; default) or while it touches it in any way (the rule before 0.8.13)")
     _controller_args(b, "behaviour", "the summary")
     b.set_defaults(func=_cmd_behaviour)
 
@@ -826,6 +831,8 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+#: the protocol line of a behaviour result, per --hand
+HAND_WORDS = {"pushing": "pushes it (touching it head-on, driving forward)", "touching": "touches it"}
 _COMMAND = ""  # the command line of this invocation of main(), as results record it
 
 

@@ -36,6 +36,11 @@ OBJECT_LENGTHS = (0.30, 0.40)
 
 #: Ground-friction models of the object (``SimConfig.ground``).
 GROUND_MODELS = ("ellipse", "points")
+#: when the non-static test's hand pushes (``SimConfig.counter_rule``)
+COUNTER_RULES = ("pushing", "touching")
+#: a robot pushes the object when it heads within this angle of the contact
+#: normal (C; the same 45 deg as ``analysis.events.HEAD_ON_DEG``)
+PUSH_CONE_DEG = 45.0
 #: Torque cap of the ellipsoidal limit surface / (mu_o m g * half length) (C):
 #: 1 / sqrt(2 + 2 sqrt 2) makes the end-push threshold of a thin bar exactly
 #: (sqrt 2 - 1) mu_o m g, as distributed friction gives (the exact torque
@@ -88,8 +93,16 @@ class SimConfig:
     #: trials per device (``parallel.UNROLL_MIN_TRIALS``).
     unroll: bool | None = None
     #: the non-static test of Table 1: a hand pushes the object against the
-    #: heading of the robots touching it (``SimParams.counter_force``).
+    #: heading of the robots pushing it (``SimParams.counter_force``).
     counter_push: bool = False
+    #: when the hand pushes (C): "pushing" (default since 0.8.13): while a
+    #: robot pushes the object, i.e. touches it head-on (heading within 45 deg
+    #: of the contact normal) and drives forward, as the paper's experimenter
+    #: moved the object "while the robot pushes"; "touching" (before 0.8.13):
+    #: while a robot touches it in any way, so the object chases a robot that
+    #: backs off or drives along it, and every brief touch it forces counts
+    #: towards the repositioning events of the non-static test.
+    counter_rule: str = "pushing"
 
     def validate(self) -> "SimConfig":
         checks = [
@@ -102,6 +115,8 @@ class SimConfig:
             (self.newton_steps >= 1, "newton_steps must be >= 1"),
             (self.ground in GROUND_MODELS, f"ground must be one of {', '.join(GROUND_MODELS)}, got {self.ground!r}"),
             (self.unroll in (None, True, False), f"unroll must be None, True or False, got {self.unroll!r}"),
+            (self.counter_rule in COUNTER_RULES,
+             f"counter_rule must be one of {', '.join(COUNTER_RULES)}, got {self.counter_rule!r}"),
         ]
         for ok, msg in checks:
             if not ok:

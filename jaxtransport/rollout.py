@@ -25,7 +25,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxtransport import noise, parallel
-from jaxtransport.config import SimConfig, SimParams
+from jaxtransport.config import PUSH_CONE_DEG, SimConfig, SimParams
 from jaxtransport.policies import Policy
 from jaxtransport.sensors import N_NOISE, observe
 from jaxtransport.struct import pytree_dataclass
@@ -87,14 +87,25 @@ def contacts(w: World, params: SimParams, cfg: SimConfig):
     return touch_obj, touch_rr
 
 
-def _counter_push(w: World, params: SimParams, cfg: SimConfig) -> SimParams:
-    """The non-static test (Table 1): while robots touch the object, a hand
+def _counter_push(w: World, speed, params: SimParams, cfg: SimConfig) -> SimParams:
+    """The non-static test (Table 1): while robots push the object, a hand
     pushes the object against their mean heading with ``counter_force`` N, as
-    long as the object moves slower than ``counter_speed`` m/s that way."""
+    long as the object moves slower than ``counter_speed`` m/s that way.
+
+    A robot pushes when it touches the object, heads within ``PUSH_CONE_DEG``
+    of the contact normal (into the object) and its wheel speeds ``speed``
+    (2, N, *B) sum to a forward drive (``cfg.counter_rule == "pushing"``), or
+    whenever it touches the object (``"touching"``, before 0.8.13)."""
     if not cfg.counter_push:
         return params
-    touch, _ = contacts(w, params, cfg)
     hs, hc = sincos(w.rth)
+    if cfg.counter_rule == "pushing":
+        so, co = sincos(w.oth)
+        nx, ny, pen = robot_object_contact(w.rx, w.ry, w.ox, w.oy, co, so, params)
+        into = -(hc * nx + hs * ny)  # cos of heading vs the normal into the object
+        touch = (pen > -CONTACT_DISTANCE) & (into >= np.cos(np.radians(PUSH_CONE_DEG))) & (speed[0] + speed[1] > 0)
+    else:  # "touching": the graph of 0.8.12, so that its results regenerate to the bit
+        touch, _ = contacts(w, params, cfg)
     dx = -lead_sum(jnp.where(touch, hc, 0.0))
     dy = -lead_sum(jnp.where(touch, hs, 0.0))
     norm = jnp.sqrt(dx * dx + dy * dy + 1e-12)
@@ -136,7 +147,7 @@ def simulate(seeds, world: World, th, params: SimParams, cfg: SimConfig, policy:
         ps_new, cmd = policy.act(th, ps, x, rand, params.dt)
         cmd = jnp.clip(cmd, -1.0, 1.0)
         speed = cmd * (1.0 + params.motor_noise * u[N_NOISE:N_NOISE + 2]) * params.v_max
-        nw = control_step(w, speed[0], speed[1], _counter_push(w, params, cfg), cfg)
+        nw = control_step(w, speed[0], speed[1], _counter_push(w, speed, params, cfg), cfg)
         s, c = sincos(w.rth)
         dx, dy = nw.rx - w.rx, nw.ry - w.ry
         nfx, nfy = c * dx + s * dy, -s * dx + c * dy

@@ -85,16 +85,21 @@ def grid_table(path: str) -> list[str]:
     return out
 
 
+def _share(x) -> str:
+    return "-" if x is None else f"{100 * x:.0f} %"
+
+
 def behaviour_table(path: str) -> list[str]:
     d = read_json(os.path.join(path, "behaviour.json"))
     out = ["| test | object | repositioning events per trial (mean) | on the first long side (mean) | "
-           "trials without one there | contact (s of 60) | object moved (m) |", "|---|---|---|---|---|---|---|"]
+           "trials without one there | contact (s of 60) | head-on share of it | object moved (m) |",
+           "|---|---|---|---|---|---|---|---|"]
     # recomputed from the per-trial lists, not the saved summary: the same
     # numbers, with the field names of this version for files saved by older ones
     for r in behaviour.summarize(d["tests"]):
         out.append(f"| {r['test']} | {r['object']} | {r['repositioning_mean']:.2f} | {r['first_long_side_mean']:.2f} "
                    f"| {r['trials_none_on_first_long_side']}/{r['trials']} | {r['contact_s_mean']:.1f} | "
-                   f"{r['displacement_mean']:.3f} |")
+                   f"{_share(r['head_on_share'])} | {r['displacement_mean']:.3f} |")
     out.append("")
     out.append(f"Command: `{d.get('command', '')}`")
     return out

@@ -242,12 +242,18 @@ def test_a_run_evolved_in_a_changed_world_is_evaluated_in_it(tmp_path, capsys, m
     real_tests = behaviour.single_robot_tests
 
     def spy_tests(*a, **kw):
-        got.append(kw.get("world"))
+        got.append((kw.get("world"), kw.get("hand")))
         return real_tests(*a, **kw)
 
     monkeypatch.setattr(behaviour, "single_robot_tests", spy_tests)
     assert main(["behaviour", "w", "--trials", "2", "--grid-trials", "0", "--json", "--out", "b"]) == 0
-    assert got[-1] == evolved and json.loads(_out(capsys))["world"] == evolved
+    r = json.loads(_out(capsys))
+    assert got[-1] == (evolved, "pushing") and r["world"] == evolved and r["hand"] == "pushing"
+    # the hand rule before 0.8.13, asked for by name and recorded
+    assert main(["behaviour", "w", "--trials", "2", "--grid-trials", "0", "--json", "--out", "b2",
+                 "--hand", "touching"]) == 0
+    r = json.loads(_out(capsys))
+    assert got[-1] == (evolved, "touching") and r["hand"] == "touching" and r["protocol"].endswith("touches it")
 
     # a resume keeps the run's world
     before = open(os.path.join("w", "config.json")).read()

@@ -87,6 +87,26 @@ def test_first_long_side_count_stops_at_the_other_side():
     assert events.first_long_side_count(np.zeros(T, bool), face, along)["first_face"] == -1
 
 
+def test_head_on_by_hand():
+    pi = np.pi
+    touch = np.array([1, 1, 1, 1, 1, 1, 0], bool)
+    # face 0 (below the object) pushed facing +y; face 2 facing -y; face 1 facing
+    # -x; face 3 facing +x; then face 0 at 50 deg off the normal (a sideways
+    # contact), then facing +y again but not touching
+    face = np.array([0, 2, 1, 3, 0, 0, 0])
+    heading = np.array([pi / 2, -pi / 2, pi, 0.0, pi / 2 + np.radians(50), pi / 2 + np.radians(44), pi / 2])
+    got = events.head_on(touch, face, heading, np.zeros(7))
+    assert got.tolist() == [True, True, True, True, False, True, False]
+    # a robot facing away from the face it touches is not pushing
+    assert not events.head_on([True], [0], [-pi / 2], [0.0])[0]
+    # the object turned by 90 deg: face 0's inward normal is world -x
+    assert events.head_on([True, True], [0, 0], [pi, pi / 2], [pi / 2, pi / 2]).tolist() == [True, False]
+    # (T, N) robots against a (T,) object angle, and a wider cone
+    two = events.head_on(np.ones((1, 2), bool), np.array([[0, 2]]), np.array([[pi / 2, pi / 2]]), np.zeros(1))
+    assert two.tolist() == [[True, False]]
+    assert events.head_on([True], [0], [pi / 2 + np.radians(50)], [0.0], max_deg=60.0)[0]
+
+
 def test_engaged_follows_chains_of_robots():
     to = np.array([True, False, False, False])
     rr = np.zeros((4, 4), bool)

@@ -169,7 +169,10 @@ def test_paper_summary_behaviour_table_reads_files_of_older_versions(tmp_path):
     (d / "behaviour.json").write_text(json.dumps(old))
     lines = table(str(d))
     # 3 events in 3 trials; 1 on the first long side; 2 trials with none there
-    assert lines[2] == "| H | 30 cm / 600 g | 1.00 | 0.33 | 2/3 | 40.0 | 0.200 |"
+    assert lines[2] == "| H | 30 cm / 600 g | 1.00 | 0.33 | 2/3 | 40.0 | - | 0.200 |"  # no head-on times before 0.8.13
+    test["head_on_s"] = [30.0, 0.0, 6.0]
+    (d / "behaviour.json").write_text(json.dumps({**old, "tests": {"H": test}}))
+    assert table(str(d))[2] == "| H | 30 cm / 600 g | 1.00 | 0.33 | 2/3 | 40.0 | 30 % | 0.200 |"  # 36 of 120 s
     assert lines[-1] == "Command: `jaxtransport behaviour g.npy`"
 
 

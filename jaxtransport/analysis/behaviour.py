@@ -7,9 +7,11 @@ per-trial parameters: one robot 0.2 m from the middle of a long face, facing
 it, 60 s, on the unbounded plane (C: no walls, so a robot that transports the
 L object is not stopped by a wall) and with no termination (the whole 60 s
 are observed). In the non-static trials a hand pushes the object against the
-robot's heading while the robot touches it (``SimConfig.counter_push``):
-with ``COUNTER_FACTOR`` times the force that just moves robot and object
-(``F_r + mu_o m g``), while the object moves slower than 5 cm/s that way.
+robot's heading while the robot pushes it (``SimConfig.counter_push``;
+``hand="touching"``: while it touches it, the rule before 0.8.13, see
+``SimConfig.counter_rule``): with ``COUNTER_FACTOR`` times the force that
+just moves robot and object (``F_r + mu_o m g``), while the object moves
+slower than 5 cm/s that way.
 """
 
 from __future__ import annotations
@@ -42,17 +44,19 @@ def _conditions():
 
 def single_robot_tests(genotype, trials: int = 10, seed: int = 0, steps: int = STEPS_60S,
                        sim: SimConfig | None = None, policy=policies.CTRNN, mask=None,
-                       world: dict | None = None) -> dict:
+                       world: dict | None = None, hand: str = "pushing") -> dict:
     """Run L, H, R, static and non-static (``trials`` each). Returns, per test,
     per-trial lists: repositioning events (all faces), the Table 1 count
     (first long face, until the other long face is touched), the step at which
     the robot first touched the other long face (-1: never), time in contact
-    with the object (s), object displacement (m) and rotation (deg).
+    with the object (s), of it head-on (s: pushing into the face,
+    ``events.head_on``), object displacement (m) and rotation (deg).
     ``world``: SimParams overrides (the world the genotype was evolved in,
-    or a changed one; :func:`jaxtransport.analysis.grid.check_world`)."""
+    or a changed one; :func:`jaxtransport.analysis.grid.check_world`);
+    ``hand``: when the non-static test's hand pushes (``SimConfig.counter_rule``)."""
     world = check_world(world)
     theta = jnp.asarray(check_genotype(genotype) if policy is policies.CTRNN else genotype)
-    sim = (sim or SimConfig()).replace(n_robots=1, walls=False, counter_push=True)
+    sim = (sim or SimConfig()).replace(n_robots=1, walls=False, counter_push=True, counter_rule=hand)
     conds = _conditions()
     root = jax.random.key(seed)
     keys, params, bodies = [], [], []
@@ -72,7 +76,7 @@ def single_robot_tests(genotype, trials: int = 10, seed: int = 0, steps: int = S
     for ci, (name, L, m, push) in enumerate(conds):
         dt = float(params[ci * trials].dt)  # the control step of this test's trials
         rows = {"repositioning": [], "first_long_side": [], "other_side_step": [], "contact_s": [],
-                "displacement": [], "rotation_deg": []}
+                "head_on_s": [], "displacement": [], "rotation_deg": []}
         for t in range(trials):
             i = ci * trials + t
             touch = tr.touch_object[i, :, 0]
@@ -82,6 +86,7 @@ def single_robot_tests(genotype, trials: int = 10, seed: int = 0, steps: int = S
             rows["first_long_side"].append(c["events"])
             rows["other_side_step"].append(c["other_side"])
             rows["contact_s"].append(float(touch.sum() * dt))
+            rows["head_on_s"].append(float(events.head_on(touch, face, tr.robot_theta[i, :, 0], tr.obj_theta[i]).sum() * dt))
             rows["displacement"].append(float(np.linalg.norm(tr.obj_pos[i, -1] - np.asarray(bodies[i].obj_pos))))
             rows["rotation_deg"].append(float(np.degrees(abs(tr.obj_theta[i, -1] - float(bodies[i].obj_theta)))))
         out[name] = {"length": L, "mass": m, "counter_push": push, "dt": dt, **rows}
@@ -96,6 +101,7 @@ def summarize(tests: dict, dt: float | None = None) -> list[dict]:
     for name, d in tests.items():
         dt_s = d.get("dt", dt if dt is not None else float(default_params().dt))
         rep = np.asarray(d["repositioning"])
+        contact = float(np.sum(d["contact_s"]))
         first = np.asarray(d["first_long_side"])
         other = np.asarray(d["other_side_step"])
         reached = other >= 0
@@ -104,6 +110,9 @@ def summarize(tests: dict, dt: float | None = None) -> list[dict]:
             "object": f"{100 * d['length']:.0f} cm / {1000 * d['mass']:.0f} g",
             "trials": len(rep),
             "contact_s_mean": float(np.mean(d["contact_s"])),
+            # the share of the contact time spent pushing into the face (None:
+            # no contact, or a result saved before 0.8.13 without head_on_s)
+            "head_on_share": float(np.sum(d["head_on_s"]) / contact) if "head_on_s" in d and contact > 0 else None,
             "repositioning_mean": float(rep.mean()),
             "repositioning_median": float(np.median(rep)),
             "first_long_side_mean": float(first.mean()),

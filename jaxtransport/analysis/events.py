@@ -17,6 +17,11 @@ MODEL.md section 5 defines them in words; here they are made precise (C):
 * **Table 1 count**: repositioning events on the first long face the robot
   touches, counting events whose new episode starts before the robot first
   touches the opposite long face (or the trial ends).
+* **Head-on contact**: a step in contact with the object at which the
+  robot's heading is within 45 deg of the inward normal of the face it is on:
+  the robot pushes into the face. The paper's robots push head-on and
+  reposition; a robot that follows the object's outline with the object at
+  its side touches it, but not head-on.
 * **Stalemate** (groups): a trial that ends without success with robots
   touching two opposite faces of the object at its last step: the two sides
   push against each other and neither alone can move the object.
@@ -37,6 +42,7 @@ REPOSITION_GAP_S = 3.0  # s: the new episode starts within this time
 REPOSITION_SHIFT = 0.01  # m: ... at least this far along the face
 MOVING_STEP = 0.001  # m: the object "moves" when it moved more than this in one step
 LONG_FACES = (0, 2)
+HEAD_ON_DEG = 45.0  # deg: heading within this of the face's inward normal
 
 
 def to_local(points, origin, theta):
@@ -114,6 +120,21 @@ def first_long_side_count(touch, face, along, dt: float = 0.13, **kw) -> dict:
     end = t1 if t1 >= 0 else len(touch)
     events = [ev for ev in repositioning_events(touch, face, along, dt, **kw) if ev["face"] == f and t0 <= ev["start"] < end]
     return {"events": len(events), "first_face": f, "first_touch": t0, "other_side": t1}
+
+
+def head_on(touch, face, robot_theta, obj_theta, max_deg: float = HEAD_ON_DEG) -> np.ndarray:
+    """Head-on contact per step: (T[, N]) bool from ``touch``, ``face`` (from
+    :func:`faces`), ``robot_theta`` (same shape) and ``obj_theta`` (T,)
+    (broadcast to every robot). The inward normal of face 0 (y < 0) points
+    along the object's +y (``obj_theta + pi/2``), of face 1 along -x, of face
+    2 along -y, of face 3 along +x."""
+    face = np.asarray(face)
+    obj_theta = np.asarray(obj_theta, np.float64)
+    if face.ndim == obj_theta.ndim + 1:
+        obj_theta = obj_theta[..., None]
+    normal = obj_theta + 0.5 * np.pi * ((face + 1) % 4)
+    cos = np.cos(np.asarray(robot_theta, np.float64) - normal)
+    return np.asarray(touch, bool) & (cos >= np.cos(np.radians(max_deg)) - 1e-12)
 
 
 def engaged(touch_object, touch_robot) -> np.ndarray:
