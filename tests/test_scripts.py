@@ -247,3 +247,43 @@ def test_ranking_blocks_by_hand(tmp_path, capsys):
     for argv, msg in cases:
         assert rb(argv) == 2
         assert msg in capsys.readouterr().err
+
+
+def test_behaviour_screen_tests_each_generations_best_in_its_world(tmp_path, capsys):
+    """scripts/behaviour_screen.py: the flags by hand; on a committed run, the
+    row of one generation equals the single-robot tests of that generation's
+    best genotype in the run's world (mu_contact 0.35); a finished screen is
+    kept and a range outside the run is refused."""
+    import runpy
+
+    from jaxtransport.analysis import behaviour
+    from jaxtransport.results import load_run_history, run_world
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    mod = runpy.run_path(os.path.join(root, "scripts", "behaviour_screen.py"))
+    row = {"H_first_long": 1.5, "L_first_long": 1.0, "R_first_long": 0.2, "static_first_long": 1.0,
+           "non-static_first_long": 0.2}
+    assert mod["flags"](row, 0.5, 0.2) == (True, True)
+    assert mod["flags"]({**row, "L_first_long": 1.1, "non-static_first_long": 0.3}, 0.5, 0.2) == (False, False)
+    run = os.path.join(root, "results", "mixed46-mu035-worst75-t48-from-t24")
+    out = str(tmp_path / "screen")
+    args = [run, "--generations", "116-116", "--runs", "0", "--trials", "1", "--out", out, "--no-progress"]
+    assert mod["main"](args) == 0
+    assert "1 genotypes, 1 trials per test, hand: pushing" in capsys.readouterr().out
+    d = json.load(open(os.path.join(out, "screen.json")))
+    assert [(r["run"], r["generation"]) for r in d["rows"]] == [(0, 116)] and d["hand"] == "pushing"
+    best, _ = load_run_history(run)
+    assert run_world(run) == {"mu_contact": 0.35}
+    want = behaviour.summarize(behaviour.single_robot_tests(best[0, 116], trials=1, world=run_world(run)))
+    got = d["rows"][0]
+    for w in want:
+        assert got[f"{w['test']}_first_long"] == w["first_long_side_mean"]
+        assert got[f"{w['test']}_contact_s"] == w["contact_s_mean"]
+    lines = open(os.path.join(out, "screen.csv")).read().splitlines()
+    assert lines[0].startswith("run_dir,run,generation,best_fitness,L_first_long") and len(lines) == 2
+    assert os.path.getsize(os.path.join(out, "screen.png")) > 0
+    before = open(os.path.join(out, "screen.json")).read()
+    assert mod["main"](args) == 2 and "already holds a result" in capsys.readouterr().err
+    assert open(os.path.join(out, "screen.json")).read() == before
+    assert mod["main"]([run, "--generations", "100-200", "--out", str(tmp_path / "bad")]) == 2
+    assert "outside" in capsys.readouterr().err and not os.path.exists(str(tmp_path / "bad"))
