@@ -12,6 +12,7 @@ import os
 import sys
 
 from jaxtransport.config import COUNTER_RULES, ConfigError, world_text
+from jaxtransport.sensors import SENSOR_SLICES
 
 
 def int_list(text: str) -> tuple[int, ...]:
@@ -103,7 +104,7 @@ def _add_evolve(sub):
     p.add_argument(
         "--disable-sensor",
         action="append",
-        choices=["optic_flow", "camera", "ir"],
+        choices=list(SENSOR_SLICES),
         default=None,
         help="zero these inputs (repeatable): the ablation of the paper's claim",
     )
@@ -608,7 +609,7 @@ def _controller_args(p, name: str, printed: str, progress: bool = True) -> None:
                    "packaged champion evolved with deviations (default: packaged:paper, the champion of the "
                    "paper's protocol shipped with the package)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--disable-sensor", action="append", choices=["optic_flow", "camera", "ir"], default=None,
+    p.add_argument("--disable-sensor", action="append", choices=list(SENSOR_SLICES), default=None,
                    help="zero these inputs too (those a run was evolved without are zeroed anyway)")
     p.add_argument("--world", action="append", metavar="NAME=VALUE", default=None, help=_WORLD_HELP)
     p.add_argument("--out", default=None, help=f"output directory (default: SOURCE/{name} or {name}s/NAME)")

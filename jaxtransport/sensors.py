@@ -25,7 +25,10 @@ INPUT_NAMES = tuple(
     [f"ir{i + 1}" for i in range(8)] + ["cam_left", "cam_centre", "cam_right"] + ["flow_+x", "flow_-x", "flow_+y", "flow_-y"]
 )
 #: Sensor groups that can be ablated (zeroed), as input slices.
-SENSOR_SLICES = {"ir": slice(0, 8), "camera": slice(8, 11), "optic_flow": slice(11, 15)}
+#: ``optic_flow_backward`` (0.8.13) is the -X part of the optic flow alone:
+#: the "I am being pushed back" reading the paper's non-static robots react to.
+SENSOR_SLICES = {"ir": slice(0, 8), "camera": slice(8, 11), "optic_flow": slice(11, 15),
+                 "optic_flow_backward": slice(12, 13)}
 #: Uniform random numbers the sensors draw per robot and step (8 IR, 3 camera, 4 flow).
 N_NOISE = 15
 

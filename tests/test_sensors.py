@@ -109,5 +109,8 @@ def test_noise_bounds_and_mask():
     m = sensors.sensor_mask(("optic_flow",))
     xm = observe(jax.random.key(0), b, p, cfg, m)
     assert np.all(xm[:, 11:] == 0) and np.array_equal(xm[:, :11], x[:, :11])
+    # the backward part of the flow alone (-X, input 13 of 15)
+    mb = sensors.sensor_mask(("optic_flow_backward",))
+    assert np.flatnonzero(np.asarray(mb) == 0).tolist() == [12]
     with pytest.raises(ValueError):
         sensors.sensor_mask(("sonar",))
