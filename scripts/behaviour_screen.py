@@ -72,7 +72,8 @@ def _plot(path: str, rows: list[dict], title: str) -> None:
         rs = [r for r in rows if (r["run_dir"], r["run"]) == key]
         g = [r["generation"] for r in rs]
         ls = styles[k % len(styles)]
-        label = f"{os.path.basename(os.path.normpath(key[0]))} run {key[1]}"
+        label = f"run {key[1]}" if len({d for d, _ in keys}) == 1 else \
+            f"{os.path.basename(os.path.normpath(key[0]))} run {key[1]}"
         for t, c in zip(("H", "L", "R"), ("C3", "C0", "C2")):
             axes[0].plot(g, [r[f"{t}_first_long"] for r in rs], ls, color=c, label=f"{t}, {label}")
         for t, c in zip(("static", "non-static"), ("C3", "C1")):
