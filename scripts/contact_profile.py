@@ -6,8 +6,11 @@ over the control steps in which the object moves, counts how
 many robots touch it, how often a robot touches only another robot (a second
 row), and where each robot sits in the object's frame: on which face (the two
 long faces, the two short ends, or a corner: centre beyond the end of a long
-face) and how far along it. This is how RESULTS.md tells a group that lines
-up on one face from one that pushes robots.
+face) and how far along it; and the share of the touching robot-steps that
+are head-on (``events.head_on``: pushing into the face, not driving along
+it), while the object moves and over the whole trial. This is how
+RESULTS.md tells a group that lines up on one face from one that pushes
+robots.
 
     jaxtransport render results/mixed-scratch-s4/at-3000 --groups 5 --length 0.3 --side long --seed 2 \\
         --no-gif --out results/mixed-scratch-s4/at-3000/render-5x30
@@ -23,6 +26,7 @@ import sys
 
 import numpy as np
 
+from jaxtransport.analysis import events
 from jaxtransport.analysis.events import path_length, to_local
 
 
@@ -76,6 +80,17 @@ def contact_profile(trace, length: float, width: float, dt: float, moving: float
                        "face": face, "faces": counts,
                        "x": round(float(x), 3), "y": round(float(y), 3)})
     valid = np.concatenate([[True], ~done[:-1]])  # a step counts unless the trial had ended before it
+    # head-on contact (events.head_on: heading within 45 deg of the inward
+    # normal of the face touched): while it moves, and over the whole trial
+    head_on_moving = head_on_all = None
+    if "robot_theta" in trace:
+        face_idx, _ = events.faces(trace["robot_pos"], obj_pos, obj_theta, length, width)
+        ho = events.head_on(touch, face_idx, trace["robot_theta"], obj_theta)
+        if touch[steps].any():
+            head_on_moving = round(float(ho[steps].sum() / touch[steps].sum()), 3)
+        live = touch & valid[:, None]
+        if live.any():
+            head_on_all = round(float(ho[live].sum() / live.sum()), 3)
     turn = np.degrees(obj_theta[np.flatnonzero(valid)[-1]] - obj_theta[0])
     # the trace holds the pose after each step; render (0.8.5) also saves the
     # start, so displacement and path include the first step (older traces:
@@ -88,7 +103,7 @@ def contact_profile(trace, length: float, width: float, dt: float, moving: float
             "path": round(float(path_length(obj_pos, valid, start)), 3),
             "turn_deg": round(float(turn), 1),
             "touching_histogram": [int(h) for h in hist], "second_row_steps": int(second_row.sum()),
-            "robots": robots}
+            "head_on_moving": head_on_moving, "head_on_all": head_on_all, "robots": robots}
 
 
 def main(argv=None) -> int:
@@ -130,6 +145,10 @@ def main(argv=None) -> int:
     print("robots touching the object while it moves: "
           + ", ".join(f"{k}: {c}" for k, c in enumerate(prof["touching_histogram"]) if c) + " (count: steps)")
     print(f"steps with a robot touching only robots (a second row): {prof['second_row_steps']}")
+    if prof["head_on_all"] is not None:
+        moving = "-" if prof["head_on_moving"] is None else f"{100 * prof['head_on_moving']:.0f} %"
+        print(f"head-on (heading within 45 deg of the face's normal): {moving} of the touching robot-steps while "
+              f"it moves, {100 * prof['head_on_all']:.0f} % over the whole trial")
     print(f"where each robot touches it (the face it touches in most of those steps and its median centre "
           f"there, in the object frame; length {length:.2f} m; faces: +y/-y long, +x/-x short, corner = "
           f"beyond the end of a long face):")

@@ -83,8 +83,12 @@ def _profile_trace(done_at=None):
     done = np.zeros(t, bool)
     if done_at is not None:
         done[done_at:] = True
+    # robot 0 heads along world -x, into the -y face (its inward normal, the
+    # object's +y, is world -x); robot 1 along world +x, across the +x end
+    # (whose inward normal is world -y): not head-on
+    theta = np.tile(np.array([np.pi, 0.0, 0.0]), (t, 1))
     return {"obj_pos": obj_pos, "obj_theta": np.full(t, np.pi / 2), "robot_pos": obj_pos[:, None, :] + rel,
-            "touch_object": touch, "touch_robot": touch_robot, "done": done}
+            "robot_theta": theta, "touch_object": touch, "touch_robot": touch_robot, "done": done}
 
 
 def test_contact_profile_by_hand(tmp_path, capsys):
@@ -118,6 +122,12 @@ def test_contact_profile_by_hand(tmp_path, capsys):
     assert (r1["face"], r1["x"], r1["touching_steps"]) == ("+x", 0.19, 2)
     assert r2["face"] is None and mod["face_of"](-0.16, 0.067, 0.30, 0.06) == "corner"
     assert [r["second_row_steps"] for r in prof["robots"]] == [0, 0, 1]
+    # while it moves (steps 1-3): robot 0 three times head-on (at the corner in
+    # step 3 it still heads into the -y face), robot 1 twice across: 3 of 5;
+    # over the trial robot 0 touches in all 5 steps: 5 of 7
+    assert prof["head_on_moving"] == 0.6 and prof["head_on_all"] == round(5 / 7, 3)
+    old = {k: v for k, v in _profile_trace().items() if k != "robot_theta"}  # a trace without headings
+    assert mod["contact_profile"](old, 0.30, 0.06, 0.13, 0.005)["head_on_all"] is None
     # the trial ended after step 1 -> 2: later steps do not count
     assert mod["contact_profile"](_profile_trace(done_at=2), 0.30, 0.06, 0.13, 0.005)["touching_histogram"] == [0, 0, 2, 0]
 
