@@ -101,6 +101,8 @@ def behaviour_table(path: str) -> list[str]:
                    f"| {r['trials_none_on_first_long_side']}/{r['trials']} | {r['contact_s_mean']:.1f} | "
                    f"{_share(r['head_on_share'])} | {r['displacement_mean']:.3f} |")
     out.append("")
+    # the non-static test's hand (behaviour --hand; files before 0.8.13 used "touching")
+    out.append(f"Non-static hand: {d.get('hand', 'touching')} (`behaviour --hand`).")
     out.append(f"Command: `{d.get('command', '')}`")
     return out
 

@@ -183,6 +183,7 @@ def test_paper_summary_behaviour_table_reads_files_of_older_versions(tmp_path):
     test["head_on_s"] = [30.0, 0.0, 6.0]
     (d / "behaviour.json").write_text(json.dumps({**old, "tests": {"H": test}}))
     assert table(str(d))[2] == "| H | 30 cm / 600 g | 1.00 | 0.33 | 2/3 | 40.0 | 30 % | 0.200 |"  # 36 of 120 s
+    assert lines[-2] == "Non-static hand: touching (`behaviour --hand`)."  # the rule of the files before 0.8.13
     assert lines[-1] == "Command: `jaxtransport behaviour g.npy`"
 
 
