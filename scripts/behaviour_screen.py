@@ -35,6 +35,7 @@ import sys
 import numpy as np
 
 from jaxtransport.cli import gen_range  # the FIRST-LAST parser of `jaxtransport champion --generations`
+from jaxtransport.config import COUNTER_RULES  # the choices of `jaxtransport behaviour --hand`
 
 TESTS = ("L", "H", "R", "static", "non-static")
 #: CSV columns per test: summary field -> column suffix
@@ -104,7 +105,7 @@ def main(argv=None) -> int:
     p.add_argument("--runs", default=None, help="comma-separated run indices (default: all)")
     p.add_argument("--trials", type=int, default=10, help="trials per single-robot test (default 10)")
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--hand", choices=("pushing", "touching"), default="pushing",
+    p.add_argument("--hand", choices=COUNTER_RULES, default="pushing",
                    help="the non-static test's hand rule (as `jaxtransport behaviour --hand`)")
     p.add_argument("--margin", type=float, default=0.5,
                    help="Fig. 2b order: H above L and R by at least this many events per trial (default 0.5)")
