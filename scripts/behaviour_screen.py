@@ -22,8 +22,8 @@ Writes screen.csv (one row per run and generation), screen.json (the
 settings and the rows) and screen.png (the counts and the head-on share over
 generations), and prints a summary.
 
-    python scripts/behaviour_screen.py results/mixed46-mu035-worst75-t48-from-t24 --generations 0-150 \\
-        --stride 10 --trials 10 --out results/mixed46-mu035-worst75-t48-from-t24/behaviour-screen
+    python scripts/behaviour_screen.py results/mixed46-mu035-worst75-t48-from-t24 --generations 0-149 \\
+        --stride 5 --trials 10 --out results/mixed46-mu035-worst75-t48-from-t24/behaviour-screen
 """
 
 from __future__ import annotations
