@@ -39,7 +39,7 @@ GROUND_MODELS = ("ellipse", "points")
 #: when the non-static test's hand pushes (``SimConfig.counter_rule``)
 COUNTER_RULES = ("pushing", "touching")
 #: a robot pushes the object when it heads within this angle of the contact
-#: normal (C; the same 45 deg as ``analysis.events.HEAD_ON_DEG``)
+#: normal (C; also the cone of ``analysis.events.head_on``)
 PUSH_CONE_DEG = 45.0
 #: Torque cap of the ellipsoidal limit surface / (mu_o m g * half length) (C):
 #: 1 / sqrt(2 + 2 sqrt 2) makes the end-push threshold of a thin bar exactly

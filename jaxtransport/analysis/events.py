@@ -38,11 +38,15 @@ from __future__ import annotations
 
 import numpy as np
 
+from jaxtransport.config import PUSH_CONE_DEG
+
 REPOSITION_GAP_S = 3.0  # s: the new episode starts within this time
 REPOSITION_SHIFT = 0.01  # m: ... at least this far along the face
 MOVING_STEP = 0.001  # m: the object "moves" when it moved more than this in one step
 LONG_FACES = (0, 2)
-HEAD_ON_DEG = 45.0  # deg: heading within this of the face's inward normal
+#: deg: heading within this of the face's inward normal; the same cone as the
+#: non-static hand's "pushing" rule (``config.PUSH_CONE_DEG``), one number
+HEAD_ON_DEG = PUSH_CONE_DEG
 
 
 def to_local(points, origin, theta):
