@@ -73,7 +73,9 @@ _EVO_FLAGS = {
     "--init-from": ("init_from", str, "start from the last populations of this run directory (its first --runs "
                     "runs) instead of random genes; DIR@G: those it kept at generation G (--keep-every); DIR#R: "
                     "its run R for every run; DIR1,DIR2,...: run r starts from run r of every directory pooled, "
-                    "an equal share of each population (its elites first)"),
+                    "an equal share of each population (its elites first); FILE.npy or FILE.json: a genotype "
+                    "file (165 genes, or K x 165; e.g. scripts/export_genotype.py's): every run starts from "
+                    "those genotypes and mutants of them"),
     "--fitness-worst": ("fitness_worst", float, "a named deviation: fitness = mean over the worst FRACTION of "
                         "each genotype's trials (by trial fitness; e.g. 0.5: the worst 6 of 12), paying for the "
                         "trials it fails (default 1: the paper's mean over all)"),
@@ -152,7 +154,7 @@ def _initialize_distributed(a) -> None:
 
 def _cmd_evolve(a) -> int:
     from jaxtransport.evolution.engine import PRESETS
-    from jaxtransport.evolution.rundir import evolve, load_config
+    from jaxtransport.evolution.rundir import evolve, is_genotype_file, load_config
     from jaxtransport.files import fresh_dir
 
     _initialize_distributed(a)
@@ -215,8 +217,13 @@ def _cmd_evolve(a) -> int:
             print(_world_line(dict(cfg.world)))
         if cfg.init_from:
             # on --resume the populations come from the checkpoint; say where the run began
-            print(f"{'resumed; the run started' if a.resume else 'starting'} from the populations of {cfg.init_from}"
-                  + (" (one per run: islands)" if cfg.init_islands else ""))
+            began = "resumed; the run started" if a.resume else "starting"
+            if is_genotype_file(cfg.init_from):
+                print(f"{began} from the genotype(s) of {cfg.init_from} and mutants of them "
+                      f"(rate {cfg.mutation_rate}, sigma {cfg.mutation_sigma})")
+            else:
+                print(f"{began} from the populations of {cfg.init_from}"
+                      + (" (one per run: islands)" if cfg.init_islands else ""))
         if cfg.migrate_every:
             print(f"islands: every {cfg.migrate_every} generations each run's {cfg.migrants} best replace "
                   f"{cfg.migrants} children of the next run (a ring; a deviation from the paper's independent runs)")

@@ -246,6 +246,32 @@ def _provenance(run_dir: str, n_generations: int) -> dict:
             "jaxtransport": __version__}
 
 
+def export_genotype(run_dir: str, run: int, generation: int, path: str, overwrite: bool = False) -> dict:
+    """Write the best genotype of ``run_dir``'s run ``run`` at ``generation``
+    to ``path`` (.json): ``genotype``, ``run``, ``generation``, its
+    ``fitness`` and components, and the provenance a champion file has (so
+    commands run it in the world it was evolved in, without the sensors it
+    was evolved without). A genotype SOURCE for every command, and a start
+    for ``evolve --init-from`` where the run kept no populations. Refuses to
+    replace an existing file unless ``overwrite``."""
+    if not path.endswith(".json"):
+        raise ConfigError(f"{path}: a genotype file is written as .json")
+    best, stats = load_run_history(run_dir)
+    if not 0 <= run < best.shape[0]:
+        raise ConfigError(f"{run_dir} has {best.shape[0]} run(s); it has no run {run}")
+    if not 0 <= generation < best.shape[1]:
+        raise ConfigError(f"{run_dir} has generations 0-{best.shape[1] - 1}; it has no generation {generation}")
+    if os.path.exists(path) and not overwrite:
+        raise ConfigError(f"{path} exists; pass --overwrite to replace it")
+    row = stats[run, generation]
+    d = {"genotype": [float(x) for x in check_genotype(best[run, generation])], "run": int(run),
+         "generation": int(generation),
+         "fitness": {k: float(v) for k, v in zip(STATS_COLUMNS, row) if k == "best" or k.startswith("best_")},
+         "provenance": _provenance(run_dir, best.shape[1])}
+    write_json(path, d)
+    return d
+
+
 def directory_configs(cc: ChampionConfig, ranges: list[tuple[int, int] | None]) -> list[ChampionConfig]:
     """One ChampionConfig per run directory: ``cc`` with that directory's
     (first, last) generation range, or ``cc`` itself where the range is None."""

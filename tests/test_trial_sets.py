@@ -423,3 +423,68 @@ def test_init_islands_starts_each_run_from_its_own_source(tmp_path, capsys):
         rc = main(base + args)
         assert rc == 2 and message in capsys.readouterr().err, args
         assert not os.path.exists(os.path.join(out, "config.json"))
+
+
+def test_init_from_a_genotype_file_continues_one_genotype(tmp_path, capsys):
+    """``--init-from FILE``: a genotype exported from a run's history (which
+    kept no populations) starts every run as that genotype unchanged and P-1
+    mutants of it, each run its own mutants, the same bits for the same
+    seed; the generations done come from the file; bad files are one-line
+    errors, exit code 2, and nothing is written or replaced."""
+    import runpy
+
+    src, dst, again = (str(tmp_path / x) for x in ("src", "dst", "again"))
+    R.evolve(src, FIG2A.replace(runs=2, generations=3), progress=False)
+    export = runpy.run_path(os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "scripts",
+                                         "export_genotype.py"))["main"]
+    gfile = str(tmp_path / "g.json")
+    assert export([src, "--run", "1", "--generation", "1", "--out", gfile]) == 0
+    best = np.load(os.path.join(src, "best_genotypes.npy"))
+    d = json.load(open(gfile))
+    np.testing.assert_array_equal(np.float32(d["genotype"]), best[1, 1])  # exactly, through JSON
+    assert (d["run"], d["generation"], d["provenance"]["run_dir"]) == (1, 1, src)
+    # refused: a second export over it, a run or generation it lacks
+    before = open(gfile).read()
+    for args, message in ((["--run", "1", "--generation", "1"], "exists; pass --overwrite"),
+                          (["--run", "2", "--generation", "0"], "has no run 2"),
+                          (["--run", "0", "--generation", "3"], "has no generation 3")):
+        assert export([src, "--out", gfile] + args) == 2 and message in capsys.readouterr().err
+    assert open(gfile).read() == before
+
+    cfg = FIG2A.replace(runs=2, population=6, n_parents=4, init_from=gfile, seed=3, mutation_rate=0.5)
+    R.evolve(dst, cfg, progress=False)
+    init = np.load(os.path.join(dst, "init_populations.npy"))
+    assert init.shape == (2, 6, 165)
+    np.testing.assert_array_equal(init[:, 0], np.stack([best[1, 1]] * 2))
+    changed = np.any(init[:, 1:] != best[1, 1], -1)
+    assert changed.all() and not np.array_equal(init[0, 1:], init[1, 1:])  # mutants, each run its own
+    assert np.abs(init[:, 1:] - best[1, 1]).max() < 1  # near it, in [0, 1]
+    assert R.load_config(dst).init_generations == 2
+    R.evolve(again, cfg, progress=False)
+    np.testing.assert_array_equal(np.load(os.path.join(again, "init_populations.npy")), init)
+    np.testing.assert_array_equal(R.load_stats(again), R.load_stats(dst))
+    # a .npy of K genotypes: the K first, then mutants of them in turn; no generations known
+    two = str(tmp_path / "two.npy")
+    np.save(two, best[:, 2])
+    pops, done = R.initial_populations(cfg.replace(init_from=two))
+    np.testing.assert_array_equal(pops[:, :2], np.stack([best[:, 2]] * 2))
+    assert done == 0 and np.abs(pops[:, 2::2] - best[0, 2]).max() <= np.abs(pops[:, 2::2] - best[1, 2]).max()
+    # bad files
+    bad_shape, bad_genes, not_json = (str(tmp_path / x) for x in ("shape.npy", "genes.npy", "nojson.json"))
+    np.save(bad_shape, np.zeros((2, 3, 165), np.float32))
+    np.save(bad_genes, np.full(165, 2.0, np.float32))
+    open(not_json, "w").write("{")
+    out = str(tmp_path / "bad")
+    for arg, message in ((bad_shape, "expected 165 genes or K x 165"), (bad_genes, "genes must be finite and in [0, 1]"),
+                         (not_json, "is corrupt"), (str(tmp_path / "none.npy"), "does not exist"),
+                         (f"{gfile},{src}", "pools with no other source")):
+        rc = main(["evolve", "--trial-set", "fig2a", "--group-sizes", "3,6", "--population", "4", "--trials", "8",
+                   "--steps", "1", "--generations", "1", "--out", out, "--no-progress", "--init-from", arg])
+        err = capsys.readouterr().err
+        assert rc == 2 and message in err and len(err.strip().splitlines()) == 1, err
+        assert not os.path.exists(os.path.join(out, "config.json"))
+    # the banner names the start
+    rc = main(["evolve", "--trial-set", "fig2a", "--group-sizes", "3,6", "--population", "4", "--elite", "1",
+               "--parents", "3", "--trials", "8", "--steps", "1", "--generations", "1", "--runs", "1", "--out", out,
+               "--no-progress", "--init-from", gfile])
+    assert rc == 0 and f"from the genotype(s) of {gfile} and mutants of them" in capsys.readouterr().out

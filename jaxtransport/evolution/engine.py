@@ -117,7 +117,9 @@ class EvoConfig:
     #: random genes (its first ``runs`` runs); ``DIR@G``: those it kept at
     #: generation G (``keep_every``); ``DIR#R``: its run R; several, comma-separated:
     #: each run starts from the same run of every directory, pooled
-    #: (``rundir.initial_populations``); "" = random (the paper)
+    #: (``rundir.initial_populations``); a genotype file (.npy / .json): its
+    #: genotypes and mutants of them (``rundir.seeded_populations``); "" =
+    #: random (the paper)
     init_from: str = ""
     #: with ``init_from`` A,B,...: run r starts from the whole population of
     #: the r-th source (``DIR#R``: that directory's run R) instead of all of

@@ -207,6 +207,79 @@ def pool_shares(population: int, k: int) -> list[int]:
     return [population // k + (i < population % k) for i in range(k)]
 
 
+#: what ends a genotype file's name for ``init_from`` (the genotype sources
+#: of ``results.load_genotype``: 165 genes, or K x 165, as .npy; a .json with
+#: a "genotype" list, e.g. a champion.json or scripts/export_genotype.py's)
+GENOTYPE_FILES = (".npy", ".json")
+
+
+def is_genotype_file(source: str) -> bool:
+    """Whether an ``init_from`` source names a genotype file, not a run directory."""
+    return source.endswith(GENOTYPE_FILES) and not os.path.isdir(source)
+
+
+#: stream of the mutation keys of a seeded start (apart from the runs' own keys)
+_SEED_STREAM = 0x5EED
+
+
+def read_genotypes(path: str) -> tuple[np.ndarray, int]:
+    """``(genotypes (K, 165), generations done)`` of a genotype file: a .npy
+    of one genotype or K of them, or a .json with a ``genotype`` list (or
+    ``genotypes``, K lists) and, where it has one, the ``generation`` it was
+    the best of (the generations done are that plus one; else 0)."""
+    from jaxtransport.files import read_json
+
+    if not os.path.exists(path):
+        raise ConfigError(f"--init-from: {path} does not exist")
+    done = 0
+    if path.endswith(".json"):
+        d = read_json(path)
+        if not isinstance(d, dict) or not ("genotype" in d or "genotypes" in d):
+            raise ConfigError(f"--init-from: {path} has no 'genotype' entry")
+        g = d["genotypes"] if "genotypes" in d else [d["genotype"]]
+        gen = d.get("generation")
+        done = int(gen) + 1 if isinstance(gen, int) and gen >= 0 else 0
+    else:
+        try:
+            g = np.load(path, allow_pickle=False)
+        except Exception as e:  # numpy raises several types for a bad file
+            raise ConfigError(f"--init-from: {path} is corrupt: {e}") from None
+    try:
+        g = np.asarray(g, np.float32)
+    except (TypeError, ValueError):
+        raise ConfigError(f"--init-from: {path}: the genotypes are not an array of numbers") from None
+    g = g[None] if g.ndim == 1 else g
+    if g.ndim != 2 or g.shape[0] < 1:
+        raise ConfigError(f"--init-from: {path}: expected 165 genes or K x 165, got shape {g.shape}")
+    try:
+        for row in g:
+            ctrnn.check_genotype(row)
+    except ConfigError as e:
+        raise ConfigError(f"--init-from: {path}: {e}") from None
+    return g, done
+
+
+def seeded_populations(cfg: EvoConfig, path: str) -> tuple[np.ndarray, int]:
+    """The populations (R, P, 165) a genotype file seeds, and the generations
+    it had done: every run begins with the file's K genotypes unchanged (rows
+    0..K-1, so its best is kept until a child beats it) and P - K mutants of
+    them in turn (row i mutates genotype i mod K with the GA's
+    ``mutation_rate`` and ``mutation_sigma``), each run's from its own key
+    (``cfg.seed``): a lineage continued from one genotype, where the source
+    kept no populations."""
+    g, done = read_genotypes(path)
+    if g.shape[0] > cfg.population:
+        raise ConfigError(f"--init-from: {path} holds {g.shape[0]} genotypes, more than the "
+                          f"{cfg.population} of a population")
+    parents = jnp.asarray(g[np.arange(cfg.population - g.shape[0]) % g.shape[0]])
+    pops = []
+    for r in range(cfg.runs):
+        key = jax.random.fold_in(engine.run_key(cfg.seed, r), _SEED_STREAM)
+        children = ga.mutate(key, parents, cfg.mutation_rate, cfg.mutation_sigma)
+        pops.append(np.concatenate([g, np.asarray(children, np.float32)], 0))
+    return np.stack(pops), done
+
+
 def initial_populations(cfg: EvoConfig) -> tuple[np.ndarray, int]:
     """The populations (R, P, 165) that ``cfg.init_from`` holds and the most
     generations any of its sources had done.
@@ -221,9 +294,16 @@ def initial_populations(cfg: EvoConfig) -> tuple[np.ndarray, int]:
     best first (``ga.next_generation``), so each lineage brings its elites
     and then its newest children. With ``cfg.init_islands``: one source per
     run, run r starting from the whole population of the r-th (each naming
-    its run, ``DIR#R``, unless its directory holds one run)."""
+    its run, ``DIR#R``, unless its directory holds one run). A genotype
+    file (.npy or .json) instead: :func:`seeded_populations`."""
     srcs = init_sources(cfg.init_from)
     islands = cfg.init_islands
+    files = [s for s in srcs if is_genotype_file(s)]
+    if files:
+        if len(srcs) > 1 or islands:
+            raise ConfigError(f"--init-from: a genotype file ({files[0]}) starts every run alone; "
+                              "it pools with no other source")
+        return seeded_populations(cfg, files[0])
     if not srcs:
         raise ConfigError(f"--init-from: no run directory in {cfg.init_from!r}")
     if len(set(srcs)) != len(srcs):
