@@ -266,7 +266,7 @@ def export_genotype(run_dir: str, run: int, generation: int, path: str, overwrit
     row = stats[run, generation]
     d = {"genotype": [float(x) for x in check_genotype(best[run, generation])], "run": int(run),
          "generation": int(generation),
-         "fitness": {k: float(v) for k, v in zip(STATS_COLUMNS, row) if k == "best" or k.startswith("best_")},
+         "fitness": {k: float(v) for k, v in zip(STATS_COLUMNS, row) if (k == "best" or k.startswith("best_")) and np.isfinite(v)},
          "provenance": _provenance(run_dir, best.shape[1])}
     write_json(path, d)
     return d
