@@ -57,6 +57,16 @@ def read_json(path: str):
         raise ConfigError(f"{path} is corrupt: {e}") from None
 
 
+def load_npy(path: str) -> np.ndarray:
+    """Load a saved array (no pickles); a corrupt file is a ConfigError."""
+    try:
+        return np.load(path, allow_pickle=False)
+    except FileNotFoundError:
+        raise ConfigError(f"{path} does not exist") from None
+    except Exception as e:  # numpy raises several types for a bad file
+        raise ConfigError(f"{path} is corrupt: {e}") from None
+
+
 def fresh_dir(base: str, marker: str) -> str:
     """``base``, or ``base-1``, ``base-2``... : the first that holds no ``marker`` file."""
     path, i = base, 1

@@ -22,7 +22,7 @@ from jaxtransport.config import ConfigError, SimConfig, default_params, world_te
 from jaxtransport.ctrnn import check_genotype
 from jaxtransport.evolution.engine import STATS_COLUMNS
 from jaxtransport.evolution.rundir import load_config, load_stats
-from jaxtransport.files import atomic_write, npy_bytes, read_json, write_csv, write_json
+from jaxtransport.files import atomic_write, load_npy, npy_bytes, read_json, write_csv, write_json
 from jaxtransport.sensors import SENSOR_SLICES, sensor_mask
 
 _DATA = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data")
@@ -117,7 +117,7 @@ def _read_source(source: str | None) -> tuple[np.ndarray, str, tuple[str, ...], 
             raise ConfigError(f"{source} has no 'genotype' entry")
         return check_genotype(d["genotype"]), source, *_evolved_in(d)
     if source.endswith(".npy"):
-        return check_genotype(_load_npy(source)), source, (), {}
+        return check_genotype(load_npy(source)), source, (), {}
     raise ConfigError(f"{source}: expected a run directory, a .npy or a .json genotype file")
 
 
@@ -179,7 +179,7 @@ def load_run_history(run_dir: str) -> tuple[np.ndarray, np.ndarray]:
     path = os.path.join(run_dir, "best_genotypes.npy")
     if not os.path.exists(path):
         raise ConfigError(f"{run_dir} is not a run directory (no best_genotypes.npy)")
-    best = _load_npy(path)
+    best = load_npy(path)
     try:
         stats = load_stats(run_dir)
     except (OSError, ValueError) as e:
@@ -226,13 +226,6 @@ def run_summary(run_dir: str, generations: int | None = None, moved: float = 1.0
     return {"run_dir": os.path.normpath(run_dir), "trial_set": cfg.trial_set, "algorithm": cfg.algorithm,
             "disable_sensors": list(cfg.disable_sensors), "world": dict(cfg.world), "generations": at, "generations_run": have,
             "generations_planned": cfg.generations, "moved": moved, "runs": runs}
-
-
-def _load_npy(path: str) -> np.ndarray:
-    try:
-        return np.load(path, allow_pickle=False)
-    except Exception as e:  # numpy raises several types for a bad file
-        raise ConfigError(f"{path} is corrupt: {e}") from None
 
 
 

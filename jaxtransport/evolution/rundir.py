@@ -36,7 +36,7 @@ from jaxtransport import ctrnn, parallel
 from jaxtransport.config import ConfigError
 from jaxtransport.evolution import engine, ga
 from jaxtransport.evolution.engine import STATS_COLUMNS, EvoConfig
-from jaxtransport.files import atomic_write, npy_bytes, npz_bytes
+from jaxtransport.files import atomic_write, load_npy, npy_bytes, npz_bytes, read_json
 
 FORMAT_VERSION = 1
 
@@ -227,35 +227,25 @@ def read_genotypes(path: str) -> tuple[np.ndarray, int]:
     of one genotype or K of them, or a .json with a ``genotype`` list (or
     ``genotypes``, K lists) and, where it has one, the ``generation`` it was
     the best of (the generations done are that plus one; else 0)."""
-    from jaxtransport.files import read_json
-
-    if not os.path.exists(path):
-        raise ConfigError(f"--init-from: {path} does not exist")
     done = 0
     if path.endswith(".json"):
         d = read_json(path)
         if not isinstance(d, dict) or not ("genotype" in d or "genotypes" in d):
-            raise ConfigError(f"--init-from: {path} has no 'genotype' entry")
+            raise ConfigError(f"{path} has no 'genotype' entry")
         g = d["genotypes"] if "genotypes" in d else [d["genotype"]]
         gen = d.get("generation")
         done = int(gen) + 1 if isinstance(gen, int) and gen >= 0 else 0
     else:
-        try:
-            g = np.load(path, allow_pickle=False)
-        except Exception as e:  # numpy raises several types for a bad file
-            raise ConfigError(f"--init-from: {path} is corrupt: {e}") from None
+        g = load_npy(path)
     try:
         g = np.asarray(g, np.float32)
     except (TypeError, ValueError):
-        raise ConfigError(f"--init-from: {path}: the genotypes are not an array of numbers") from None
+        raise ConfigError(f"{path}: the genotypes are not an array of numbers") from None
     g = g[None] if g.ndim == 1 else g
     if g.ndim != 2 or g.shape[0] < 1:
-        raise ConfigError(f"--init-from: {path}: expected 165 genes or K x 165, got shape {g.shape}")
-    try:
-        for row in g:
-            ctrnn.check_genotype(row)
-    except ConfigError as e:
-        raise ConfigError(f"--init-from: {path}: {e}") from None
+        raise ConfigError(f"{path}: expected 165 genes or K x 165, got shape {g.shape}")
+    for row in g:
+        ctrnn.check_genotype(row)
     return g, done
 
 
@@ -267,7 +257,10 @@ def seeded_populations(cfg: EvoConfig, path: str) -> tuple[np.ndarray, int]:
     ``mutation_rate`` and ``mutation_sigma``), each run's from its own key
     (``cfg.seed``): a lineage continued from one genotype, where the source
     kept no populations."""
-    g, done = read_genotypes(path)
+    try:
+        g, done = read_genotypes(path)
+    except ConfigError as e:
+        raise ConfigError(f"--init-from: {e}") from None
     if g.shape[0] > cfg.population:
         raise ConfigError(f"--init-from: {path} holds {g.shape[0]} genotypes, more than the "
                           f"{cfg.population} of a population")
