@@ -67,6 +67,27 @@ def load_npy(path: str) -> np.ndarray:
         raise ConfigError(f"{path} is corrupt: {e}") from None
 
 
+def read_genotype_file(path: str) -> tuple[np.ndarray, dict]:
+    """``(genes as float32, the JSON's fields)`` of a genotype file: a .npy
+    array, or a .json dict with a ``genotype`` list (or ``genotypes``, K
+    lists), whose other fields (provenance, world, generation) come back as
+    read ({} for a .npy). The genes' shape and range are the caller's to
+    check (one genotype or K; :func:`jaxtransport.ctrnn.check_genotype`)."""
+    if path.endswith(".json"):
+        fields = read_json(path)
+        if not isinstance(fields, dict) or not ("genotype" in fields or "genotypes" in fields):
+            raise ConfigError(f"{path} has no 'genotype' entry")
+        genes = fields["genotypes"] if "genotypes" in fields else fields["genotype"]
+    elif path.endswith(".npy"):
+        fields, genes = {}, load_npy(path)
+    else:
+        raise ConfigError(f"{path}: expected a .npy or a .json genotype file")
+    try:
+        return np.asarray(genes, np.float32), fields
+    except (TypeError, ValueError):
+        raise ConfigError(f"{path}: the genotypes are not an array of numbers") from None
+
+
 def fresh_dir(base: str, marker: str) -> str:
     """``base``, or ``base-1``, ``base-2``... : the first that holds no ``marker`` file."""
     path, i = base, 1

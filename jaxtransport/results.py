@@ -22,7 +22,15 @@ from jaxtransport.config import ConfigError, SimConfig, default_params, world_te
 from jaxtransport.ctrnn import check_genotype
 from jaxtransport.evolution.engine import STATS_COLUMNS
 from jaxtransport.evolution.rundir import load_config, load_stats
-from jaxtransport.files import atomic_write, load_npy, npy_bytes, read_json, write_csv, write_json
+from jaxtransport.files import (
+    atomic_write,
+    load_npy,
+    npy_bytes,
+    read_genotype_file,
+    read_json,
+    write_csv,
+    write_json,
+)
 from jaxtransport.sensors import SENSOR_SLICES, sensor_mask
 
 _DATA = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data")
@@ -111,13 +119,9 @@ def _read_source(source: str | None) -> tuple[np.ndarray, str, tuple[str, ...], 
             run_disabled_sensors(source), run_world(source)
     if not os.path.exists(source):
         raise ConfigError(f"{source} does not exist")
-    if source.endswith(".json"):
-        d = read_json(source)
-        if not isinstance(d, dict) or "genotype" not in d:
-            raise ConfigError(f"{source} has no 'genotype' entry")
-        return check_genotype(d["genotype"]), source, *_evolved_in(d)
-    if source.endswith(".npy"):
-        return check_genotype(load_npy(source)), source, (), {}
+    if source.endswith((".json", ".npy")):
+        genes, d = read_genotype_file(source)
+        return check_genotype(genes), source, *_evolved_in(d)
     raise ConfigError(f"{source}: expected a run directory, a .npy or a .json genotype file")
 
 

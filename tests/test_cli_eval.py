@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from jaxtransport.cli import main
+from tests._scripts import script_main
 
 
 def _out(capsys):
@@ -82,7 +83,7 @@ def test_evaluation_commands_on_a_tiny_run(tmp_path, capsys, monkeypatch):
         assert json.load(f)["world"] == {"mu_contact": 0.35}
 
     # a run's champion shipped (to a file here, not into the package)
-    ship = _script("ship_champion")
+    ship = script_main("ship_champion")
     assert ship(["run", "--evaluation", os.path.join("run", "evaluation"), "--out", "shipped.json"]) == 0
     d = json.load(open("shipped.json"))
     assert d["genotype"] == champ_genotype("run") and d["provenance"]["run_dir"] == "run"
@@ -90,7 +91,7 @@ def test_evaluation_commands_on_a_tiny_run(tmp_path, capsys, monkeypatch):
     assert ship(["renders", "--out", "x.json"]) == 2 and not os.path.exists("x.json")
 
     # the whole post-evaluation in one script: reuses run/champion.json and run/evaluation
-    pipeline = _script("paper_pipeline")
+    pipeline = script_main("paper_pipeline")
     assert pipeline(["run", "--scalability", "3,4", "--scalability-trials", "1", "--behaviour-trials", "1",
                      "--grid-trials", "0", "--steps", "20", "--no-progress"]) == 0
     summary = open(os.path.join("run", "paper_summary.md")).read()
@@ -123,13 +124,6 @@ def test_evaluation_commands_on_a_tiny_run(tmp_path, capsys, monkeypatch):
     assert main(["figures", "renders"]) == 2
 
 
-def _script(name):
-    import runpy
-
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    return runpy.run_path(os.path.join(root, "scripts", f"{name}.py"))["main"]
-
-
 def champ_genotype(run):
     with open(os.path.join(run, "champion.json")) as f:
         return json.load(f)["genotype"]
@@ -139,8 +133,16 @@ def test_evaluation_commands_refuse_bad_input(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     np.save("short.npy", np.zeros(10))
     np.save("ok.npy", np.full(165, 0.5))
+    json.dump({"score": 1}, open("nogenes.json", "w"))
+    json.dump({"genotypes": [[0.5] * 165] * 2}, open("two.json", "w"))  # an --init-from file, not one genotype
+    json.dump({"genotype": ["a"] * 165}, open("words.json", "w"))
+    open("bad.json", "w").write("{")
     cases = [
         (["evaluate", "short.npy"], "165 genes"),
+        (["evaluate", "nogenes.json"], "nogenes.json has no 'genotype' entry"),
+        (["evaluate", "two.json"], "165 genes, got an array of shape (2, 165)"),
+        (["behaviour", "words.json"], "words.json: the genotypes are not an array of numbers"),
+        (["render", "bad.json"], "bad.json is corrupt"),
         (["evaluate", "missing.npy"], "does not exist"),
         (["evaluate", "ok.npy", "--groups", "0,3"], "group sizes"),
         (["evaluate", "ok.npy", "--trials", "0"], "trials"),

@@ -101,10 +101,9 @@ def test_brax_es_trainer_through_the_script(tmp_path, capsys):
     writes its outputs; --json keeps the last line clean."""
     import json
     import os
-    import runpy
+    from tests._scripts import script_main
 
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    main = runpy.run_path(os.path.join(root, "scripts", "train_brax.py"))["main"]
+    main = script_main("train_brax")
     out = str(tmp_path / "es")
     args = ["--trainer", "es", "--robots", "2", "--episode-steps", "10", "--timesteps", "640", "--evals", "2",
             "--out", out, "--json"]

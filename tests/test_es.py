@@ -2,7 +2,6 @@
 towards better fitness, and run directories that resume bit-exactly."""
 
 import os
-import runpy
 
 import jax
 import jax.numpy as jnp
@@ -12,11 +11,7 @@ from jaxtransport.cli import main
 from jaxtransport.evolution import es
 from jaxtransport.evolution.engine import EvoConfig
 from jaxtransport.evolution.rundir import evolve, load_checkpoint, load_stats
-
-
-def _script(name):
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    return runpy.run_path(os.path.join(root, "scripts", f"{name}.py"))["main"]
+from tests._scripts import script_main
 
 
 def test_centred_ranks_hand_case():
@@ -75,7 +70,7 @@ def test_es_cli_and_refusals(tmp_path, capsys, monkeypatch):
     assert '"generations": 1' in capsys.readouterr().out
     # the GA beside it at the same budget, compared by scripts/compare_runs.py
     assert main([*base, "--generations", "2", "--out", "ga"]) == 0
-    compare = _script("compare_runs")
+    compare = script_main("compare_runs")
     assert compare(["ga", "es", "--out", "cmp"]) == 0
     table = open(os.path.join("cmp", "comparison.md")).read()
     assert "| ga (ga) | 1 | 1 | 20 |" in table and "| openai-es (es) | 1 | 1 | 20 |" in table

@@ -8,11 +8,11 @@ import os
 
 import numpy as np
 
-from tests.test_cli_eval import _script
+from tests._scripts import ROOT, script, script_main
 
 
 def test_sweep_mass_writes_one_row_per_condition(tmp_path, capsys):
-    sweep = _script("sweep_mass")
+    sweep = script_main("sweep_mass")
     out = str(tmp_path / "sweep")
     args = ["--groups", "3", "--masses", "0.1,0.2", "--lengths", "0.3", "--trials", "2", "--steps", "20",
             "--out", out]
@@ -31,22 +31,19 @@ def test_sweep_mass_writes_one_row_per_condition(tmp_path, capsys):
 
 
 def test_custom_controller_is_a_policy_the_grid_runs(tmp_path):
-    script = _script("custom_controller")
+    controller = script_main("custom_controller")
     out = str(tmp_path / "custom")
-    assert script(["--groups", "3", "--trials", "2", "--steps", "30", "--out", out]) == 0
+    assert controller(["--groups", "3", "--trials", "2", "--steps", "30", "--out", out]) == 0
     d = json.load(open(os.path.join(out, "custom_controller.json")))
     assert len(d["scripted"]) == len(d["champion"]) == 4 and d["theta"] == [0.05, 20.0, 40.0]
-    assert script(["--theta", "1,2", "--groups", "3"]) == 2
+    assert controller(["--theta", "1,2", "--groups", "3"]) == 2
 
 
 def test_custom_controller_steers_to_the_object_and_backs_off_when_stuck():
     """The scripted policy's decisions, by hand: object seen on the right ->
     left wheel faster; pushing without moving for longer than the patience ->
     reverse (the repositioning phase)."""
-    import runpy
-
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    mod = runpy.run_path(os.path.join(root, "scripts", "custom_controller.py"))
+    mod = script("custom_controller")
     th = mod["_prepare"](np.array([0.05, 2.0, 4.0], np.float32), False)
     state = mod["_init"](th, 1, (1,))
     x = np.zeros((15, 1, 1), np.float32)
@@ -92,10 +89,7 @@ def _profile_trace(done_at=None):
 
 
 def test_contact_profile_by_hand(tmp_path, capsys):
-    import runpy
-
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    mod = runpy.run_path(os.path.join(root, "scripts", "contact_profile.py"))
+    mod = script("contact_profile")
     prof = mod["contact_profile"](_profile_trace(), 0.30, 0.06, 0.13, 0.005)
     assert prof["moving_steps"] == 3 and prof["displacement"] == 0.03
     assert prof["path"] == 0.03 and prof["turn_deg"] == 0.0
@@ -145,16 +139,13 @@ def test_contact_profile_by_hand(tmp_path, capsys):
 
 
 def test_paper_summary_names_the_world_and_sensors_of_the_evolution():
-    import runpy
-
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    evolved_in = runpy.run_path(os.path.join(root, "scripts", "paper_pipeline.py"))["evolved_in"]
+    evolved_in = script("paper_pipeline")["evolved_in"]
     assert evolved_in({"disable_sensors": [], "world": {}}) == []
     assert evolved_in({}) == []  # a champion.json from before 0.8.3
     lines = evolved_in({"disable_sensors": ["optic_flow"], "world": {"flow_noise": 0.1, "mu_contact": 0.35}})
     assert lines == ["Evolved without optic_flow: those inputs are zeroed in every stage.",
                      "Evolved in a changed world (flow_noise = 0.1, mu_contact = 0.35): every stage runs in it.", ""]
-    text = runpy.run_path(os.path.join(root, "scripts", "paper_pipeline.py"))["grid_round_text"]
+    text = script("paper_pipeline")["grid_round_text"]
     assert text({"successes": 3}) == ""  # no third round
     gr = {"trials_per_condition": 40, "seed": 3, "conditions_met": 11, "conditions": 16, "threshold": 0.8}
     assert text({"grid_round": gr}) == " on the Fig. 2a grid, 40 per condition, seed 3: 11 of 16 conditions at >= 80 %"
@@ -165,10 +156,7 @@ def test_paper_summary_behaviour_table_reads_files_of_older_versions(tmp_path):
     """The single-robot table is recomputed from the per-trial lists: a
     behaviour.json saved before the summary's field was renamed (0.8.11)
     gives the same table, counted by hand."""
-    import runpy
-
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    table = runpy.run_path(os.path.join(root, "scripts", "paper_pipeline.py"))["behaviour_table"]
+    table = script("paper_pipeline")["behaviour_table"]
     test = {"length": 0.3, "mass": 0.6, "counter_push": False, "dt": 0.13, "repositioning": [0, 2, 1],
             "first_long_side": [0, 1, 0], "other_side_step": [-1, 10, -1], "contact_s": [50.0, 40.0, 30.0],
             "displacement": [0.1, 0.2, 0.3]}
@@ -191,12 +179,9 @@ def test_lineage_attributes_genotypes_to_the_pooled_sources(tmp_path, capsys):
     """scripts/lineage.py: by hand, the distance to each lineage's nearest
     start row and the 'mixed' rule; on a pooled run, the first best genotype
     is one of the start rows (distance 0 to its own lineage)."""
-    import runpy
-
     from jaxtransport.cli import main as cli
 
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    mod = runpy.run_path(os.path.join(root, "scripts", "lineage.py"))
+    mod = script("lineage")
     init = np.array([[0, 0], [1, 0], [0, 3], [0, 4]], np.float32)  # lineage 0: rows 0-1, lineage 1: rows 2-3
     d = mod["lineage_distances"](np.array([[1, 1], [0, 1.5]], np.float32), init, [2, 2])
     np.testing.assert_allclose(d, [[1.0, np.sqrt(5)], [1.5, 1.5]], rtol=1e-6)
@@ -227,7 +212,7 @@ def test_ranking_blocks_by_hand(tmp_path, capsys):
     """Mean and best first-round successes per run and block of generations,
     counted by hand; pooled selections keep their directories apart; bad
     input exits 2 and says why."""
-    rb = _script("ranking_blocks")
+    rb = script_main("ranking_blocks")
     head = "run,generation,successes,trials,same_as\n"
     rows = ["0,10,4,8,", "0,12,6,8,", "0,14,2,8,0/12", "0,16,8,8,", "1,10,1,8,", "1,16,3,8,", "0,18,7,8,"]
     (tmp_path / "champion_ranking.csv").write_text(head + "\n".join(rows) + "\n")
@@ -265,18 +250,15 @@ def test_behaviour_screen_tests_each_generations_best_in_its_world(tmp_path, cap
     row of one generation equals the single-robot tests of that generation's
     best genotype in the run's world (mu_contact 0.35); a finished screen is
     kept and a range outside the run is refused."""
-    import runpy
-
     from jaxtransport.analysis import behaviour
     from jaxtransport.results import load_run_history, run_world
 
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    mod = runpy.run_path(os.path.join(root, "scripts", "behaviour_screen.py"))
+    mod = script("behaviour_screen")
     row = {"H_first_long": 1.5, "L_first_long": 1.0, "R_first_long": 0.2, "static_first_long": 1.0,
            "non-static_first_long": 0.2}
     assert mod["flags"](row, 0.5, 0.2) == (True, True)
     assert mod["flags"]({**row, "L_first_long": 1.1, "non-static_first_long": 0.3}, 0.5, 0.2) == (False, False)
-    run = os.path.join(root, "results", "mixed46-mu035-worst75-t48-from-t24")
+    run = os.path.join(ROOT, "results", "mixed46-mu035-worst75-t48-from-t24")
     out = str(tmp_path / "screen")
     args = [run, "--generations", "116-116", "--runs", "0", "--trials", "1", "--out", out, "--no-progress"]
     assert mod["main"](args) == 0

@@ -14,6 +14,7 @@ from jaxtransport.cli import main
 from jaxtransport.config import MASS_PER_ROBOT, ConfigError
 from jaxtransport.evolution import engine as E
 from jaxtransport.evolution import rundir as R
+from tests._scripts import script_main
 
 FIG2A = E.EvoConfig(runs=1, generations=2, population=4, n_elite=1, n_parents=3, trials=8, steps=1,
                     trial_set="fig2a", group_sizes=(3, 6), checkpoint_every=1)
@@ -402,10 +403,7 @@ def test_init_islands_starts_each_run_from_its_own_source(tmp_path, capsys):
     np.testing.assert_array_equal(init[0], pa[1])
     np.testing.assert_array_equal(init[1], pb[0])
     assert R.load_config(dst).init_islands and R.init_sources(f"{a}/#1@2") == [f"{a}#1@2"]
-    import runpy  # the pooled-lineage attribution does not apply to islands
-
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    lineage = runpy.run_path(os.path.join(root, "scripts", "lineage.py"))["main"]
+    lineage = script_main("lineage")  # the pooled-lineage attribution does not apply to islands
     assert lineage([dst, "--out", str(tmp_path / "lin")]) == 2
     assert "not pooled" in capsys.readouterr().err
     pooled, _ = R.initial_populations(FIG2A.replace(runs=2, init_from=f"{a}#1,{b}"))
@@ -431,12 +429,9 @@ def test_init_from_a_genotype_file_continues_one_genotype(tmp_path, capsys):
     mutants of it, each run its own mutants, the same bits for the same
     seed; the generations done come from the file; bad files are one-line
     errors, exit code 2, and nothing is written or replaced."""
-    import runpy
-
     src, dst, again = (str(tmp_path / x) for x in ("src", "dst", "again"))
     R.evolve(src, FIG2A.replace(runs=2, generations=3), progress=False)
-    export = runpy.run_path(os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "scripts",
-                                         "export_genotype.py"))["main"]
+    export = script_main("export_genotype")
     gfile = str(tmp_path / "g.json")
     assert export([src, "--run", "1", "--generation", "1", "--out", gfile]) == 0
     best = np.load(os.path.join(src, "best_genotypes.npy"))

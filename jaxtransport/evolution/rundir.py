@@ -36,7 +36,7 @@ from jaxtransport import ctrnn, parallel
 from jaxtransport.config import ConfigError
 from jaxtransport.evolution import engine, ga
 from jaxtransport.evolution.engine import STATS_COLUMNS, EvoConfig
-from jaxtransport.files import atomic_write, load_npy, npy_bytes, npz_bytes, read_json
+from jaxtransport.files import atomic_write, npy_bytes, npz_bytes, read_genotype_file
 
 FORMAT_VERSION = 1
 
@@ -227,20 +227,9 @@ def read_genotypes(path: str) -> tuple[np.ndarray, int]:
     of one genotype or K of them, or a .json with a ``genotype`` list (or
     ``genotypes``, K lists) and, where it has one, the ``generation`` it was
     the best of (the generations done are that plus one; else 0)."""
-    done = 0
-    if path.endswith(".json"):
-        d = read_json(path)
-        if not isinstance(d, dict) or not ("genotype" in d or "genotypes" in d):
-            raise ConfigError(f"{path} has no 'genotype' entry")
-        g = d["genotypes"] if "genotypes" in d else [d["genotype"]]
-        gen = d.get("generation")
-        done = int(gen) + 1 if isinstance(gen, int) and gen >= 0 else 0
-    else:
-        g = load_npy(path)
-    try:
-        g = np.asarray(g, np.float32)
-    except (TypeError, ValueError):
-        raise ConfigError(f"{path}: the genotypes are not an array of numbers") from None
+    g, fields = read_genotype_file(path)
+    gen = fields.get("generation")
+    done = int(gen) + 1 if isinstance(gen, int) and gen >= 0 else 0
     g = g[None] if g.ndim == 1 else g
     if g.ndim != 2 or g.shape[0] < 1:
         raise ConfigError(f"{path}: expected 165 genes or K x 165, got shape {g.shape}")
