@@ -18,12 +18,21 @@ L's and R's by at least ``--margin`` events per trial; **Table 1 pattern**,
 at least 1 event per static trial and at most ``--none`` per non-static
 trial, on the first long face.
 
+With ``--grid-trials N`` each screened genotype also runs the Fig. 2a grid
+(16 conditions, or those of ``--grid-groups``, N trials each, in the run's world; ``fig2a_success`` the
+share of those trials that succeed, ``fig2a_conditions_80`` the conditions
+at >= 80 %), and transport.png plots the Table 1 contrast (static minus
+non-static events on the first long face) against that success: whether
+any genotype both transports and shows the paper's persistence.
+
 Writes screen.csv (one row per run and generation), screen.json (the
 settings and the rows) and screen.png (the counts and the head-on share over
 generations), and prints a summary.
 
     python scripts/behaviour_screen.py results/mixed46-mu035-worst75-t48-from-t24 --generations 0-149 \\
         --stride 5 --trials 10 --out results/mixed46-mu035-worst75-t48-from-t24/behaviour-screen
+    python scripts/behaviour_screen.py results/mixed46-worst75-t24-from-r2s0g600 --generations 500-899 \\
+        --trials 10 --grid-trials 5 --out results/mixed46-worst75-t24-from-r2s0g600/behaviour-screen-500-899
 """
 
 from __future__ import annotations
@@ -34,7 +43,7 @@ import sys
 
 import numpy as np
 
-from jaxtransport.cli import gen_range  # the FIRST-LAST parser of `jaxtransport champion --generations`
+from jaxtransport.cli import gen_range, int_list  # the parsers of `jaxtransport champion --generations`, `--groups`
 from jaxtransport.config import COUNTER_RULES  # the choices of `jaxtransport behaviour --hand`
 
 TESTS = ("L", "H", "R", "static", "non-static")
@@ -96,6 +105,38 @@ def _plot(path: str, rows: list[dict], title: str) -> None:
     plt.close(fig)
 
 
+def _plot_transport(path: str, rows: list[dict], title: str) -> None:
+    """Table 1 contrast (static - non-static, first long face) against the
+    Fig. 2a success of each screened genotype; the Table 1 hits ringed."""
+    from jaxtransport.viz.plots import pyplot, save_figure
+
+    plt = pyplot()
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    keys = sorted({(r["run_dir"], r["run"]) for r in rows})
+    for k, key in enumerate(keys):
+        rs = [r for r in rows if (r["run_dir"], r["run"]) == key]
+        label = f"run {key[1]}" if len({d for d, _ in keys}) == 1 else \
+            f"{os.path.basename(os.path.normpath(key[0]))} run {key[1]}"
+        x = [100 * r["fig2a_success"] for r in rs]
+        y = [r["static_first_long"] - r["non-static_first_long"] for r in rs]
+        ax.scatter(x, y, s=18, color=f"C{k}", alpha=0.7, label=label)
+        hit = [i for i, r in enumerate(rs) if r["table1_pattern"]]
+        ax.scatter([x[i] for i in hit], [y[i] for i in hit], s=90, facecolors="none", edgecolors="k",
+                   label="Table 1 pattern" if k == 0 else None)
+    ax.axhline(0, color="0.5", lw=0.8)
+    ax.axvline(80, color="0.5", lw=0.8, ls=":")
+    ax.set_xlabel("Fig. 2a success, % of the screen's grid trials")
+    ax.set_ylabel("static - non-static repositioning\n(first long face, events per trial)")
+    ax.set_xlim(-2, 102)
+    lo, hi = ax.get_ylim()
+    ax.set_ylim(min(lo, -0.5), max(hi, 1.5))  # the pattern's contrast (>= 0.8) always on the scale
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    ax.set_title(title, fontsize=9)
+    save_figure(fig, path)
+    plt.close(fig)
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("run_dir", nargs="+", help="run directories (evolve --out)")
@@ -111,6 +152,11 @@ def main(argv=None) -> int:
                    help="Fig. 2b order: H above L and R by at least this many events per trial (default 0.5)")
     p.add_argument("--none", type=float, default=0.2,
                    help="Table 1 pattern: at most this many non-static events per trial (default 0.2)")
+    p.add_argument("--grid-trials", type=int, default=0,
+                   help="also run the Fig. 2a grid with this many trials per condition per genotype "
+                        "(default 0: no grid; writes transport.png)")
+    p.add_argument("--grid-groups", type=int_list, default=(3, 4, 5, 6),
+                   help="the grid's group sizes (default 3,4,5,6: the 16 conditions of Fig. 2a)")
     p.add_argument("--out", required=True, help="directory for screen.csv, screen.json, screen.png")
     p.add_argument("--overwrite", action="store_true", help="replace a screen already in --out")
     p.add_argument("--no-progress", action="store_true")
@@ -120,6 +166,7 @@ def main(argv=None) -> int:
 
     jaxtransport.configure_cpu()
     from jaxtransport.analysis import behaviour
+    from jaxtransport.analysis.grid import evaluate_grid
     from jaxtransport.config import ConfigError
     from jaxtransport.files import prepare_out, write_csv, write_json
     from jaxtransport.results import load_run_history, run_disabled_sensors, run_world
@@ -128,6 +175,12 @@ def main(argv=None) -> int:
     try:
         if a.stride < 1 or a.trials < 1:
             raise ConfigError("--stride and --trials must be >= 1")
+        if a.grid_trials < 0:
+            raise ConfigError(f"--grid-trials must be >= 0, got {a.grid_trials}")
+        if a.grid_trials:
+            from jaxtransport.analysis.grid import fig2a_conditions
+
+            n_conditions = len(fig2a_conditions(a.grid_groups))  # checks the group sizes
         runs_arg = None if a.runs is None else [int(x) for x in a.runs.split(",")]
         plan = []  # (run_dir, run, generation, genotype, fitness, mask, world)
         for d in a.run_dir:
@@ -161,6 +214,11 @@ def main(argv=None) -> int:
                                              hand=a.hand)
         row = screen_row(d, r, g, fit, behaviour.summarize(tests))
         row["fig2b_order"], row["table1_pattern"] = flags(row, a.margin, a.none)
+        if a.grid_trials:
+            grid = evaluate_grid(genotype, groups=a.grid_groups, trials=a.grid_trials, seed=a.seed,
+                                 record_events=False, mask=mask, world=world)
+            row["fig2a_success"] = sum(c.successes for c in grid) / sum(c.trials for c in grid)
+            row["fig2a_conditions_80"] = sum(c.rate >= 0.8 for c in grid)
         rows.append(row)
         if bar:
             bar.update(1)
@@ -171,8 +229,13 @@ def main(argv=None) -> int:
     write_csv(os.path.join(a.out, "screen.csv"), header, [[row[k] for k in header] for row in rows])
     _plot(os.path.join(a.out, "screen.png"), rows,
           f"single-robot tests over generations ({a.trials} trials each, hand: {a.hand})")
+    if a.grid_trials:
+        _plot_transport(os.path.join(a.out, "transport.png"), rows,
+                        f"transport and persistence ({a.trials} trials per test, {a.grid_trials} per grid condition)")
     settings = {"run_dirs": a.run_dir, "generations": list(a.generations) if a.generations else None,
-                "stride": a.stride, "runs": runs_arg, "trials": a.trials, "seed": a.seed, "hand": a.hand,
+                "stride": a.stride, "runs": runs_arg, "trials": a.trials, "grid_trials": a.grid_trials,
+                "grid_groups": list(a.grid_groups),
+                "seed": a.seed, "hand": a.hand,
                 "margin": a.margin, "none": a.none, "jaxtransport": jaxtransport.__version__,
                 "command": " ".join(["python", "scripts/behaviour_screen.py"] + list(argv if argv is not None
                                                                                      else sys.argv[1:]))}
@@ -188,11 +251,18 @@ def main(argv=None) -> int:
         v = np.array([row[f"{t}_first_long"] for row in rows])
         h = np.array([row[f"{t}_head_on"] for row in rows])
         print(f"  {t:<11} {v.mean():.2f} (range {v.min():.2f}-{v.max():.2f}); head-on {100 * np.nanmean(h):.0f} %")
+    if a.grid_trials:
+        v = np.array([row["fig2a_success"] for row in rows])
+        best = rows[int(np.argmax(v))]
+        print(f"Fig. 2a success ({a.grid_trials} trials per condition): mean {100 * v.mean():.1f} %, best "
+              f"{100 * v.max():.1f} % (run {best['run']} generation {best['generation']}, "
+              f"{best['fig2a_conditions_80']} of {n_conditions} conditions at >= 80 %)")
     hits = [row for row in rows if row["table1_pattern"]]
     for row in hits[:10]:
+        grid = f", Fig. 2a {100 * row['fig2a_success']:.0f} %" if a.grid_trials else ""
         print(f"  Table 1 pattern: {row['run_dir']} run {row['run']} generation {row['generation']}: static "
-              f"{row['static_first_long']:.2f}, non-static {row['non-static_first_long']:.2f}")
-    print(f"wrote {a.out}/: screen.csv screen.json screen.png")
+              f"{row['static_first_long']:.2f}, non-static {row['non-static_first_long']:.2f}{grid}")
+    print(f"wrote {a.out}/: screen.csv screen.json screen.png" + (" transport.png" if a.grid_trials else ""))
     return 0
 
 

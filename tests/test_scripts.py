@@ -251,6 +251,7 @@ def test_behaviour_screen_tests_each_generations_best_in_its_world(tmp_path, cap
     best genotype in the run's world (mu_contact 0.35); a finished screen is
     kept and a range outside the run is refused."""
     from jaxtransport.analysis import behaviour
+    from jaxtransport.analysis.grid import evaluate_grid
     from jaxtransport.results import load_run_history, run_world
 
     mod = script("behaviour_screen")
@@ -280,3 +281,15 @@ def test_behaviour_screen_tests_each_generations_best_in_its_world(tmp_path, cap
     assert open(os.path.join(out, "screen.json")).read() == before
     assert mod["main"]([run, "--generations", "100-200", "--out", str(tmp_path / "bad")]) == 2
     assert "outside" in capsys.readouterr().err and not os.path.exists(str(tmp_path / "bad"))
+    assert mod["main"]([run, "--grid-trials", "1", "--grid-groups", "0", "--out", str(tmp_path / "bad")]) == 2
+    assert "group sizes" in capsys.readouterr().err and not os.path.exists(str(tmp_path / "bad"))
+    # with the grid: its success is the grid's of that genotype, in the run's world
+    grid_out = str(tmp_path / "grid")
+    assert mod["main"](args[:-3] + ["--grid-trials", "2", "--grid-groups", "3", "--out", grid_out, "--no-progress"]) == 0
+    assert "of 4 conditions at >= 80 %" in capsys.readouterr().out
+    row = json.load(open(os.path.join(grid_out, "screen.json")))["rows"][0]
+    grid = evaluate_grid(best[0, 116], groups=(3,), trials=2, record_events=False, world={"mu_contact": 0.35})
+    assert row["fig2a_success"] == sum(c.successes for c in grid) / 8
+    assert row["fig2a_conditions_80"] == sum(c.rate >= 0.8 for c in grid)
+    assert row["static_first_long"] == got["static_first_long"]  # the tests unchanged by the grid
+    assert os.path.getsize(os.path.join(grid_out, "transport.png")) > 0
