@@ -391,7 +391,7 @@ def _print_grid(results) -> None:
 def _cmd_evaluate(a) -> int:
     import time
 
-    from jaxtransport.analysis.grid import evaluate_grid, fig2a_conditions
+    from jaxtransport.analysis.grid import evaluate_grid, fig2a_conditions, total
     from jaxtransport.results import load_controller, write_evaluation
     from jaxtransport.sensors import sensor_mask
 
@@ -418,12 +418,12 @@ def _cmd_evaluate(a) -> int:
                  protocol="Fig. 2a: walled 2.2 m arena, half the trials at the long sides, half at the short sides, "
                           "success when the object moved 1 m")
     names = write_evaluation(out, results, meta)
-    total = sum(r.successes for r in results), sum(r.trials for r in results)
+    overall = total(results)
     if a.json:
         print(json.dumps({**meta, "out": out, "conditions": [r.as_dict() for r in results]}))
     else:
         _print_grid(results)
-        print(f"overall: {total[0]}/{total[1]} successful trials; {wall:.1f} s incl. compilation")
+        print(f"overall: {overall.successes}/{overall.trials} successful trials; {wall:.1f} s incl. compilation")
         print(f"wrote {out}/: {' '.join(names)}")
     return 0
 

@@ -17,6 +17,7 @@ import numpy as np
 from jaxtransport import ctrnn
 from jaxtransport.analysis import champion
 from jaxtransport.analysis.champion import ChampionConfig, candidate_generations
+from jaxtransport.analysis import grid
 from jaxtransport.analysis.grid import ConditionResult, fig2a_conditions
 from jaxtransport.config import ConfigError, SimConfig, default_params, world_text
 from jaxtransport.ctrnn import check_genotype
@@ -422,10 +423,11 @@ def ship_champion(run_dir: str, evaluation_dir: str | None = None, path: str = P
         d["provenance"] = _provenance(run_dir, load_run_history(run_dir)[0].shape[1])
     if evaluation_dir is not None:
         meta, results = load_evaluation(evaluation_dir)
+        overall = grid.total(results)
         d["fig2a"] = {"source": os.path.normpath(evaluation_dir), "trials": meta.get("trials"),
                       "steps": meta.get("steps"), "seed": meta.get("seed"),
                       "conditions": {r.condition.label: r.rate for r in results},
-                      "successes": sum(r.successes for r in results), "of": sum(r.trials for r in results)}
+                      "successes": overall.successes, "of": overall.trials}
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     write_json(path, d)
     return d

@@ -166,7 +166,7 @@ def main(argv=None) -> int:
 
     jaxtransport.configure_cpu()
     from jaxtransport.analysis import behaviour
-    from jaxtransport.analysis.grid import evaluate_grid
+    from jaxtransport.analysis.grid import evaluate_grid, total
     from jaxtransport.config import ConfigError
     from jaxtransport.files import prepare_out, write_csv, write_json
     from jaxtransport.results import load_run_history, run_disabled_sensors, run_world
@@ -217,8 +217,8 @@ def main(argv=None) -> int:
         if a.grid_trials:
             grid = evaluate_grid(genotype, groups=a.grid_groups, trials=a.grid_trials, seed=a.seed,
                                  record_events=False, mask=mask, world=world)
-            row["fig2a_success"] = sum(c.successes for c in grid) / sum(c.trials for c in grid)
-            row["fig2a_conditions_80"] = sum(c.rate >= 0.8 for c in grid)
+            overall = total(grid)
+            row["fig2a_success"], row["fig2a_conditions_80"] = overall.rate, overall.at_target
         rows.append(row)
         if bar:
             bar.update(1)

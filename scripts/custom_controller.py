@@ -93,7 +93,7 @@ def main(argv=None) -> int:
     import jaxtransport
 
     jaxtransport.configure_cpu()
-    from jaxtransport.analysis.grid import FIG2A_STEPS, evaluate_grid
+    from jaxtransport.analysis.grid import FIG2A_STEPS, evaluate_grid, total
     from jaxtransport.config import ConfigError
     from jaxtransport.files import prepare_out, write_csv, write_json
     from jaxtransport.results import load_genotype
@@ -118,8 +118,8 @@ def main(argv=None) -> int:
     for c, ch in zip(custom, champ):
         print(f"{c.condition.label:<28} {100 * c.rate:>8.0f}% {100 * ch.rate:>8.0f}%")
         rows.append([c.condition.n_robots, c.condition.length, c.condition.mass, c.successes, ch.successes, c.trials])
-    k_c, k_ch, n = sum(r.successes for r in custom), sum(r.successes for r in champ), sum(r.trials for r in custom)
-    print(f"{'all':<28} {k_c:>5}/{n:<3} {k_ch:>5}/{n:<3}   champion: {desc}")
+    t_c, t_ch = total(custom), total(champ)
+    print(f"{'all':<28} {t_c.successes:>5}/{t_c.trials:<3} {t_ch.successes:>5}/{t_ch.trials:<3}   champion: {desc}")
     if a.out:
         out = a.out
         write_csv(os.path.join(out, "custom_controller.csv"),

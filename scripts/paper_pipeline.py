@@ -31,6 +31,7 @@ import sys
 from jaxtransport import configure_cpu
 from jaxtransport.analysis import behaviour
 from jaxtransport.analysis.champion import GRID_RANKS
+from jaxtransport.analysis.grid import total
 from jaxtransport.cli import main as cli
 from jaxtransport.results import load_evaluation
 from jaxtransport.config import world_text
@@ -75,10 +76,10 @@ def grid_table(path: str) -> list[str]:
         out.append(f"| {r.condition.label} | {r.successes}/{r.trials} ({100 * r.rate:.0f} %) | "
                    f"{100 * lo:.0f}-{100 * hi:.0f} % | {r.successes_long}/{r.trials_long} | "
                    f"{r.successes - r.successes_long}/{r.trials - r.trials_long} | {t} | {det} | {stale} | {circ} |")
-    n80 = sum(r.rate >= 0.8 for r in results)
+    overall = total(results)
     out.append("")
-    out.append(f"{n80} of {len(results)} conditions at >= 80 % success; "
-               f"{sum(r.successes for r in results)}/{sum(r.trials for r in results)} trials in all. "
+    out.append(f"{overall.at_target} of {overall.conditions} conditions at >= 80 % success; "
+               f"{overall.successes}/{overall.trials} trials in all. "
                "Stalemates: failed trials that end with robots touching opposite faces of the object; "
                "circling: failed trials in which the object travelled >= 1 m in all but ended nearer its start. "
                f"Command: `{meta.get('command', '')}`")

@@ -40,7 +40,7 @@ def main(argv=None) -> int:
     import jaxtransport
 
     jaxtransport.configure_cpu()
-    from jaxtransport.analysis.grid import FIG2A_STEPS, evaluate_grid
+    from jaxtransport.analysis.grid import FIG2A_STEPS, evaluate_grid, total
     from jaxtransport.config import ConfigError
     from jaxtransport.files import prepare_out, write_csv, write_json
     from jaxtransport.results import load_controller
@@ -96,7 +96,7 @@ def main(argv=None) -> int:
         line = f"{n:<6}"
         for m in masses:
             rs = [r for r in results if r.condition.n_robots == n and abs(r.condition.mass - n * m) < 1e-9]
-            line += f"{100 * sum(r.successes for r in rs) / sum(r.trials for r in rs):>8.0f}%"
+            line += f"{100 * total(rs).rate:>8.0f}%"
         print(line)
     print(f"wrote {a.out}/sweep.csv, sweep.json, sweep.png ({desc})")
     return 0

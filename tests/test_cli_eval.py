@@ -96,6 +96,9 @@ def test_evaluation_commands_on_a_tiny_run(tmp_path, capsys, monkeypatch):
                      "--grid-trials", "0", "--steps", "20", "--no-progress"]) == 0
     summary = open(os.path.join("run", "paper_summary.md")).read()
     assert "## Fig. 2a" in summary and "3 robots / 30 cm / 450 g" in summary and "| static |" in summary
+    conds = json.load(open(os.path.join("run", "evaluation", "evaluation.json")))["conditions"]
+    k, n80 = sum(c["successes"] for c in conds), sum(c["success_rate"] >= 0.8 for c in conds)
+    assert f"{n80} of 8 conditions at >= 80 % success; {k}/16 trials in all." in summary
     assert os.path.exists(os.path.join("run", "scalability", "scalability.png"))
     meta = json.load(open(os.path.join("run", "scalability", "evaluation.json")))
     assert meta["command"].startswith("jaxtransport evaluate run --trials 1 --groups 3,4")  # the stage, not the script

@@ -40,6 +40,19 @@ def test_wilson_interval_known_values():
     assert hi == 1.0 and lo == pytest.approx(0.7225, abs=1e-4)
 
 
+def test_grid_total_sums_trials_and_counts_conditions_at_the_target():
+    conds = grid.fig2a_conditions((3,))[:3]
+    # 8/10 is at the target (>= 0.8 counts), 79/100 is not, 0/5 not
+    rs = [grid.ConditionResult(c, t, s, 0, t // 2, None, 0.0, None) for c, (s, t) in zip(conds, [(8, 10), (79, 100), (0, 5)])]
+    tot = grid.total(rs)
+    assert (tot.successes, tot.trials, tot.conditions, tot.at_target) == (87, 115, 3, 1)
+    assert tot.rate == pytest.approx(87 / 115)
+    assert tot.ci == stats.wilson_interval(87, 115)
+    assert grid.total(rs, threshold=0.75).at_target == 2
+    empty = grid.total([])
+    assert (empty.successes, empty.trials, empty.at_target, empty.rate) == (0, 0, 0, 0.0)
+
+
 def _grid(**kw):
     kw.setdefault("steps", 150)
     return grid.evaluate_grid(PUSH, policy=policies.CONSTANT, **kw)

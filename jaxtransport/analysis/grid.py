@@ -24,6 +24,10 @@ from jaxtransport.struct import concat_trees
 
 FIG2A_STEPS = 1384  # 180 s of 0.13 s control steps (S)
 SUCCESS_DISTANCE = 1.0  # m (S)
+#: a condition counts towards the target when its success rate reaches this
+#: (the paper's simulated bars are "close to or largely above 80 %"; the
+#: issue's target: 12 of 16 conditions at it)
+TARGET_RATE = 0.8
 
 
 @dataclasses.dataclass(frozen=True)
@@ -104,6 +108,32 @@ class ConditionResult:
         return cls(c, int(d["trials"]), int(d["successes"]), int(d["successes_long"]), int(d["trials_long"]),
                    d["mean_time_s"], float(d["mean_displacement"]), d["detachments_per_trial"],
                    d.get("stalemates"), d.get("circling"))  # absent before 0.7 and 0.8.2
+
+
+@dataclasses.dataclass(frozen=True)
+class GridTotal:
+    """A grid's results summed over its conditions (:func:`total`)."""
+
+    successes: int
+    trials: int
+    conditions: int
+    at_target: int  # conditions whose success rate reaches the threshold
+
+    @property
+    def rate(self) -> float:
+        return self.successes / self.trials if self.trials else 0.0
+
+    @property
+    def ci(self) -> tuple[float, float]:
+        return wilson_interval(self.successes, self.trials)
+
+
+def total(results, threshold: float = TARGET_RATE) -> GridTotal:
+    """Successes and trials over all ``results`` (ConditionResults), and how
+    many conditions reach ``threshold``: the one place a grid is summed."""
+    results = list(results)
+    return GridTotal(successes=sum(r.successes for r in results), trials=sum(r.trials for r in results),
+                     conditions=len(results), at_target=sum(r.rate >= threshold for r in results))
 
 
 def _take(tree, idx):

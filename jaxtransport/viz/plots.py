@@ -150,11 +150,11 @@ def scalability(results, path: str, radius: float = 0.037, title: str = "") -> N
         rate, lo, hi = [], [], []
         for n in groups:
             rs = [r for r in results if r.condition.n_robots == n and r.condition.length == L]
-            k, t = sum(r.successes for r in rs), sum(r.trials for r in rs)
-            from jaxtransport.analysis.stats import wilson_interval
+            from jaxtransport.analysis.grid import total
 
-            a, b = wilson_interval(k, t)
-            rate.append(100 * k / t)
+            both = total(rs)
+            a, b = both.ci
+            rate.append(100 * both.rate)
             lo.append(100 * a)
             hi.append(100 * b)
         ax.plot(groups, rate, "o-", color=f"C{j}", label=f"{100 * L:.0f} cm object")
