@@ -293,3 +293,54 @@ def test_behaviour_screen_tests_each_generations_best_in_its_world(tmp_path, cap
     assert row["fig2a_conditions_80"] == sum(c.rate >= 0.8 for c in grid)
     assert row["static_first_long"] == got["static_first_long"]  # the tests unchanged by the grid
     assert os.path.getsize(os.path.join(grid_out, "transport.png")) > 0
+
+
+def test_retest_genotypes_reruns_the_tests_with_and_without_the_backward_flow(tmp_path, capsys):
+    """scripts/retest_genotypes.py: each stage is the genotype's own test in
+    the run's world (the table's numbers equal the library's), a second call
+    reuses every stage, and other settings or an unknown run are refused."""
+    from jaxtransport.analysis import behaviour
+    from jaxtransport.analysis.grid import evaluate_grid, total
+    from jaxtransport.results import load_run_history, run_world
+    from jaxtransport.sensors import sensor_mask
+
+    mod = script("retest_genotypes")
+    assert mod["parse_genotypes"]("0:480, 1:20") == [(0, 480), (1, 20)]
+    for bad in ("480", "0:x", "0:1,0:1"):
+        try:
+            mod["parse_genotypes"](bad)
+        except Exception as e:  # ConfigError
+            assert "--genotypes" in str(e)
+        else:
+            raise AssertionError(bad)
+    run = os.path.join(ROOT, "results", "mixed46-mu035-worst75-t48-from-t24")
+    out = str(tmp_path / "retest")
+    args = [run, "--genotypes", "0:116", "--trials", "1", "--grid-trials", "1", "--grid-groups", "3", "--steps", "20",
+            "--out", out, "--no-progress"]
+    assert mod["main"](args) == 0
+    assert "run 0, generation 116" in capsys.readouterr().out
+    d = json.load(open(os.path.join(out, "retest.json")))
+    (got,) = d["genotypes"]
+    best, _ = load_run_history(run)
+    world = run_world(run)
+    want = {r["test"]: r for r in behaviour.summarize(behaviour.single_robot_tests(best[0, 116], trials=1, seed=1,
+                                                                                  world=world))}
+    for t in ("H", "L", "R", "static", "non-static"):
+        assert got[t] == want[t]["first_long_side_mean"]
+    noback = {r["test"]: r for r in behaviour.summarize(behaviour.single_robot_tests(
+        best[0, 116], trials=1, seed=1, world=world, mask=sensor_mask(("optic_flow_backward",))))}
+    assert got["non-static_no_backward_flow"] == noback["non-static"]["first_long_side_mean"]
+    grid = total(evaluate_grid(best[0, 116], groups=(3,), trials=1, steps=20, world=world, record_events=False))
+    assert (got["fig2a_successes"], got["fig2a_trials"], got["fig2a_conditions"]) == (grid.successes, 4, 4)
+    assert os.path.exists(os.path.join(out, "genotype-r0-g116.json"))
+    assert f"| {grid.successes}/4, {grid.at_target} of 4 |" in open(os.path.join(out, "retest.md")).read()
+    # again: every stage reused, the same single row
+    assert mod["main"](args) == 0
+    assert "$ jaxtransport" not in capsys.readouterr().out
+    assert json.load(open(os.path.join(out, "retest.json")))["genotypes"] == [got]
+    before = open(os.path.join(out, "retest.json")).read()
+    assert mod["main"]([*args[:-3], "--trials", "2", "--out", out]) == 2
+    assert "other settings" in capsys.readouterr().err
+    assert mod["main"]([run, "--genotypes", "9:1", "--out", str(tmp_path / "bad")]) == 2
+    assert "no run 9" in capsys.readouterr().err and not os.path.exists(str(tmp_path / "bad"))
+    assert open(os.path.join(out, "retest.json")).read() == before
