@@ -27,7 +27,12 @@ any genotype both transports and shows the paper's persistence.
 
 Writes screen.csv (one row per run and generation), screen.json (the
 settings and the rows) and screen.png (the counts and the head-on share over
-generations), and prints a summary.
+generations), and prints a summary. A long screen is resumable: each
+genotype's row goes into ``--out``/screen-partial.json as it is done, and the
+same command run again skips the genotypes already there (its rows are those
+of a screen run in one go: each genotype's tests depend only on it and the
+settings); other settings are refused, and the file is removed once
+screen.json is written.
 
     python scripts/behaviour_screen.py results/mixed46-mu035-worst75-t48-from-t24 --generations 0-149 \\
         --stride 5 --trials 10 --out results/mixed46-mu035-worst75-t48-from-t24/behaviour-screen
@@ -47,6 +52,8 @@ from jaxtransport.cli import gen_range, int_list  # the parsers of `jaxtransport
 from jaxtransport.config import COUNTER_RULES  # the choices of `jaxtransport behaviour --hand`
 
 TESTS = ("L", "H", "R", "static", "non-static")
+#: the rows of a screen in progress (see the module docstring)
+PARTIAL = "screen-partial.json"
 #: CSV columns per test: summary field -> column suffix
 FIELDS = {"first_long_side_mean": "first_long", "repositioning_mean": "all_faces", "head_on_share": "head_on",
           "contact_s_mean": "contact_s", "time_to_other_side_s": "to_other_side_s"}
@@ -168,7 +175,7 @@ def main(argv=None) -> int:
     from jaxtransport.analysis import behaviour
     from jaxtransport.analysis.grid import evaluate_grid, total
     from jaxtransport.config import ConfigError
-    from jaxtransport.files import prepare_out, write_csv, write_json
+    from jaxtransport.files import prepare_out, read_json, write_csv, write_json
     from jaxtransport.results import load_run_history, run_disabled_sensors, run_world
     from jaxtransport.sensors import sensor_mask
 
@@ -198,7 +205,20 @@ def main(argv=None) -> int:
             for r in runs:
                 for g in range(first, last + 1, a.stride):
                     plan.append((d, r, g, best[r, g], float(stats[r, g, 0]), mask, world))
+        settings = {"run_dirs": a.run_dir, "generations": list(a.generations) if a.generations else None,
+                    "stride": a.stride, "runs": runs_arg, "trials": a.trials, "grid_trials": a.grid_trials,
+                    "grid_groups": list(a.grid_groups),
+                    "seed": a.seed, "hand": a.hand,
+                    "margin": a.margin, "none": a.none, "jaxtransport": jaxtransport.__version__}
         prepare_out(a.out, "screen.json", a.overwrite)
+        partial = os.path.join(a.out, PARTIAL)
+        done = {}  # (run_dir, run, generation) -> row, from an interrupted screen with these settings
+        if os.path.exists(partial) and not a.overwrite:
+            kept = read_json(partial)
+            if not isinstance(kept, dict) or kept.get("settings") != settings:
+                raise ConfigError(f"{partial} holds an interrupted screen with other settings "
+                                  "(or is not one); run it with those, pass --overwrite or another --out")
+            done = {(row["run_dir"], row["run"], row["generation"]): row for row in kept["rows"]}
     except (ConfigError, OSError, ValueError) as e:
         print(f"behaviour_screen: error: {e}", file=sys.stderr)
         return 2
@@ -210,6 +230,11 @@ def main(argv=None) -> int:
         bar = tqdm(total=len(plan), unit="genotype", dynamic_ncols=True)
     rows = []
     for d, r, g, genotype, fit, mask, world in plan:
+        if (d, r, g) in done:
+            rows.append(done[(d, r, g)])
+            if bar:
+                bar.update(1)
+            continue
         tests = behaviour.single_robot_tests(genotype, trials=a.trials, seed=a.seed, mask=mask, world=world,
                                              hand=a.hand)
         row = screen_row(d, r, g, fit, behaviour.summarize(tests))
@@ -220,6 +245,7 @@ def main(argv=None) -> int:
             overall = total(grid)
             row["fig2a_success"], row["fig2a_conditions_80"] = overall.rate, overall.at_target
         rows.append(row)
+        write_json(partial, {"settings": settings, "rows": rows})  # atomic: an interruption keeps the rows so far
         if bar:
             bar.update(1)
     if bar:
@@ -232,14 +258,10 @@ def main(argv=None) -> int:
     if a.grid_trials:
         _plot_transport(os.path.join(a.out, "transport.png"), rows,
                         f"transport and persistence ({a.trials} trials per test, {a.grid_trials} per grid condition)")
-    settings = {"run_dirs": a.run_dir, "generations": list(a.generations) if a.generations else None,
-                "stride": a.stride, "runs": runs_arg, "trials": a.trials, "grid_trials": a.grid_trials,
-                "grid_groups": list(a.grid_groups),
-                "seed": a.seed, "hand": a.hand,
-                "margin": a.margin, "none": a.none, "jaxtransport": jaxtransport.__version__,
-                "command": " ".join(["python", "scripts/behaviour_screen.py"] + list(argv if argv is not None
-                                                                                     else sys.argv[1:]))}
-    write_json(os.path.join(a.out, "screen.json"), {**settings, "rows": rows})
+    command = " ".join(["python", "scripts/behaviour_screen.py"] + list(argv if argv is not None else sys.argv[1:]))
+    write_json(os.path.join(a.out, "screen.json"), {**settings, "command": command, "rows": rows})
+    if os.path.exists(partial):
+        os.remove(partial)
 
     n2b = sum(row["fig2b_order"] for row in rows)
     n1 = sum(row["table1_pattern"] for row in rows)

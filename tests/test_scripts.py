@@ -295,6 +295,38 @@ def test_behaviour_screen_tests_each_generations_best_in_its_world(tmp_path, cap
     assert os.path.getsize(os.path.join(grid_out, "transport.png")) > 0
 
 
+def test_behaviour_screen_resumes_an_interrupted_screen(tmp_path, capsys):
+    """scripts/behaviour_screen.py: rows already in screen-partial.json are
+    kept (not recomputed), the rest are computed as in one go, the file goes
+    once screen.json is written; a partial screen with other settings is
+    refused and left as it was."""
+    mod = script("behaviour_screen")
+    run = os.path.join(ROOT, "results", "mixed46-mu035-worst75-t48-from-t24")
+    args = [run, "--generations", "116-117", "--stride", "1", "--runs", "0", "--trials", "1", "--no-progress"]
+    whole = str(tmp_path / "whole")
+    assert mod["main"](args + ["--out", whole]) == 0
+    want = json.load(open(os.path.join(whole, "screen.json")))
+    assert not os.path.exists(os.path.join(whole, mod["PARTIAL"]))
+    settings = {k: v for k, v in want.items() if k not in ("rows", "command")}
+    part = tmp_path / "part"
+    part.mkdir()
+    first = {**want["rows"][0], "best_fitness": -1.0}  # a marker: a kept row is not recomputed
+    with open(part / mod["PARTIAL"], "w") as f:
+        json.dump({"settings": settings, "rows": [first]}, f)
+    capsys.readouterr()
+    assert mod["main"](args + ["--out", str(part)]) == 0
+    got = json.load(open(part / "screen.json"))["rows"]
+    assert got[0] == first and got[1] == want["rows"][1]
+    assert not (part / mod["PARTIAL"]).exists()
+    other = tmp_path / "other"
+    other.mkdir()
+    kept = json.dumps({"settings": {**settings, "trials": 2}, "rows": [first]})
+    (other / mod["PARTIAL"]).write_text(kept)
+    assert mod["main"](args + ["--out", str(other)]) == 2
+    assert "interrupted screen with other settings" in capsys.readouterr().err
+    assert (other / mod["PARTIAL"]).read_text() == kept and not (other / "screen.json").exists()
+
+
 def test_retest_genotypes_reruns_the_tests_with_and_without_the_backward_flow(tmp_path, capsys):
     """scripts/retest_genotypes.py: each stage is the genotype's own test in
     the run's world (the table's numbers equal the library's), a second call
