@@ -57,6 +57,18 @@ def read_json(path: str):
         raise ConfigError(f"{path} is corrupt: {e}") from None
 
 
+def check_settings(saved, settings: dict, what: str, remedy: str) -> None:
+    """Refuse to continue ``what`` (a saved, possibly interrupted result) when
+    it was made with other ``settings``: a ConfigError naming the keys that
+    differ and ``remedy``. ``saved`` is the dict the result stored its
+    settings in (anything else is refused as not such a result)."""
+    if not isinstance(saved, dict):
+        raise ConfigError(f"{what} is not a result of this kind; {remedy}")
+    differ = [f"{k} {saved.get(k)!r} there, {v!r} here" for k, v in settings.items() if saved.get(k) != v]
+    if differ:
+        raise ConfigError(f"{what} holds a result with other settings ({'; '.join(differ)}); {remedy}")
+
+
 def load_npy(path: str) -> np.ndarray:
     """Load a saved array (no pickles); a corrupt file is a ConfigError."""
     try:

@@ -175,7 +175,7 @@ def main(argv=None) -> int:
     from jaxtransport.analysis import behaviour
     from jaxtransport.analysis.grid import evaluate_grid, total
     from jaxtransport.config import ConfigError
-    from jaxtransport.files import prepare_out, read_json, write_csv, write_json
+    from jaxtransport.files import check_settings, prepare_out, read_json, write_csv, write_json
     from jaxtransport.results import load_run_history, run_disabled_sensors, run_world
     from jaxtransport.sensors import sensor_mask
 
@@ -215,9 +215,9 @@ def main(argv=None) -> int:
         done = {}  # (run_dir, run, generation) -> row, from an interrupted screen with these settings
         if os.path.exists(partial) and not a.overwrite:
             kept = read_json(partial)
-            if not isinstance(kept, dict) or kept.get("settings") != settings:
-                raise ConfigError(f"{partial} holds an interrupted screen with other settings "
-                                  "(or is not one); run it with those, pass --overwrite or another --out")
+            check_settings(kept.get("settings") if isinstance(kept, dict) else None, settings,
+                           f"the interrupted screen {partial}",
+                           "run it with those, pass --overwrite or another --out")
             done = {(row["run_dir"], row["run"], row["generation"]): row for row in kept["rows"]}
     except (ConfigError, OSError, ValueError) as e:
         print(f"behaviour_screen: error: {e}", file=sys.stderr)

@@ -96,7 +96,7 @@ def main(argv=None) -> int:
     from jaxtransport.analysis.grid import total
     from jaxtransport.cli import int_list
     from jaxtransport.cli import main as cli
-    from jaxtransport.files import atomic_write, read_json, write_json
+    from jaxtransport.files import atomic_write, check_settings, read_json, write_json
     from jaxtransport.results import export_genotype, load_evaluation
 
     def stage(args: list[str]) -> None:
@@ -116,9 +116,8 @@ def main(argv=None) -> int:
                     "grid_trials": a.grid_trials, "grid_groups": list(groups), "steps": a.steps}
         summary = os.path.join(a.out, "retest.json")
         earlier = read_json(summary) if os.path.exists(summary) else None
-        if earlier is not None and {k: earlier.get(k) for k in settings} != settings:
-            raise ConfigError(f"{a.out} holds a re-test with other settings "
-                              f"({ {k: earlier.get(k) for k in settings} }); choose another --out")
+        if earlier is not None:
+            check_settings(earlier, settings, f"the re-test in {a.out}", "choose another --out")
         os.makedirs(a.out, exist_ok=True)
         for r, g in genotypes:  # every export first: a bad RUN:GENERATION fails before any test runs
             path = os.path.join(a.out, f"genotype-r{r}-g{g}.json")

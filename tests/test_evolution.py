@@ -51,6 +51,15 @@ def test_same_seed_same_bits_and_resume_equals_uninterrupted(tmp_path):
     assert resumed["total_env_steps"] == 2 * first["total_env_steps"] == 2 * first["env_steps"]
     assert resumed["total_wall_seconds"] > first["wall_seconds"]
     np.testing.assert_array_equal(R.load_stats(c), sa)
+    # an invocation killed after its last checkpoint leaves a stale summary:
+    # a resume with nothing to run rewrites it from the files
+    stale = {**resumed, "generations": 2, "best_fitness_per_run": [0.0, 0.0]}
+    with open(os.path.join(c, "summary.json"), "w") as f:
+        json.dump(stale, f)
+    again = R.evolve(c, SMALL, resume=True, progress=False)
+    assert again["generations"] == 4 and again["env_steps"] == 0
+    assert again["best_fitness_per_run"] == resumed["best_fitness_per_run"]
+    assert json.load(open(os.path.join(c, "summary.json")))["generations"] == 4
     np.testing.assert_array_equal(np.load(os.path.join(c, "best_genotypes.npy")), np.load(os.path.join(a, "best_genotypes.npy")))
     summary = json.load(open(os.path.join(a, "summary.json")))
     assert summary["generations"] == 4 and len(summary["best_fitness_per_run"]) == 2

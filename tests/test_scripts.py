@@ -323,7 +323,8 @@ def test_behaviour_screen_resumes_an_interrupted_screen(tmp_path, capsys):
     kept = json.dumps({"settings": {**settings, "trials": 2}, "rows": [first]})
     (other / mod["PARTIAL"]).write_text(kept)
     assert mod["main"](args + ["--out", str(other)]) == 2
-    assert "interrupted screen with other settings" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "interrupted screen" in err and "other settings (trials 2 there" in err
     assert (other / mod["PARTIAL"]).read_text() == kept and not (other / "screen.json").exists()
 
 

@@ -530,7 +530,11 @@ def evolve(
                 previous = json.load(f)
         except (OSError, json.JSONDecodeError):
             previous = {}
-    if run_env == 0 and previous:  # nothing to run: nothing changes
+    # nothing to run and the summary describes these files: nothing changes.
+    # A summary of fewer generations is stale (an invocation killed after a
+    # checkpoint past it, e.g. by a time limit) and is written anew below;
+    # its total wall time then misses the killed invocation's.
+    if run_env == 0 and previous and previous.get("generations") == st.done:
         return {**previous, "env_steps": 0, "wall_seconds": 0.0, "env_steps_per_second": None}
     summary = {
         "run_dir": run_dir,
