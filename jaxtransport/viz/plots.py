@@ -142,6 +142,8 @@ def scalability(results, path: str, radius: float = 0.037, title: str = "") -> N
     """Success rate against group size, one line per object length (mean over
     masses), with the size at which the object length equals the summed robot
     diameters marked (beyond it, robots push robots)."""
+    from jaxtransport.analysis.grid import total  # deferred: loading the figures module loads no jax
+
     plt = pyplot()
     fig, ax = plt.subplots(figsize=(6.4, 4.0))
     lengths = sorted({r.condition.length for r in results})
@@ -150,8 +152,6 @@ def scalability(results, path: str, radius: float = 0.037, title: str = "") -> N
         rate, lo, hi = [], [], []
         for n in groups:
             rs = [r for r in results if r.condition.n_robots == n and r.condition.length == L]
-            from jaxtransport.analysis.grid import total
-
             both = total(rs)
             a, b = both.ci
             rate.append(100 * both.rate)
