@@ -97,4 +97,4 @@ def release_compiled() -> None:
     gc.collect()
 
 
-__version__ = "0.8.16"
+__version__ = "0.8.17"

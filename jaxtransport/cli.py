@@ -86,6 +86,11 @@ _EVO_FLAGS = {
                         "--checkpoint-every) each run's --migrants best replace as many children of the next run "
                         "(a ring; default 0: independent runs, the paper)"),
     "--migrants": ("migrants", int, "--migrate-every: genotypes each run sends (at most --elite; default 1)"),
+    "--table1-trials": ("table1_trials", int, "a named deviation: every generation also runs K static and K "
+                        "non-static single-robot trials (Table 1's) and fitness gains --table1-weight x (share of "
+                        "static trials with a repositioning event - share of non-static ones) (default 0: the "
+                        "paper's fitness)"),
+    "--table1-weight": ("table1_weight", float, "--table1-trials: the weight of that contrast (default 0.5)"),
     "--substeps": ("substeps", int, "physics substeps per control step"),
     "--iterations": ("iterations", int, "solver passes per substep"),
 }
@@ -231,6 +236,9 @@ def _cmd_evolve(a) -> int:
             mix = f", {cfg.fitness_mean_share:g} of it the mean over all" if cfg.fitness_mean_share else ""
             print(f"fitness: mean over each genotype's worst {cfg.worst_trials()} of its {cfg.trials} trials{mix} "
                   "(a deviation from the paper's mean over all)")
+        if cfg.table1_trials:
+            print(f"fitness: + {cfg.table1_weight:g} x the Table 1 contrast over {cfg.table1_trials} static and "
+                  f"{cfg.table1_trials} non-static single-robot trials (a deviation from the paper)")
     summary = evolve(run_dir, cfg, resume=bool(a.resume), progress=not a.no_progress, overwrite=a.overwrite)
     if a.json:
         print(json.dumps(summary))

@@ -41,6 +41,11 @@ COUNTER_RULES = ("pushing", "touching")
 #: a robot pushes the object when it heads within this angle of the contact
 #: normal (C; also the cone of ``analysis.events.head_on``)
 PUSH_CONE_DEG = 45.0
+#: (C) a repositioning event (``analysis.events``): the new contact episode
+#: starts within this many s of the last one's end ...
+REPOSITION_GAP_S = 3.0
+#: ... at least this many m along the same face
+REPOSITION_SHIFT = 0.01
 #: Torque cap of the ellipsoidal limit surface / (mu_o m g * half length) (C):
 #: 1 / sqrt(2 + 2 sqrt 2) makes the end-push threshold of a thin bar exactly
 #: (sqrt 2 - 1) mu_o m g, as distributed friction gives (the exact torque

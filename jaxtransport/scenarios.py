@@ -19,6 +19,17 @@ from jaxtransport.world.bodies import Bodies, make_bodies
 
 START_RADIUS = 0.5  # m (S): robots on a circle around the object centre
 HEADING_SPREAD = math.radians(60.0)  # (S): heading within +-60 deg of facing the centre
+#: The single-robot tests (MODEL.md section 5; ``analysis.behaviour`` runs
+#: them, ``evolution.contrast`` scores Table 1's in evolution): 60 s of 0.13 s
+#: control steps, one robot ``single_start``
+STEPS_60S = 462
+#: Fig. 2b objects (S): (length m, mass kg)
+SINGLE_TESTS = {"L": (0.30, 0.150), "H": (0.30, 0.600), "R": (0.40, 0.400)}
+#: Table 1 object (S)
+TABLE1_OBJECT = (0.30, 0.600)
+#: (C) the non-static test's hand pushes with this many times the force that
+#: just moves robot and object (``F_r + mu_o m g``)
+COUNTER_FACTOR = 1.1
 
 
 def evolution_start(key: jax.Array, params: SimParams, cfg: SimConfig, radius: float = START_RADIUS) -> Bodies:

@@ -26,14 +26,10 @@ from jaxtransport.analysis.grid import check_world, evaluate_grid
 from jaxtransport.config import SimConfig, default_params
 from jaxtransport.ctrnn import check_genotype
 from jaxtransport.rollout import run_batch
+# the tests' settings live with the single-robot start so that evolution
+# (evolution.contrast) shares them; importable from here as before
+from jaxtransport.scenarios import COUNTER_FACTOR, SINGLE_TESTS, STEPS_60S, TABLE1_OBJECT  # noqa: F401
 from jaxtransport.struct import stack_trees
-
-STEPS_60S = 462
-#: Fig. 2b objects (S): (length m, mass kg)
-SINGLE_TESTS = {"L": (0.30, 0.150), "H": (0.30, 0.600), "R": (0.40, 0.400)}
-#: Table 1 object (S)
-TABLE1_OBJECT = (0.30, 0.600)
-COUNTER_FACTOR = 1.1  # (C)
 
 
 def _conditions():

@@ -38,10 +38,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from jaxtransport.config import PUSH_CONE_DEG
+from jaxtransport.config import PUSH_CONE_DEG, REPOSITION_GAP_S, REPOSITION_SHIFT  # noqa: F401 (re-exported)
 
-REPOSITION_GAP_S = 3.0  # s: the new episode starts within this time
-REPOSITION_SHIFT = 0.01  # m: ... at least this far along the face
 MOVING_STEP = 0.001  # m: the object "moves" when it moved more than this in one step
 LONG_FACES = (0, 2)
 #: deg: heading within this of the face's inward normal; the same cone as the

@@ -32,7 +32,7 @@ import jax.numpy as jnp
 from jaxtransport import ctrnn, parallel, policies, scenarios
 from jaxtransport.config import (MASS_PER_ROBOT, OBJECT_LENGTHS, ConfigError, SimConfig, SimParams, check_world,
                                  default_params)
-from jaxtransport.evolution import es
+from jaxtransport.evolution import contrast, es
 from jaxtransport.evolution.es import ESParams
 from jaxtransport.evolution.ga import GAParams, next_generation
 from jaxtransport.fitness import fitness_components
@@ -161,6 +161,16 @@ class EvoConfig:
     #: one lineage takes all, RESULTS.md "Pooled lineages").
     migrate_every: int = 0
     migrants: int = 1
+    #: (C, a named deviation when > 0) selection for Table 1's contrast
+    #: (:mod:`jaxtransport.evolution.contrast`): every generation also runs K
+    #: static and K non-static single-robot trials (60 s each, shared by all
+    #: genotypes), and fitness gains ``table1_weight`` x (share of static
+    #: trials with a Table 1 repositioning event - share of non-static ones).
+    #: stats.csv's f1, f2, f3 stay the group trials'; best / mean minus
+    #: f1 + f2 - f3 is the weight times the contrast. 0: the paper's fitness.
+    table1_trials: int = 0
+    #: the weight W of that contrast (fitness units; the bonus is in [-W, W])
+    table1_weight: float = 0.5
 
     def validate(self) -> "EvoConfig":
         ints = dict(runs=1, generations=1, population=2, trials=1, steps=1, n_robots=1, checkpoint_every=1)
@@ -244,6 +254,12 @@ class EvoConfig:
                 raise ConfigError(f"migrants must be in 1..{min(self.n_elite, self.population - self.n_elite)} "
                                   f"(the elites, the rows known to be best; replacing children only), "
                                   f"got {self.migrants}")
+        if self.table1_trials < 0:
+            raise ConfigError(f"table1_trials must be >= 0, got {self.table1_trials}")
+        if not self.table1_weight > 0:
+            raise ConfigError(f"table1_weight must be > 0, got {self.table1_weight}")
+        if self.table1_weight != EvoConfig.table1_weight and not self.table1_trials:
+            raise ConfigError("table1_weight weighs the Table 1 trials: it needs table1_trials > 0")
         if self.init_islands and not self.init_from:
             raise ConfigError("init_islands starts each run from one source of init_from; give init_from")
         if self.init_from and self.algorithm != "ga":
@@ -512,6 +528,9 @@ def generation_step(state, gen: jnp.ndarray, rkey: jax.Array, inputs: ProgramInp
     pop = ask(k_ga, state, cfg, inputs.rates)
     comp = evaluate_generation(k_eval, pop, inputs.params, cfg)
     fit = comp[:, 0] + comp[:, 1] - comp[:, 2]
+    if cfg.table1_trials:  # a named deviation: pay for Table 1's contrast (evolution/contrast.py)
+        mask = sensor_mask(cfg.disable_sensors) if cfg.disable_sensors else None
+        fit = fit + cfg.table1_weight * contrast.scores(k_eval, pop, inputs.params, cfg, mask)
     best = jnp.argmax(fit)
     row = jnp.concatenate([jnp.stack([fit[best], jnp.mean(fit), jnp.std(fit)]), comp[best], jnp.mean(comp, 0)])
     stats = (row, pop[best])

@@ -34,7 +34,7 @@ import numpy as np
 
 from jaxtransport import ctrnn, parallel
 from jaxtransport.config import ConfigError
-from jaxtransport.evolution import engine, ga
+from jaxtransport.evolution import contrast, engine, ga
 from jaxtransport.evolution.engine import STATS_COLUMNS, EvoConfig
 from jaxtransport.files import atomic_write, npy_bytes, npz_bytes, read_genotype_file
 
@@ -478,6 +478,8 @@ def evolve(
     inputs = engine.program_inputs(cfg)
     states = engine.shard_state(jax.tree_util.tree_map(jnp.asarray, procs.local(st.state)), local_cfg)
     env_per_gen = cfg.runs * cfg.population * cfg.trials * cfg.steps
+    if cfg.table1_trials:  # the single-robot trials of evolution/contrast.py
+        env_per_gen += cfg.runs * cfg.population * 2 * cfg.table1_trials * contrast.STEPS_60S
     total = cfg.generations
     bar = None
     if progress and procs.lead:
