@@ -379,6 +379,12 @@ def _cmd_summary(a) -> int:
                   f"{f(r['best_f1'], '{:.2f}')}, {f(r['best_f2'])} m, {f(r['best_f3'])}) | {f(r['max_f2'])} m "
                   f"({f(r['max_f2_generation'], '{}')}) | {'never' if r['first_moved'] is None else r['first_moved']} | "
                   f"{f(r['last_mean_f2'])} m |")
+    for sm in summaries:
+        for r in sm["runs"]:
+            if "best_contrast" in r:
+                print(f"{sm['run_dir']} run {r['run']}: Table 1 contrast (--table1-trials {sm['table1_trials']}) of "
+                      f"the best genotype {r['best_contrast']:+.2f} (generation {r['best_generation']}), population "
+                      f"mean {r['last_mean_contrast']:+.2f} in the last generation")
     return 0
 
 

@@ -201,7 +201,10 @@ def run_summary(run_dir: str, generations: int | None = None, moved: float = 1.0
     genotype and where; the first generation whose best genotype moved the
     object ``moved`` m on average (None: never); the population's mean f2 in
     the last generation. Also the run's trial set and how far it is from the
-    generations its config asks for."""
+    generations its config asks for. A run evolved with ``table1_trials``
+    also gets the Table 1 contrast (evolution/contrast.py, in [-1, 1]) of
+    its best genotype (``best_contrast``) and the population's mean in the
+    last generation (``last_mean_contrast``)."""
     cfg = load_config(run_dir)
     try:
         stats = load_stats(run_dir, components=True)
@@ -228,9 +231,15 @@ def run_summary(run_dir: str, generations: int | None = None, moved: float = 1.0
             "first_moved": int(above[0]) if above.size else None,
             "last_mean_f2": num(st[-1, c["mean_f2"]]),
         })
+        if cfg.table1_trials:  # evolution/contrast.py: fitness - (f1 + f2 - f3) = weight x contrast
+            def contrast(row, who):
+                return float((row[c[who]] - (row[c[f"{who}_f1"]] + row[c[f"{who}_f2"]] - row[c[f"{who}_f3"]]))
+                             / cfg.table1_weight)
+            runs[-1].update(best_contrast=contrast(st[g], "best"), last_mean_contrast=contrast(st[-1], "mean"))
     return {"run_dir": os.path.normpath(run_dir), "trial_set": cfg.trial_set, "algorithm": cfg.algorithm,
             "disable_sensors": list(cfg.disable_sensors), "world": dict(cfg.world), "generations": at, "generations_run": have,
-            "generations_planned": cfg.generations, "moved": moved, "runs": runs}
+            "generations_planned": cfg.generations, "moved": moved, "table1_trials": cfg.table1_trials,
+            "runs": runs}
 
 
 

@@ -153,3 +153,28 @@ def test_generation_fitness_gains_the_weighted_contrast(genotypes):
 def test_config_errors(changes, msg):
     with pytest.raises(ConfigError, match=msg):
         E.EvoConfig(**changes).validate()
+
+
+def test_summary_reads_the_contrast_back(tmp_path, capsys):
+    """`jaxtransport summary` recovers W x contrast = fitness - (f1 + f2 - f3)
+    from stats.csv: +0.5 for the best genotype, -0.25 for the mean."""
+    from jaxtransport.cli import main
+    from jaxtransport.evolution.rundir import RunState, prepare_run_dir, write_outputs
+    from jaxtransport.results import run_summary
+
+    run = str(tmp_path / "run")
+    cfg = E.EvoConfig(runs=1, generations=3, population=4, n_elite=1, n_parents=2, trials=2, steps=10,
+                      table1_trials=2, table1_weight=0.4)
+    prepare_run_dir(run, cfg)
+    stats = np.zeros((1, 3, 9), np.float32)
+    stats[0, :, 3:6] = [4.0, 1.0, 0.5]  # best genotype's f1, f2, f3: 4.5 ...
+    stats[0, :, 0] = [4.5, 4.7, 4.6]  # ... + 0.4 x 0.5 at generation 1
+    stats[0, :, 6:9] = [3.0, 0.5, 1.0]  # mean f1, f2, f3: 2.5 ...
+    stats[0, :, 1] = 2.5 - 0.4 * 0.25
+    write_outputs(run, cfg, RunState(np.zeros((1, 4, 165), np.float32), 3, stats, np.zeros((1, 3, 165))), plot=False)
+    r = run_summary(run)["runs"][0]
+    assert r["best_generation"] == 1
+    assert r["best_contrast"] == pytest.approx(0.5, abs=1e-5) and r["last_mean_contrast"] == pytest.approx(-0.25, abs=1e-5)
+    assert main(["summary", run]) == 0
+    assert "Table 1 contrast (--table1-trials 2) of the best genotype +0.50 (generation 1), population mean -0.25" \
+        in capsys.readouterr().out
