@@ -265,6 +265,23 @@ def _run_batch(
     return _batch(keys, bodies, theta, params, cfg, policy, steps, record, mask, params_batched)
 
 
+def population_inputs(keys, bodies: Bodies, thetas: Any, params: SimParams, cfg: SimConfig, policy: Policy,
+                      params_batched: bool = False):
+    """:func:`simulate`'s inputs for every genotype of ``thetas`` (leading
+    axis G) on the same E trials (``keys`` (E,), ``bodies`` and, if
+    ``params_batched``, ``params`` with leading axis E), flattened into one
+    batch-minor batch of G x E trials, trial ``g * E + e``: ``(seeds, world,
+    params, prepared thetas)``."""
+    g = jax.tree_util.tree_leaves(thetas)[0].shape[0]
+    e = keys.shape[0]
+    tile = lambda x: jnp.tile(x, (1,) * (x.ndim - 1) + (g,))  # noqa: E731  (..., E) -> (..., G*E)
+    seeds = tile(noise.trial_seeds(keys))
+    world = jax.tree_util.tree_map(tile, to_world(bodies, cfg))
+    pm = jax.tree_util.tree_map(tile, params_minor(params)) if params_batched else params
+    th = policy.prepare(jax.tree_util.tree_map(lambda x: jnp.repeat(x, e, 0), thetas), True)
+    return seeds, world, pm, th
+
+
 @partial(jax.jit, static_argnames=("cfg", "policy", "steps", "params_batched"))
 def _run_population(
     keys: jax.Array,
@@ -283,11 +300,7 @@ def _run_population(
     batch-minor batch, trial ``g * E + e``."""
     g = jax.tree_util.tree_leaves(thetas)[0].shape[0]
     e = keys.shape[0]
-    tile = lambda x: jnp.tile(x, (1,) * (x.ndim - 1) + (g,))  # noqa: E731  (..., E) -> (..., G*E)
-    seeds = tile(noise.trial_seeds(keys))
-    world = jax.tree_util.tree_map(tile, to_world(bodies, cfg))
-    pm = jax.tree_util.tree_map(tile, params_minor(params)) if params_batched else params
-    th = policy.prepare(jax.tree_util.tree_map(lambda x: jnp.repeat(x, e, 0), thetas), True)
+    seeds, world, pm, th = population_inputs(keys, bodies, thetas, params, cfg, policy, params_batched)
     w, flow, used, done, _ = simulate(seeds, world, th, pm, cfg, policy, steps, False, mask)
     start = jnp.broadcast_to(bodies.obj_pos[None], (g,) + bodies.obj_pos.shape)
     final = _final_state(w, flow, used, done, start.reshape((g * e, 2)))

@@ -36,11 +36,10 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from jaxtransport import noise, parallel, policies, scenarios
+from jaxtransport import parallel, policies, scenarios
 from jaxtransport.config import REPOSITION_GAP_S, REPOSITION_SHIFT, SimConfig, SimParams
 from jaxtransport.scenarios import COUNTER_FACTOR, STEPS_60S, TABLE1_OBJECT
-from jaxtransport.rollout import params_minor, simulate
-from jaxtransport.world.bodies import to_world
+from jaxtransport.rollout import population_inputs, simulate
 
 #: fold_in tag of the contrast trials' keys (apart from the group trials')
 KEY_TAG = 0x7AB1E1
@@ -130,13 +129,8 @@ def traces(key: jax.Array, pop: jnp.ndarray, params: SimParams, cfg, mask=None):
     keys, bodies, per, sim = trials(key, params, k)
     sim = sim.replace(substeps=cfg.substeps, iterations=cfg.iterations, friction_nx=cfg.friction_nx,
                       friction_ny=cfg.friction_ny, ground=cfg.ground).validate()
-    g, e = pop.shape[0], 2 * k
-    sim = parallel.resolve_unroll(sim, g * e * cfg.runs)  # the runs are vmapped copies of this call
-    tile = lambda x: jnp.tile(x, (1,) * (x.ndim - 1) + (g,))  # noqa: E731  (..., E) -> (..., G*E)
-    seeds = tile(noise.trial_seeds(keys))
-    world = jax.tree_util.tree_map(tile, to_world(bodies, sim))
-    pm = jax.tree_util.tree_map(tile, params_minor(per))
-    th = policies.CTRNN.prepare(jnp.repeat(pop, e, 0), True)
+    sim = parallel.resolve_unroll(sim, pop.shape[0] * 2 * k * cfg.runs)  # the runs are vmapped copies of this call
+    seeds, world, pm, th = population_inputs(keys, bodies, pop, per, sim, policies.CTRNN, params_batched=True)
     _, _, _, _, tr = simulate(seeds, world, th, pm, sim, policies.CTRNN, STEPS_60S, "events", mask)
     face, along = faces(tr["rx"][:, 0], tr["ry"][:, 0], tr["ox"], tr["oy"], tr["oth"], pm.obj_length, pm.obj_width)
     return tr["touch_object"][:, 0], face, along, pm.dt
