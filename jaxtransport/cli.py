@@ -91,6 +91,9 @@ _EVO_FLAGS = {
                         "static trials with a repositioning event - share of non-static ones) (default 0: the "
                         "paper's fitness)"),
     "--table1-weight": ("table1_weight", float, "--table1-trials: the weight of that contrast (default 0.5)"),
+    "--table1-gate": ("table1_gate", float, "--table1-trials: a gate D m on that bonus, times min(1, f2 / D) "
+                      "with f2 the genotype's own object displacement in its fitness, so that moving nothing "
+                      "earns none (default 0: no gate)"),
     "--substeps": ("substeps", int, "physics substeps per control step"),
     "--iterations": ("iterations", int, "solver passes per substep"),
 }
@@ -237,8 +240,9 @@ def _cmd_evolve(a) -> int:
             print(f"fitness: mean over each genotype's worst {cfg.worst_trials()} of its {cfg.trials} trials{mix} "
                   "(a deviation from the paper's mean over all)")
         if cfg.table1_trials:
+            gate = f", x min(1, f2 / {cfg.table1_gate:g} m)" if cfg.table1_gate else ""
             print(f"fitness: + {cfg.table1_weight:g} x the Table 1 contrast over {cfg.table1_trials} static and "
-                  f"{cfg.table1_trials} non-static single-robot trials (a deviation from the paper)")
+                  f"{cfg.table1_trials} non-static single-robot trials{gate} (a deviation from the paper)")
     summary = evolve(run_dir, cfg, resume=bool(a.resume), progress=not a.no_progress, overwrite=a.overwrite)
     if a.json:
         print(json.dumps(summary))
@@ -382,9 +386,11 @@ def _cmd_summary(a) -> int:
     for sm in summaries:
         for r in sm["runs"]:
             if "best_contrast" in r:
+                best = "n/a (it moved nothing)" if r["best_contrast"] is None else f"{r['best_contrast']:+.2f}"
+                gated = f" (gated by min(1, f2 / {sm['table1_gate']:g} m))" if sm["table1_gate"] else ""
                 print(f"{sm['run_dir']} run {r['run']}: Table 1 contrast (--table1-trials {sm['table1_trials']}) of "
-                      f"the best genotype {r['best_contrast']:+.2f} (generation {r['best_generation']}), population "
-                      f"mean {r['last_mean_contrast']:+.2f} in the last generation")
+                      f"the best genotype {best} (generation {r['best_generation']}), population "
+                      f"mean{gated} {r['last_mean_contrast']:+.2f} in the last generation")
     return 0
 
 

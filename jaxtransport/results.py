@@ -203,8 +203,10 @@ def run_summary(run_dir: str, generations: int | None = None, moved: float = 1.0
     the last generation. Also the run's trial set and how far it is from the
     generations its config asks for. A run evolved with ``table1_trials``
     also gets the Table 1 contrast (evolution/contrast.py, in [-1, 1]) of
-    its best genotype (``best_contrast``) and the population's mean in the
-    last generation (``last_mean_contrast``)."""
+    its best genotype (``best_contrast``; with ``table1_gate``, its gate
+    undone, None when it moved nothing) and the population's mean in the
+    last generation (``last_mean_contrast``; gated: the mean of each
+    genotype's gated contrast, which stats.csv cannot undo)."""
     cfg = load_config(run_dir)
     try:
         stats = load_stats(run_dir, components=True)
@@ -231,15 +233,19 @@ def run_summary(run_dir: str, generations: int | None = None, moved: float = 1.0
             "first_moved": int(above[0]) if above.size else None,
             "last_mean_f2": num(st[-1, c["mean_f2"]]),
         })
-        if cfg.table1_trials:  # evolution/contrast.py: fitness - (f1 + f2 - f3) = weight x contrast
+        if cfg.table1_trials:  # evolution/contrast.py: fitness - (f1 + f2 - f3) = weight x contrast (x gate)
             def contrast(row, who):
                 return float((row[c[who]] - (row[c[f"{who}_f1"]] + row[c[f"{who}_f2"]] - row[c[f"{who}_f3"]]))
                              / cfg.table1_weight)
-            runs[-1].update(best_contrast=contrast(st[g], "best"), last_mean_contrast=contrast(st[-1], "mean"))
+            best_c = contrast(st[g], "best")
+            if cfg.table1_gate:  # the best genotype's own gate undone; none to undo when it moved nothing
+                gate = min(1.0, float(st[g, c["best_f2"]]) / cfg.table1_gate)
+                best_c = best_c / gate if gate > 0 else None
+            runs[-1].update(best_contrast=best_c, last_mean_contrast=contrast(st[-1], "mean"))
     return {"run_dir": os.path.normpath(run_dir), "trial_set": cfg.trial_set, "algorithm": cfg.algorithm,
             "disable_sensors": list(cfg.disable_sensors), "world": dict(cfg.world), "generations": at, "generations_run": have,
             "generations_planned": cfg.generations, "moved": moved, "table1_trials": cfg.table1_trials,
-            "runs": runs}
+            "table1_gate": cfg.table1_gate, "runs": runs}
 
 
 

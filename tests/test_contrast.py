@@ -149,10 +149,46 @@ def test_generation_fitness_gains_the_weighted_contrast(genotypes):
     (dict(table1_trials=-1), "table1_trials must be >= 0"),
     (dict(table1_trials=2, table1_weight=0.0), "table1_weight must be > 0"),
     (dict(table1_weight=1.0), "needs table1_trials > 0"),
+    (dict(table1_trials=2, table1_gate=-0.5), "table1_gate must be >= 0 m"),
+    (dict(table1_gate=1.0), "table1_gate gates the Table 1 bonus: it needs table1_trials > 0"),
 ])
 def test_config_errors(changes, msg):
     with pytest.raises(ConfigError, match=msg):
         E.EvoConfig(**changes).validate()
+
+
+def test_gate_scales_the_bonus_by_displacement():
+    """Hand-computed: W = 0.5, D = 1 m; contrast 1 with f2 0 earns nothing,
+    0.5 with f2 0.5 m a quarter, -1 with f2 2 m the whole (negative) bonus."""
+    c = jnp.array([1.0, 0.5, -1.0, 1.0])
+    comp = jnp.array([[4.0, 0.0, 1.0], [4.0, 0.5, 1.0], [4.0, 2.0, 0.5], [4.0, 1.0, 1.0]])
+    gated = E.EvoConfig(table1_trials=2, table1_weight=0.5, table1_gate=1.0).validate()
+    np.testing.assert_allclose(np.asarray(E.table1_bonus(c, comp, gated)), [0.0, 0.125, -0.5, 0.5], atol=1e-7)
+    plain = gated.replace(table1_gate=0.0)
+    np.testing.assert_allclose(np.asarray(E.table1_bonus(c, comp, plain)), [0.5, 0.25, -0.5, 0.5], atol=1e-7)
+
+
+def test_generation_fitness_with_the_gate(genotypes):
+    """The gated generation: fitness = f1 + f2 - f3 + W x contrast x min(1, f2 / D)
+    per genotype, with the same contrast and group trials as ungated."""
+    base = E.EvoConfig(population=2, n_elite=1, n_parents=2, trials=2, steps=60, table1_trials=2, table1_weight=0.4)
+    cfg = base.replace(table1_gate=0.05).validate()
+    inputs = E.program_inputs(cfg)
+    rkey = E.run_key(0, 0)
+    _, (row, _) = jax.jit(E.generation_step, static_argnames="cfg")(genotypes, jnp.int32(3), rkey, inputs, cfg)
+    k_eval = jax.random.split(jax.random.fold_in(rkey, 3))[0]
+    c = np.asarray(contrast.scores(k_eval, genotypes, inputs.params, cfg))
+    comp = np.asarray(E.evaluate_generation(k_eval, genotypes, inputs.params, cfg))
+    fit = comp[:, 0] + comp[:, 1] - comp[:, 2] + 0.4 * c * np.minimum(1.0, comp[:, 1] / 0.05)
+    np.testing.assert_allclose(np.asarray(row)[[0, 1]], [fit.max(), fit.mean()], atol=1e-5)
+
+
+def test_single_robot_trials_use_the_evolution_solver():
+    """contrast.sim_config: the EvoConfig's solver and ground, one robot, the hand."""
+    cfg = E.EvoConfig(substeps=3, iterations=4, friction_nx=8, ground="points", table1_trials=1).validate()
+    sim = contrast.sim_config(cfg)
+    assert (sim.n_robots, sim.substeps, sim.iterations, sim.friction_nx, sim.ground) == (1, 3, 4, 8, "points")
+    assert sim.counter_push and sim.counter_rule == "pushing" and not sim.walls
 
 
 def test_summary_reads_the_contrast_back(tmp_path, capsys):
@@ -178,3 +214,32 @@ def test_summary_reads_the_contrast_back(tmp_path, capsys):
     assert main(["summary", run]) == 0
     assert "Table 1 contrast (--table1-trials 2) of the best genotype +0.50 (generation 1), population mean -0.25" \
         in capsys.readouterr().out
+
+
+def test_summary_undoes_the_gate(tmp_path, capsys):
+    """With --table1-gate D the best genotype's contrast is recovered by
+    dividing by W x min(1, f2 / D); a best genotype that moved nothing has
+    none to recover (n/a)."""
+    from jaxtransport.cli import main
+    from jaxtransport.evolution.rundir import RunState, prepare_run_dir, write_outputs
+    from jaxtransport.results import run_summary
+
+    run = str(tmp_path / "run")
+    cfg = E.EvoConfig(runs=2, generations=2, population=4, n_elite=1, n_parents=2, trials=2, steps=10,
+                      table1_trials=2, table1_weight=0.4, table1_gate=2.0)
+    prepare_run_dir(run, cfg)
+    stats = np.zeros((2, 2, 9), np.float32)
+    stats[0, :, 3:6] = [4.0, 0.5, 0.5]  # f2 0.5 of D = 2: a quarter of the bonus
+    stats[0, :, 0] = 4.0 + 0.4 * 0.25 * 0.5  # contrast 0.5
+    stats[1, :, 3:6] = [3.0, 0.0, 1.0]  # moved nothing: no bonus, no contrast to read
+    stats[1, :, 0] = 2.0
+    stats[:, :, 6:9] = [3.0, 0.5, 1.0]
+    stats[:, :, 1] = 2.5 + 0.4 * 0.1
+    write_outputs(run, cfg, RunState(np.zeros((2, 4, 165), np.float32), 2, stats, np.zeros((2, 2, 165))), plot=False)
+    r0, r1 = run_summary(run)["runs"]
+    assert r0["best_contrast"] == pytest.approx(0.5, abs=1e-4) and r1["best_contrast"] is None
+    assert r0["last_mean_contrast"] == pytest.approx(0.1, abs=1e-4)
+    assert main(["summary", run]) == 0
+    out = capsys.readouterr().out
+    assert "of the best genotype +0.50" in out and "of the best genotype n/a (it moved nothing)" in out
+    assert "mean (gated by min(1, f2 / 2 m)) +0.10" in out

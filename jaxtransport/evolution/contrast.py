@@ -13,7 +13,9 @@ the force that just moves robot and object), and a genotype's fitness gains
     W x (share of static trials with >= 1 Table 1 event
          - share of non-static trials with >= 1 Table 1 event),
 
-W = ``EvoConfig.table1_weight``: a bonus in [-W, W]. The Table 1 event count
+W = ``EvoConfig.table1_weight``: a bonus in [-W, W] (with
+``EvoConfig.table1_gate`` D > 0, times min(1, f2 / D), the genotype's own
+object displacement: no bonus for moving nothing). The Table 1 event count
 is :func:`jaxtransport.analysis.events.first_long_side_count` (repositioning
 events on the first long face touched, until the opposite long face is),
 computed here in jax over the recorded trials (:func:`first_long_side_events`,
@@ -101,13 +103,23 @@ def first_long_side_events(touch, face, along, dt, gap_s: float = REPOSITION_GAP
     return final["count"]
 
 
-def trials(key: jax.Array, params: SimParams, k: int):
+def sim_config(cfg) -> SimConfig:
+    """The single-robot trials' SimConfig: the EvoConfig ``cfg``'s solver
+    (substeps, iterations, friction grid, ground; the unbounded plane), one
+    robot, the non-static hand of ``counter_rule`` "pushing" (off where a
+    trial's ``counter_force`` is 0)."""
+    return cfg.sim_config().replace(n_robots=1, counter_push=True, counter_rule="pushing").validate()
+
+
+def trials(key: jax.Array, params: SimParams, k: int, sim: SimConfig | None = None):
     """The generation's 2K single-robot trials: K static, then K non-static
     (the hand on). Returns ``(keys (2K,), bodies, params with leading axis
     2K, sim)``; ``params`` supplies the world (friction, noise...), the
-    object is Table 1's."""
+    object is Table 1's; ``sim``: :func:`sim_config` of the evolution
+    (default: the default solver's)."""
     length, mass = TABLE1_OBJECT
-    sim = SimConfig(n_robots=1, walls=False, counter_push=True, counter_rule="pushing")
+    if sim is None:
+        sim = SimConfig(n_robots=1, walls=False, counter_push=True, counter_rule="pushing")
     p = params.replace(obj_length=jnp.float32(length), obj_mass=jnp.float32(mass),
                        success_distance=jnp.float32(100.0))
     force = COUNTER_FACTOR * (p.push_force + p.mu_object * p.obj_mass * p.gravity)
@@ -126,9 +138,7 @@ def traces(key: jax.Array, pop: jnp.ndarray, params: SimParams, cfg, mask=None):
     ``g * 2K + e``). Returns ``(touch (T, P*2K) bool, face, along m, dt s
     (P*2K,))`` per control step, the robot's contact with the object."""
     k = cfg.table1_trials
-    keys, bodies, per, sim = trials(key, params, k)
-    sim = sim.replace(substeps=cfg.substeps, iterations=cfg.iterations, friction_nx=cfg.friction_nx,
-                      friction_ny=cfg.friction_ny, ground=cfg.ground).validate()
+    keys, bodies, per, sim = trials(key, params, k, sim_config(cfg))
     sim = parallel.resolve_unroll(sim, pop.shape[0] * 2 * k * cfg.runs)  # the runs are vmapped copies of this call
     seeds, world, pm, th = population_inputs(keys, bodies, pop, per, sim, policies.CTRNN, params_batched=True)
     _, _, _, _, tr = simulate(seeds, world, th, pm, sim, policies.CTRNN, STEPS_60S, "events", mask)

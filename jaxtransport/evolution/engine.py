@@ -171,6 +171,14 @@ class EvoConfig:
     table1_trials: int = 0
     #: the weight W of that contrast (fitness units; the bonus is in [-W, W])
     table1_weight: float = 0.5
+    #: (C, with ``table1_trials``) a gate D m on that bonus: it is multiplied
+    #: by min(1, f2 / D), f2 the genotype's own object displacement in its
+    #: fitness (over the trials the fitness weighs), so that a genotype that
+    #: moves nothing earns no bonus. Ungated (0), the bonus paid "stay at the
+    #: object, reposition, push nothing" as much as transport, and both
+    #: weights tried traded transport for it (RESULTS.md, "Paying for the
+    #: contrast"). 0: no gate.
+    table1_gate: float = 0.0
 
     def validate(self) -> "EvoConfig":
         ints = dict(runs=1, generations=1, population=2, trials=1, steps=1, n_robots=1, checkpoint_every=1)
@@ -260,6 +268,10 @@ class EvoConfig:
             raise ConfigError(f"table1_weight must be > 0, got {self.table1_weight}")
         if self.table1_weight != EvoConfig.table1_weight and not self.table1_trials:
             raise ConfigError("table1_weight weighs the Table 1 trials: it needs table1_trials > 0")
+        if not self.table1_gate >= 0:
+            raise ConfigError(f"table1_gate must be >= 0 m, got {self.table1_gate}")
+        if self.table1_gate and not self.table1_trials:
+            raise ConfigError("table1_gate gates the Table 1 bonus: it needs table1_trials > 0")
         if self.init_islands and not self.init_from:
             raise ConfigError("init_islands starts each run from one source of init_from; give init_from")
         if self.init_from and self.algorithm != "ga":
@@ -412,7 +424,7 @@ def evaluate_generation(key: jax.Array, pop: jnp.ndarray, params: SimParams, cfg
     generation's shared trials (fitness = f1 + f2 - f3); with
     ``cfg.fitness_worst`` < 1, over its worst trials (:func:`worst_trials_mean`),
     mixed with the mean over all by ``cfg.fitness_mean_share``."""
-    mask = sensor_mask(cfg.disable_sensors) if cfg.disable_sensors else None
+    mask = input_mask(cfg)
     comps = []
     if cfg.trial_set in GRID_TRIAL_SETS:
         for n, (keys, bodies, trial_params) in fig2a_trials(key, params, cfg).items():
@@ -445,6 +457,21 @@ def evaluate_generation(key: jax.Array, pop: jnp.ndarray, params: SimParams, cfg
     worst = worst_trials_mean(comps, cfg.worst_trials())
     w = cfg.fitness_mean_share
     return (1.0 - w) * worst + w * jnp.mean(comps, -2) if w else worst
+
+
+def input_mask(cfg: EvoConfig):
+    """The (15,) mask of the inputs ``cfg.disable_sensors`` zeroes, or None."""
+    return sensor_mask(cfg.disable_sensors) if cfg.disable_sensors else None
+
+
+def table1_bonus(contrast_scores: jnp.ndarray, comp: jnp.ndarray, cfg: EvoConfig) -> jnp.ndarray:
+    """(P,) fitness bonus of :mod:`contrast`: ``table1_weight`` x the
+    contrast (P,), gated by min(1, f2 / ``table1_gate``) with f2 the
+    genotypes' fitness components ``comp`` (P, 3) when the gate is on."""
+    bonus = cfg.table1_weight * contrast_scores
+    if cfg.table1_gate:
+        bonus = bonus * jnp.minimum(1.0, comp[:, 1] / cfg.table1_gate)
+    return bonus
 
 
 def worst_trials_mean(comps: jnp.ndarray, k: int) -> jnp.ndarray:
@@ -529,8 +556,7 @@ def generation_step(state, gen: jnp.ndarray, rkey: jax.Array, inputs: ProgramInp
     comp = evaluate_generation(k_eval, pop, inputs.params, cfg)
     fit = comp[:, 0] + comp[:, 1] - comp[:, 2]
     if cfg.table1_trials:  # a named deviation: pay for Table 1's contrast (evolution/contrast.py)
-        mask = sensor_mask(cfg.disable_sensors) if cfg.disable_sensors else None
-        fit = fit + cfg.table1_weight * contrast.scores(k_eval, pop, inputs.params, cfg, mask)
+        fit = fit + table1_bonus(contrast.scores(k_eval, pop, inputs.params, cfg, input_mask(cfg)), comp, cfg)
     best = jnp.argmax(fit)
     row = jnp.concatenate([jnp.stack([fit[best], jnp.mean(fit), jnp.std(fit)]), comp[best], jnp.mean(comp, 0)])
     stats = (row, pop[best])
