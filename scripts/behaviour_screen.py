@@ -218,7 +218,12 @@ def main(argv=None) -> int:
             check_settings(kept.get("settings") if isinstance(kept, dict) else None, settings,
                            f"the interrupted screen {partial}",
                            "run it with those, pass --overwrite or another --out")
-            done = {(row["run_dir"], row["run"], row["generation"]): row for row in kept["rows"]}
+            rows_kept = kept.get("rows")
+            if not isinstance(rows_kept, list) or not all(
+                    isinstance(row, dict) and {"run_dir", "run", "generation"} <= row.keys() for row in rows_kept):
+                raise ConfigError(f"the interrupted screen {partial} has no readable rows (run_dir, run, "
+                                  "generation each); pass --overwrite or another --out")
+            done = {(row["run_dir"], row["run"], row["generation"]): row for row in rows_kept}
     except (ConfigError, OSError, ValueError) as e:
         print(f"behaviour_screen: error: {e}", file=sys.stderr)
         return 2

@@ -326,6 +326,12 @@ def test_behaviour_screen_resumes_an_interrupted_screen(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "interrupted screen" in err and "other settings (trials 2 there" in err
     assert (other / mod["PARTIAL"]).read_text() == kept and not (other / "screen.json").exists()
+    # a partial screen with its settings but no readable rows (hand-edited): refused, kept as it was
+    for bad in ({"settings": settings}, {"settings": settings, "rows": [{"run": 0}]}):
+        (other / mod["PARTIAL"]).write_text(json.dumps(bad))
+        assert mod["main"](args + ["--out", str(other)]) == 2
+        assert "has no readable rows" in capsys.readouterr().err
+        assert json.loads((other / mod["PARTIAL"]).read_text()) == bad
 
 
 def test_retest_genotypes_reruns_the_tests_with_and_without_the_backward_flow(tmp_path, capsys):
