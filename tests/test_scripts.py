@@ -383,3 +383,45 @@ def test_retest_genotypes_reruns_the_tests_with_and_without_the_backward_flow(tm
     assert mod["main"]([run, "--genotypes", "9:1", "--out", str(tmp_path / "bad")]) == 2
     assert "no run 9" in capsys.readouterr().err and not os.path.exists(str(tmp_path / "bad"))
     assert open(os.path.join(out, "retest.json")).read() == before
+
+
+def test_trade_front_flags_the_bar_by_hand(tmp_path, capsys):
+    """scripts/trade_front.py: the two halves of the bar per genotype (by
+    hand: one has both, one Table 1 only, one transport only), found under a
+    directory; a finished result is kept, bad input exits 2."""
+    mod = script("trade_front")
+
+    def geno(run, gen, static, non, successes):
+        return {"run": run, "generation": gen, "static": static, "non-static": non,
+                "static_no_backward_flow": static, "non-static_no_backward_flow": 2 * non + 1,
+                "fig2a_successes": successes, "fig2a_trials": 1600}
+
+    a, b = tmp_path / "runA" / "screen", tmp_path / "runB"
+    a.mkdir(parents=True)
+    b.mkdir()
+    (a / "retest.json").write_text(json.dumps({"run_dir": "runA", "genotypes": [
+        geno(0, 10, 1.0, 0.2, 1000),  # both halves, each at its edge
+        geno(0, 20, 3.0, 0.0, 999)]}))  # Table 1 only
+    (b / "retest.json").write_text(json.dumps({"run_dir": "runB", "genotypes": [geno(1, 5, 0.9, 0.1, 1400)]}))
+    out = tmp_path / "out"
+    assert mod["main"]([str(tmp_path), "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "3 genotypes from 2 re-tests: Table 1 half 2, transport half 2, both 1" in printed
+    assert "both: " + str(a) + " run 0 generation 10" in printed
+    rows = {(r["run"], r["generation"]): r for r in json.load(open(out / "trade.json"))["rows"]}
+    assert [(rows[k]["table1"], rows[k]["transport"]) for k in ((0, 10), (0, 20), (1, 5))] == \
+        [(True, True), (True, False), (False, True)]
+    md = (out / "trade.md").read_text().splitlines()
+    assert "| 1 | 5 |" in md[6] and "1400/1600" in md[6]  # the best transporter first
+    assert (out / "trade.png").stat().st_size > 0
+    # a finished result is not overwritten; bad input: one line, exit 2
+    before = (out / "trade.json").read_text()
+    assert mod["main"]([str(tmp_path), "--out", str(out)]) == 2
+    assert "already holds a result" in capsys.readouterr().err and (out / "trade.json").read_text() == before
+    (b / "retest.json").write_text(json.dumps({"genotypes": [{"run": 1}]}))
+    assert mod["main"]([str(b / "retest.json"), "--out", str(tmp_path / "o2")]) == 2
+    assert "a genotype lacks generation" in capsys.readouterr().err
+    assert mod["main"]([str(tmp_path / "nowhere"), "--out", str(tmp_path / "o3")]) == 2
+    assert "does not exist" in capsys.readouterr().err
+    assert mod["main"]([str(a), "--transport", "1.5", "--out", str(tmp_path / "o4")]) == 2
+    assert "--transport is a share" in capsys.readouterr().err
