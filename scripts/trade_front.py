@@ -62,13 +62,14 @@ def rows_of(path: str, data, static_min: float, non_static_max: float, transport
             raise ConfigError(f"{path}: a genotype lacks {', '.join(missing)}")
         success = g["fig2a_successes"] / g["fig2a_trials"]
         table1 = g["static"] >= static_min and g["non-static"] <= non_static_max
+        moves = success >= transport
         rows.append({"source": os.path.dirname(path), "run_dir": data.get("run_dir"), "run": g["run"],
                      "generation": g["generation"], "static": g["static"], "non-static": g["non-static"],
                      "static_no_backward_flow": g["static_no_backward_flow"],
                      "non-static_no_backward_flow": g["non-static_no_backward_flow"],
                      "fig2a_successes": g["fig2a_successes"], "fig2a_trials": g["fig2a_trials"],
-                     "fig2a_success": success, "table1": bool(table1), "transport": bool(success >= transport),
-                     "both": bool(table1 and success >= transport)})
+                     "fig2a_success": success, "table1": bool(table1), "transport": bool(moves),
+                     "both": bool(table1 and moves)})
     return rows
 
 
@@ -93,7 +94,7 @@ def _plot(path: str, rows: list[dict], s: dict) -> None:
                     label=f"the bar (static >= {s['static_min']:g} too)")
     for k, src in enumerate(sources):
         rs = [r for r in rows if r["source"] == src]
-        label = os.path.relpath(src, os.path.dirname(os.path.dirname(src))) if os.path.dirname(src) else src
+        label = os.path.join(*src.split(os.sep)[-2:])  # run directory / re-test directory
         for filled in (True, False):
             sel = [r for r in rs if (r["static"] >= s["static_min"]) == filled]
             ax.scatter([100 * r["fig2a_success"] for r in sel], [r["non-static"] for r in sel], s=40,

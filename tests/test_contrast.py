@@ -119,7 +119,7 @@ def test_scores_match_recorded_trials(genotypes):
     assert counts.sum() > 0 and touch.any(0).all()  # every trial touches the object; some reposition
     want = (counts[:, :4] >= 1).mean(1) - (counts[:, 4:] >= 1).mean(1)
     np.testing.assert_allclose(got, want, atol=1e-6)
-    _, _, per, _ = contrast.trials(key, params, 4)
+    _, _, per, _ = contrast.trials(key, params, 4, contrast.sim_config(cfg))
     force = np.asarray(per.counter_force)
     assert np.all(force[:4] == 0) and np.all(force[4:] > 0)  # the hand pushes in the non-static trials only
 

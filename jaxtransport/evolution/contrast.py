@@ -111,15 +111,12 @@ def sim_config(cfg) -> SimConfig:
     return cfg.sim_config().replace(n_robots=1, counter_push=True, counter_rule="pushing").validate()
 
 
-def trials(key: jax.Array, params: SimParams, k: int, sim: SimConfig | None = None):
+def trials(key: jax.Array, params: SimParams, k: int, sim: SimConfig):
     """The generation's 2K single-robot trials: K static, then K non-static
     (the hand on). Returns ``(keys (2K,), bodies, params with leading axis
     2K, sim)``; ``params`` supplies the world (friction, noise...), the
-    object is Table 1's; ``sim``: :func:`sim_config` of the evolution
-    (default: the default solver's)."""
+    object is Table 1's; ``sim``: :func:`sim_config` of the evolution."""
     length, mass = TABLE1_OBJECT
-    if sim is None:
-        sim = SimConfig(n_robots=1, walls=False, counter_push=True, counter_rule="pushing")
     p = params.replace(obj_length=jnp.float32(length), obj_mass=jnp.float32(mass),
                        success_distance=jnp.float32(100.0))
     force = COUNTER_FACTOR * (p.push_force + p.mu_object * p.obj_mass * p.gravity)
