@@ -160,6 +160,47 @@ def _initialize_distributed(a) -> None:
         raise ConfigError(f"cannot join the distributed run: {str(e).splitlines()[0]}") from None
 
 
+class _StopAtCheckpoint:
+    """SIGTERM or Ctrl-C during an evolution: stop at the next checkpoint
+    (the end of the running chunk, at most --checkpoint-every generations)
+    and write the summary, instead of dying between checkpoints; a second
+    signal aborts at once (the last checkpoint is kept either way). Only in
+    the main thread (signal handlers can be set nowhere else)."""
+
+    SIGNALS = ("SIGTERM", "SIGINT")
+
+    def __init__(self, run_dir: str):
+        self.run_dir, self.signal, self._old = run_dir, None, {}
+
+    def __call__(self) -> bool:
+        return self.signal is not None
+
+    def _handle(self, signum, frame):
+        import signal
+
+        if self.signal is not None:
+            raise KeyboardInterrupt
+        self.signal = signal.Signals(signum).name
+        print(f"\njaxtransport: {self.signal}: stopping at the next checkpoint ({self.run_dir}); "
+              "signal again to abort now", file=sys.stderr, flush=True)
+
+    def __enter__(self):
+        import signal
+        import threading
+
+        if threading.current_thread() is threading.main_thread():
+            for name in self.SIGNALS:
+                self._old[name] = signal.signal(getattr(signal, name), self._handle)
+        return self
+
+    def __exit__(self, *exc):
+        import signal
+
+        for name, old in self._old.items():
+            signal.signal(getattr(signal, name), old)
+        return False
+
+
 def _cmd_evolve(a) -> int:
     from jaxtransport.evolution.engine import PRESETS
     from jaxtransport.evolution.rundir import evolve, is_genotype_file, load_config
@@ -199,7 +240,8 @@ def _cmd_evolve(a) -> int:
     import jax
 
     if jax.process_index() > 0:  # a worker of a distributed run: process 0 reports
-        summary = evolve(run_dir, cfg, resume=bool(a.resume), progress=False, overwrite=a.overwrite)
+        with _StopAtCheckpoint(run_dir) as stop:
+            summary = evolve(run_dir, cfg, resume=bool(a.resume), progress=False, overwrite=a.overwrite, stop=stop)
         k, per = jax.process_index(), cfg.runs // jax.process_count()
         print(f"process {k} of {jax.process_count()}: runs {k * per}-{(k + 1) * per - 1} x "
               f"{summary['generations']} generations done; process 0 wrote {run_dir}")
@@ -243,7 +285,9 @@ def _cmd_evolve(a) -> int:
             gate = f", x min(1, f2 / {cfg.table1_gate:g} m)" if cfg.table1_gate else ""
             print(f"fitness: + {cfg.table1_weight:g} x the Table 1 contrast over {cfg.table1_trials} static and "
                   f"{cfg.table1_trials} non-static single-robot trials{gate} (a deviation from the paper)")
-    summary = evolve(run_dir, cfg, resume=bool(a.resume), progress=not a.no_progress, overwrite=a.overwrite)
+    with _StopAtCheckpoint(run_dir) as stop:
+        summary = evolve(run_dir, cfg, resume=bool(a.resume), progress=not a.no_progress, overwrite=a.overwrite,
+                         stop=stop)
     if a.json:
         print(json.dumps(summary))
     else:
@@ -257,6 +301,9 @@ def _cmd_evolve(a) -> int:
                   f"({rate:,.0f} env-steps/s incl. compilation) on {summary['backend']}")
         else:
             print(f"nothing to run: {run_dir} already has {summary['generations']} generations")
+        if summary.get("stopped"):
+            print(f"stopped ({stop.signal}) at the checkpoint at generation {summary['generations']} of "
+                  f"{summary['target_generations']}; continue with: jaxtransport evolve --resume {run_dir}")
         kept = " populations/" if cfg.keep_every else ""
         print(f"wrote {run_dir}/: config.json stats.csv best_genotypes.npy checkpoint.npz{kept} fitness.png "
               "summary.json")

@@ -224,3 +224,70 @@ def test_islands_migrate_between_chunks_and_resume_bit_for_bit(tmp_path):
             SMALL.replace(**changes).validate()
     with pytest.raises(ConfigError, match="migrate_every"):  # not silently changed on resume
         R.evolve(isl, SMALL.replace(generations=6), resume=True, progress=False)
+
+
+def test_stop_at_checkpoint_writes_summary_and_resume_continues(tmp_path):
+    full, cut = str(tmp_path / "full"), str(tmp_path / "cut")
+    cfg = SMALL.replace(generations=6)
+    R.evolve(full, cfg, progress=False)
+    asked = []
+
+    def stop():  # asked after every chunk; says stop after the first (generation 2)
+        asked.append(1)
+        return True
+
+    s = R.evolve(cut, cfg, progress=False, stop=stop)
+    assert asked == [1] and s["stopped"] and s["generations"] == 2 and s["target_generations"] == 6
+    assert json.load(open(os.path.join(cut, "summary.json")))["generations"] == 2
+    assert json.load(open(os.path.join(cut, "config.json")))["config"]["generations"] == 6  # the target kept
+    assert R.load_stats(cut).shape == (2, 2, 3)
+    # a plain resume continues to the target, with the uninterrupted run's bits
+    resumed = R.evolve(cut, R.load_config(cut), resume=True, progress=False, stop=lambda: False)
+    assert not resumed["stopped"] and resumed["generations"] == 6
+    np.testing.assert_array_equal(R.load_stats(cut), R.load_stats(full))
+    # the last chunk is never "stopped" (nothing left to stop before)
+    done = R.evolve(str(tmp_path / "last"), cfg.replace(generations=2), progress=False, stop=lambda: True)
+    assert done["generations"] == 2 and not done["stopped"]
+
+
+def test_cli_sigterm_stops_at_the_checkpoint(tmp_path, capsys):
+    """The CLI's handler: the first SIGTERM only sets the flag (evolve stops at
+    the next checkpoint), a second one aborts; the old handlers come back."""
+    import signal
+
+    from jaxtransport.cli import _StopAtCheckpoint
+
+    before = signal.getsignal(signal.SIGTERM)
+    with _StopAtCheckpoint("runs/x") as stop:
+        assert not stop()
+        os.kill(os.getpid(), signal.SIGTERM)
+        assert stop() and stop.signal == "SIGTERM"
+        assert "stopping at the next checkpoint" in capsys.readouterr().err
+        with pytest.raises(KeyboardInterrupt):
+            os.kill(os.getpid(), signal.SIGINT)
+    assert signal.getsignal(signal.SIGTERM) is before
+
+
+def test_cli_sigterm_mid_run_stops_cleanly(tmp_path):
+    """The real thing: SIGTERM to a running `jaxtransport evolve` ends it at a
+    checkpoint with exit 0, a summary of what was done and the resume command."""
+    import signal
+    import time
+
+    out = str(tmp_path / "run")
+    args = ["--runs", "1", "--generations", "100000", "--population", "8", "--elite", "2", "--parents", "6",
+            "--trials", "2", "--steps", "10", "--robots", "2", "--checkpoint-every", "1", "--no-progress"]
+    proc = subprocess.Popen([sys.executable, "-m", "jaxtransport", "evolve", *args, "--out", out],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    ckpt = os.path.join(out, "checkpoint.npz")
+    deadline = time.time() + 300
+    while not os.path.exists(ckpt) and proc.poll() is None and time.time() < deadline:
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGTERM)
+    stdout, stderr = proc.communicate(timeout=300)
+    assert proc.returncode == 0, stderr
+    summary = json.load(open(os.path.join(out, "summary.json")))
+    assert summary["stopped"] and 1 <= summary["generations"] < 100000
+    assert f"stopped (SIGTERM) at the checkpoint at generation {summary['generations']} of 100000" in stdout
+    assert f"jaxtransport evolve --resume {out}" in stdout
+    assert R.load_stats(out).shape == (1, summary["generations"], 3)

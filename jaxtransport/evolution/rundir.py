@@ -414,6 +414,14 @@ class Processes:
         return jax.tree_util.tree_map(lambda x: x.reshape((-1,) + x.shape[2:]),
                                       multihost_utils.process_allgather(tree))
 
+    def any(self, flag: bool) -> bool:
+        """Whether ``flag`` holds on any process (every process gets the same answer)."""
+        if self.count == 1:
+            return flag
+        from jax.experimental import multihost_utils
+
+        return bool(np.asarray(multihost_utils.process_allgather(np.int32(flag))).any())
+
     def agree(self, error: Exception | None) -> None:
         """Raise ``error`` on every process if any process has one (so that no
         process waits for a gather that will never come)."""
@@ -434,10 +442,16 @@ def evolve(
     progress: bool = True,
     overwrite: bool = False,
     log=print,
+    stop=None,
 ) -> dict:
     """Run (or continue) an evolution in ``run_dir`` up to ``cfg.generations``.
 
-    Returns the summary dict (also written to summary.json). Under
+    Returns the summary dict (also written to summary.json). ``stop``: a
+    callable asked after every chunk (every checkpoint): when it returns
+    True the run stops there, at a checkpoint, and writes the summary of
+    the generations done (``"stopped": true``); config.json keeps
+    ``cfg.generations``, so a plain ``--resume`` continues to it (the CLI
+    asks it on SIGTERM / Ctrl-C). Under
     ``jax.distributed`` with several processes, the runs are split over the
     processes (:class:`Processes`) and only process 0 writes ``run_dir``;
     ``resume`` then needs ``run_dir`` readable by every process."""
@@ -493,7 +507,7 @@ def evolve(
             bar.update(g + 1 - bar.n)
 
     t0 = time.time()
-    run_env = 0
+    run_env, stopped = 0, False
     with engine.reporting(on_generation) if bar is not None else contextlib.nullcontext():
         while st.done < total:
             length = min(cfg.checkpoint_every - st.done % cfg.checkpoint_every, total - st.done)
@@ -521,6 +535,10 @@ def evolve(
                 bar.update(st.done - bar.n)
                 bar.set_postfix(best=f"{best[:, -1].max():.3f}", mean=f"{float(np.mean(mean[:, -1])):.3f}",
                                 env_s=f"{env_per_gen * length / dt:.3g}")
+            # every process asks (a gather under several processes): a signal to any stops all
+            if st.done < total and procs.any(stop is not None and bool(stop())):
+                stopped = True
+                break
     if bar is not None:
         bar.close()
     wall = time.time() - t0
@@ -542,6 +560,8 @@ def evolve(
         "run_dir": run_dir,
         "runs": cfg.runs,
         "generations": st.done,
+        "target_generations": total,
+        "stopped": stopped,  # asked to stop (stop()) at the checkpoint st.done, short of total
         "best_fitness_per_run": [float(x) for x in st.stats[:, :, 0].max(1)],
         "final_best_per_run": [float(x) for x in st.stats[:, -1, 0]],
         "first_best_per_run": [float(x) for x in st.stats[:, 0, 0]],
