@@ -243,3 +243,24 @@ def test_summary_undoes_the_gate(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "of the best genotype +0.50" in out and "of the best genotype n/a (it moved nothing)" in out
     assert "mean (gated by min(1, f2 / 2 m)) +0.10" in out
+
+
+def test_es_generation_gains_the_contrast_too():
+    """--algorithm openai-es: the ES's sampled population is scored the same
+    way (group fitness + W x contrast), and the ES mean moves on that fitness."""
+    cfg = E.EvoConfig(algorithm="openai-es", population=4, n_elite=0, n_parents=2, trials=2, steps=20,
+                      table1_trials=2, table1_weight=0.4).validate()
+    inputs = E.program_inputs(cfg)
+    state = jax.tree_util.tree_map(lambda x: x[0], E.initial_state(cfg.replace(runs=1)))
+    rkey = E.run_key(0, 0)
+    nxt, (row, best_g) = jax.jit(E.generation_step, static_argnames="cfg")(state, jnp.int32(2), rkey, inputs, cfg)
+    k_eval, k_ga = jax.random.split(jax.random.fold_in(rkey, 2))
+    pop = E.ask(k_ga, state, cfg, inputs.rates)
+    c = np.asarray(contrast.scores(k_eval, pop, inputs.params, cfg))
+    comp = np.asarray(E.evaluate_generation(k_eval, pop, inputs.params, cfg))
+    fit = comp[:, 0] + comp[:, 1] - comp[:, 2] + 0.4 * c
+    np.testing.assert_allclose(np.asarray(row)[[0, 1]], [fit.max(), fit.mean()], atol=1e-5)
+    np.testing.assert_allclose(np.asarray(best_g), np.asarray(pop)[int(np.argmax(fit))], atol=1e-6)
+    want = E.tell(k_ga, state, jnp.asarray(fit), cfg, inputs.rates)
+    for a, b in zip(jax.tree_util.tree_leaves(nxt), jax.tree_util.tree_leaves(want)):
+        np.testing.assert_allclose(np.asarray(a), np.asarray(b), atol=1e-5)
