@@ -301,7 +301,7 @@ def _cmd_evolve(a) -> int:
                   f"({rate:,.0f} env-steps/s incl. compilation) on {summary['backend']}")
         else:
             print(f"nothing to run: {run_dir} already has {summary['generations']} generations")
-        if summary.get("stopped"):
+        if stop.signal and summary.get("stopped"):
             print(f"stopped ({stop.signal}) at the checkpoint at generation {summary['generations']} of "
                   f"{summary['target_generations']}; continue with: jaxtransport evolve --resume {run_dir}")
         kept = " populations/" if cfg.keep_every else ""

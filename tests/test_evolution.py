@@ -245,6 +245,12 @@ def test_stop_at_checkpoint_writes_summary_and_resume_continues(tmp_path):
     resumed = R.evolve(cut, R.load_config(cut), resume=True, progress=False, stop=lambda: False)
     assert not resumed["stopped"] and resumed["generations"] == 6
     np.testing.assert_array_equal(R.load_stats(cut), R.load_stats(full))
+    # a resume to the generations a stopped run has: nothing to run, the summary finished
+    cut2 = str(tmp_path / "cut2")
+    R.evolve(cut2, cfg, progress=False, stop=lambda: True)
+    fin = R.evolve(cut2, cfg.replace(generations=2), resume=True, progress=False)
+    assert fin["env_steps"] == 0 and not fin["stopped"] and fin["target_generations"] == 2
+    assert not json.load(open(os.path.join(cut2, "summary.json")))["stopped"]
     # the last chunk is never "stopped" (nothing left to stop before)
     done = R.evolve(str(tmp_path / "last"), cfg.replace(generations=2), progress=False, stop=lambda: True)
     assert done["generations"] == 2 and not done["stopped"]

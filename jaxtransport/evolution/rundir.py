@@ -554,7 +554,10 @@ def evolve(
     # A summary of fewer generations is stale (an invocation killed after a
     # checkpoint past it, e.g. by a time limit) and is written anew below;
     # its total wall time then misses the killed invocation's.
-    if run_env == 0 and previous and previous.get("generations") == st.done:
+    # (A summary of a stopped run names another target than a resume to its
+    # generations: written anew too, as finished.)
+    if (run_env == 0 and previous and previous.get("generations") == st.done
+            and previous.get("target_generations", total) == total):
         return {**previous, "env_steps": 0, "wall_seconds": 0.0, "env_steps_per_second": None}
     summary = {
         "run_dir": run_dir,
