@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import signal
 import sys
 
 from jaxtransport.config import COUNTER_RULES, ConfigError, world_text
@@ -176,8 +177,6 @@ class _StopAtCheckpoint:
         return self.signal is not None
 
     def _handle(self, signum, frame):
-        import signal
-
         if self.signal is not None:
             raise KeyboardInterrupt
         self.signal = signal.Signals(signum).name
@@ -185,7 +184,6 @@ class _StopAtCheckpoint:
               "signal again to abort now", file=sys.stderr, flush=True)
 
     def __enter__(self):
-        import signal
         import threading
 
         if threading.current_thread() is threading.main_thread():
@@ -194,8 +192,6 @@ class _StopAtCheckpoint:
         return self
 
     def __exit__(self, *exc):
-        import signal
-
         for name, old in self._old.items():
             signal.signal(getattr(signal, name), old)
         return False

@@ -414,23 +414,24 @@ class Processes:
         return jax.tree_util.tree_map(lambda x: x.reshape((-1,) + x.shape[2:]),
                                       multihost_utils.process_allgather(tree))
 
-    def any(self, flag: bool) -> bool:
-        """Whether ``flag`` holds on any process (every process gets the same answer)."""
+    def flags(self, flag: bool) -> np.ndarray:
+        """``flag`` of every process, in process order (one process: just its own)."""
         if self.count == 1:
-            return flag
+            return np.array([flag])
         from jax.experimental import multihost_utils
 
-        return bool(np.asarray(multihost_utils.process_allgather(np.int32(flag))).any())
+        return np.asarray(multihost_utils.process_allgather(np.int32(flag))).astype(bool)
+
+    def any(self, flag: bool) -> bool:
+        """Whether ``flag`` holds on any process (every process gets the same answer)."""
+        return bool(self.flags(flag).any())
 
     def agree(self, error: Exception | None) -> None:
         """Raise ``error`` on every process if any process has one (so that no
         process waits for a gather that will never come)."""
-        if self.count > 1:
-            from jax.experimental import multihost_utils
-
-            failed = np.asarray(multihost_utils.process_allgather(np.int32(error is not None)))
-            if error is None and failed.any():
-                error = ConfigError(f"process {int(np.argmax(failed))} of {self.count} failed (see its output)")
+        failed = self.flags(error is not None)
+        if error is None and failed.any():
+            error = ConfigError(f"process {int(np.argmax(failed))} of {self.count} failed (see its output)")
         if error is not None:
             raise error
 
