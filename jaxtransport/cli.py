@@ -95,6 +95,9 @@ _EVO_FLAGS = {
     "--table1-gate": ("table1_gate", float, "--table1-trials: a gate D m on that bonus, times min(1, f2 / D) "
                       "with f2 the genotype's own object displacement in its fitness, so that moving nothing "
                       "earns none (default 0: no gate)"),
+    "--table1-cap": ("table1_cap", float, "--table1-trials: a cap c in (0, 1] on that contrast, the bonus "
+                     "--table1-weight x min(contrast, c): losing the contrast below c costs, more earns nothing, "
+                     "so above it only transport is selected (default 0: no cap)"),
     "--substeps": ("substeps", int, "physics substeps per control step"),
     "--iterations": ("iterations", int, "solver passes per substep"),
 }
@@ -279,6 +282,7 @@ def _cmd_evolve(a) -> int:
                   "(a deviation from the paper's mean over all)")
         if cfg.table1_trials:
             gate = f", x min(1, f2 / {cfg.table1_gate:g} m)" if cfg.table1_gate else ""
+            gate += f", capped at {cfg.table1_cap:g}" if cfg.table1_cap else ""
             print(f"fitness: + {cfg.table1_weight:g} x the Table 1 contrast over {cfg.table1_trials} static and "
                   f"{cfg.table1_trials} non-static single-robot trials{gate} (a deviation from the paper)")
     with _StopAtCheckpoint(run_dir) as stop:
@@ -431,6 +435,10 @@ def _cmd_summary(a) -> int:
             if "best_contrast" in r:
                 best = "n/a (it moved nothing)" if r["best_contrast"] is None else f"{r['best_contrast']:+.2f}"
                 gated = f" (gated by min(1, f2 / {sm['table1_gate']:g} m))" if sm["table1_gate"] else ""
+                if sm.get("table1_cap"):
+                    best += f" (capped at {sm['table1_cap']:g}: at least that)" if r["best_contrast"] is not None \
+                        and r["best_contrast"] >= sm["table1_cap"] - 1e-6 else ""
+                    gated += f" (capped at {sm['table1_cap']:g})"
                 print(f"{sm['run_dir']} run {r['run']}: Table 1 contrast (--table1-trials {sm['table1_trials']}) of "
                       f"the best genotype {best} (generation {r['best_generation']}), population "
                       f"mean{gated} {r['last_mean_contrast']:+.2f} in the last generation")

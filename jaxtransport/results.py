@@ -206,7 +206,9 @@ def run_summary(run_dir: str, generations: int | None = None, moved: float = 1.0
     its best genotype (``best_contrast``; with ``table1_gate``, its gate
     undone, None when it moved nothing) and the population's mean in the
     last generation (``last_mean_contrast``; gated: the mean of each
-    genotype's gated contrast, which stats.csv cannot undo)."""
+    genotype's gated contrast, which stats.csv cannot undo). With
+    ``table1_cap`` c both are of the capped contrast min(contrast, c): a
+    best genotype at c has at least c."""
     cfg = load_config(run_dir)
     try:
         stats = load_stats(run_dir, components=True)
@@ -245,7 +247,7 @@ def run_summary(run_dir: str, generations: int | None = None, moved: float = 1.0
     return {"run_dir": os.path.normpath(run_dir), "trial_set": cfg.trial_set, "algorithm": cfg.algorithm,
             "disable_sensors": list(cfg.disable_sensors), "world": dict(cfg.world), "generations": at, "generations_run": have,
             "generations_planned": cfg.generations, "moved": moved, "table1_trials": cfg.table1_trials,
-            "table1_gate": cfg.table1_gate, "runs": runs}
+            "table1_gate": cfg.table1_gate, "table1_cap": cfg.table1_cap, "runs": runs}
 
 
 

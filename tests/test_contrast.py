@@ -151,6 +151,9 @@ def test_generation_fitness_gains_the_weighted_contrast(genotypes):
     (dict(table1_weight=1.0), "needs table1_trials > 0"),
     (dict(table1_trials=2, table1_gate=-0.5), "table1_gate must be >= 0 m"),
     (dict(table1_gate=1.0), "table1_gate gates the Table 1 bonus: it needs table1_trials > 0"),
+    (dict(table1_trials=2, table1_cap=-0.25), r"table1_cap must be in \[0, 1\]"),
+    (dict(table1_trials=2, table1_cap=1.5), r"table1_cap must be in \[0, 1\]"),
+    (dict(table1_cap=0.5), "table1_cap caps the Table 1 contrast: it needs table1_trials > 0"),
 ])
 def test_config_errors(changes, msg):
     with pytest.raises(ConfigError, match=msg):
@@ -166,6 +169,21 @@ def test_gate_scales_the_bonus_by_displacement():
     np.testing.assert_allclose(np.asarray(E.table1_bonus(c, comp, gated)), [0.0, 0.125, -0.5, 0.5], atol=1e-7)
     plain = gated.replace(table1_gate=0.0)
     np.testing.assert_allclose(np.asarray(E.table1_bonus(c, comp, plain)), [0.5, 0.25, -0.5, 0.5], atol=1e-7)
+
+
+def test_cap_pays_up_to_the_cap_only():
+    """Hand-computed: W = 2, cap 0.5; contrasts 1 and 0.5 both earn the cap's
+    1.0, 0.25 earns 0.5, -0.5 costs 1.0; with the gate D = 1 m as well, the
+    capped bonus is then scaled by min(1, f2 / D)."""
+    c = jnp.array([1.0, 0.5, 0.25, -0.5])
+    comp = jnp.array([[4.0, 2.0, 1.0], [4.0, 0.5, 1.0], [4.0, 1.0, 0.5], [4.0, 0.25, 1.0]])
+    capped = E.EvoConfig(table1_trials=2, table1_weight=2.0, table1_cap=0.5).validate()
+    np.testing.assert_allclose(np.asarray(E.table1_bonus(c, comp, capped)), [1.0, 1.0, 0.5, -1.0], atol=1e-7)
+    both = capped.replace(table1_gate=1.0)
+    np.testing.assert_allclose(np.asarray(E.table1_bonus(c, comp, both)), [1.0, 0.5, 0.5, -0.25], atol=1e-7)
+    # ranking: the cap is the penalty W x max(0, cap - contrast) less a constant
+    penalty = -2.0 * np.maximum(0.0, 0.5 - np.asarray(c))
+    np.testing.assert_allclose(np.asarray(E.table1_bonus(c, comp, capped)) - 1.0, penalty, atol=1e-7)
 
 
 def test_generation_fitness_with_the_gate(genotypes):
@@ -243,6 +261,32 @@ def test_summary_undoes_the_gate(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "of the best genotype +0.50" in out and "of the best genotype n/a (it moved nothing)" in out
     assert "mean (gated by min(1, f2 / 2 m)) +0.10" in out
+
+
+def test_summary_says_the_contrast_is_capped(tmp_path, capsys):
+    """With --table1-cap c stats.csv holds W x min(contrast, c): a best
+    genotype at the cap is read as "at least" c, the mean as capped."""
+    from jaxtransport.cli import main
+    from jaxtransport.evolution.rundir import RunState, prepare_run_dir, write_outputs
+    from jaxtransport.results import run_summary
+
+    run = str(tmp_path / "run")
+    cfg = E.EvoConfig(runs=1, generations=2, population=4, n_elite=1, n_parents=2, trials=2, steps=10,
+                      table1_trials=2, table1_weight=2.0, table1_cap=0.5)
+    prepare_run_dir(run, cfg)
+    stats = np.zeros((1, 2, 9), np.float32)
+    stats[0, :, 3:6] = [4.0, 1.0, 0.5]
+    stats[0, :, 0] = 4.5 + 2.0 * 0.5  # at the cap
+    stats[0, :, 6:9] = [3.0, 0.5, 1.0]
+    stats[0, :, 1] = 2.5 + 2.0 * 0.125
+    write_outputs(run, cfg, RunState(np.zeros((1, 4, 165), np.float32), 2, stats, np.zeros((1, 2, 165))), plot=False)
+    sm = run_summary(run)
+    assert sm["table1_cap"] == 0.5
+    assert sm["runs"][0]["best_contrast"] == pytest.approx(0.5, abs=1e-5)
+    assert main(["summary", run]) == 0
+    out = capsys.readouterr().out
+    assert "of the best genotype +0.50 (capped at 0.5: at least that)" in out
+    assert "population mean (capped at 0.5) +0.12" in out
 
 
 def test_es_generation_gains_the_contrast_too():

@@ -179,6 +179,15 @@ class EvoConfig:
     #: weights tried traded transport for it (RESULTS.md, "Paying for the
     #: contrast"). 0: no gate.
     table1_gate: float = 0.0
+    #: (C, with ``table1_trials``) a cap c on that contrast: the bonus is
+    #: W x min(contrast, c), so that a genotype pays for losing the contrast
+    #: below c (W per unit) and earns nothing for more: above the cap only
+    #: transport is selected. It is the bonus written as a constraint, the
+    #: penalty W x max(0, c - contrast) less a constant that selection by
+    #: rank ignores. Uncapped, the lineage with the contrast kept trading
+    #: transport for more of it (RESULTS.md, "A floor under the contrast").
+    #: 0: no cap.
+    table1_cap: float = 0.0
 
     def validate(self) -> "EvoConfig":
         ints = dict(runs=1, generations=1, population=2, trials=1, steps=1, n_robots=1, checkpoint_every=1)
@@ -272,6 +281,10 @@ class EvoConfig:
             raise ConfigError(f"table1_gate must be >= 0 m, got {self.table1_gate}")
         if self.table1_gate and not self.table1_trials:
             raise ConfigError("table1_gate gates the Table 1 bonus: it needs table1_trials > 0")
+        if not 0.0 <= self.table1_cap <= 1.0:
+            raise ConfigError(f"table1_cap must be in [0, 1] (the contrast is in [-1, 1]), got {self.table1_cap}")
+        if self.table1_cap and not self.table1_trials:
+            raise ConfigError("table1_cap caps the Table 1 contrast: it needs table1_trials > 0")
         if self.init_islands and not self.init_from:
             raise ConfigError("init_islands starts each run from one source of init_from; give init_from")
         if self.init_from and self.algorithm != "ga":
@@ -466,9 +479,11 @@ def input_mask(cfg: EvoConfig):
 
 def table1_bonus(contrast_scores: jnp.ndarray, comp: jnp.ndarray, cfg: EvoConfig) -> jnp.ndarray:
     """(P,) fitness bonus of :mod:`contrast`: ``table1_weight`` x the
-    contrast (P,), gated by min(1, f2 / ``table1_gate``) with f2 the
-    genotypes' fitness components ``comp`` (P, 3) when the gate is on."""
-    bonus = cfg.table1_weight * contrast_scores
+    contrast (P,) (at most ``table1_cap`` when the cap is on), gated by
+    min(1, f2 / ``table1_gate``) with f2 the genotypes' fitness components
+    ``comp`` (P, 3) when the gate is on."""
+    c = jnp.minimum(contrast_scores, cfg.table1_cap) if cfg.table1_cap else contrast_scores
+    bonus = cfg.table1_weight * c
     if cfg.table1_gate:
         bonus = bonus * jnp.minimum(1.0, comp[:, 1] / cfg.table1_gate)
     return bonus
