@@ -18,7 +18,10 @@ filled; right: the non-static count with against without the backward
 flow: points above the diagonal read "I am pushed back" from the optic
 flow, the paper's cause), OUT/trade.md (one row per genotype, the best
 transporters first) and OUT/trade.json (the settings and the rows), and
-prints how many meet each half and both.
+prints how many meet each half and both. One genotype re-tested under two
+generation numbers (an elite kept through several generations: the same
+retest.json, the same run, every measured number equal bit for bit) is one
+row, with both generations listed.
 
     python scripts/trade_front.py results/ --out results/trade-front
 """
@@ -73,11 +76,30 @@ def rows_of(path: str, data, static_min: float, non_static_max: float, transport
     return rows
 
 
+def merge_repeats(rows: list[dict]) -> list[dict]:
+    """One row per genotype: rows of the same re-test and run whose measured
+    numbers (every key of NEEDED but the generation) are all equal are one
+    genotype re-tested twice (the re-tests use the same trials, so the same
+    genotype gives the same bits); the first is kept, with ``generations``
+    listing them all."""
+    out, seen = [], {}
+    measured = [k for k in NEEDED if k not in ("run", "generation")]
+    for r in rows:
+        key = (r["source"], r["run"]) + tuple(r[k] for k in measured)
+        if key in seen:
+            seen[key]["generations"].append(r["generation"])
+        else:
+            seen[key] = {**r, "generations": [r["generation"]]}
+            out.append(seen[key])
+    return out
+
+
 def table(rows: list[dict]) -> list[str]:
     out = ["| re-test | run | generation | static | non-static | non-static without the backward flow | "
            "Fig. 2a | Table 1 half | transport half |", "|---|---|---|---|---|---|---|---|---|"]
     for r in sorted(rows, key=lambda r: (-r["fig2a_success"], r["source"], r["run"], r["generation"])):
-        out.append(f"| `{r['source']}` | {r['run']} | {r['generation']} | {r['static']:.2f} | {r['non-static']:.2f} | "
+        gens = " = ".join(str(g) for g in r.get("generations", [r["generation"]]))
+        out.append(f"| `{r['source']}` | {r['run']} | {gens} | {r['static']:.2f} | {r['non-static']:.2f} | "
                    f"{r['non-static_no_backward_flow']:.2f} | {r['fig2a_successes']}/{r['fig2a_trials']} | "
                    f"{'yes' if r['table1'] else 'no'} | {'yes' if r['transport'] else 'no'} |")
     return out
@@ -151,19 +173,23 @@ def main(argv=None) -> int:
             rows += rows_of(f, read_json(f), a.static_min, a.non_static_max, a.transport)
         if not rows:
             raise ConfigError(f"the {len(files)} {RETEST} files hold no genotypes")
+        n_retested = len(rows)
+        rows = merge_repeats(rows)
         prepare_out(a.out, "trade.json", a.overwrite)
     except (ConfigError, OSError) as e:
         print(f"trade_front: error: {e}", file=sys.stderr)
         return 2
 
     _plot(os.path.join(a.out, "trade.png"), rows, s)
-    title = (f"# Table 1 against transport: {len(rows)} re-tested genotypes from {len(files)} re-tests\n\n"
+    repeats = f" ({n_retested} re-tested rows: a genotype under several generations is one)" \
+        if n_retested > len(rows) else ""
+    title = (f"# Table 1 against transport: {len(rows)} re-tested genotypes{repeats} from {len(files)} re-tests\n\n"
              f"Bar: static >= {a.static_min:g} and non-static <= {a.non_static_max:g} events per trial on the "
              f"first long face (Table 1 half); Fig. 2a success >= {100 * a.transport:g} % (transport half).\n\n")
     atomic_write(os.path.join(a.out, "trade.md"), (title + "\n".join(table(rows)) + "\n").encode())
     write_json(os.path.join(a.out, "trade.json"), {**s, "files": files, "rows": rows})
     both = [r for r in rows if r["both"]]
-    print(f"{len(rows)} genotypes from {len(files)} re-tests: Table 1 half {sum(r['table1'] for r in rows)}, "
+    print(f"{len(rows)} genotypes{repeats} from {len(files)} re-tests: Table 1 half {sum(r['table1'] for r in rows)}, "
           f"transport half {sum(r['transport'] for r in rows)}, both {len(both)}")
     for r in both:
         print(f"  both: {r['source']} run {r['run']} generation {r['generation']}: static {r['static']:.2f}, "

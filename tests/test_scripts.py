@@ -425,3 +425,13 @@ def test_trade_front_flags_the_bar_by_hand(tmp_path, capsys):
     assert "does not exist" in capsys.readouterr().err
     assert mod["main"]([str(a), "--transport", "1.5", "--out", str(tmp_path / "o4")]) == 2
     assert "--transport is a share" in capsys.readouterr().err
+    # one genotype re-tested under two generations (every number equal) is one row;
+    # the same numbers in another run are another genotype
+    (a / "retest.json").write_text(json.dumps({"run_dir": "runA", "genotypes": [
+        geno(0, 10, 1.0, 0.2, 1000), geno(0, 20, 1.0, 0.2, 1000), geno(1, 20, 1.0, 0.2, 1000)]}))
+    assert mod["main"]([str(a), "--out", str(tmp_path / "o5")]) == 0
+    assert "2 genotypes (3 re-tested rows: a genotype under several generations is one) from 1 re-tests: " \
+        "Table 1 half 2, transport half 2, both 2" in capsys.readouterr().out
+    rows = json.load(open(tmp_path / "o5" / "trade.json"))["rows"]
+    assert [(r["run"], r["generations"]) for r in rows] == [(0, [10, 20]), (1, [20])]
+    assert "| 0 | 10 = 20 |" in (tmp_path / "o5" / "trade.md").read_text()
