@@ -437,7 +437,7 @@ def _cmd_summary(a) -> int:
                 gated = f" (gated by min(1, f2 / {sm['table1_gate']:g} m))" if sm["table1_gate"] else ""
                 if sm.get("table1_cap"):
                     best += f" (capped at {sm['table1_cap']:g}: at least that)" if r["best_contrast"] is not None \
-                        and r["best_contrast"] >= sm["table1_cap"] - 1e-6 else ""
+                        and r["best_contrast"] >= sm["table1_cap"] - 1e-3 else ""  # float32 stats
                     gated += f" (capped at {sm['table1_cap']:g})"
                 print(f"{sm['run_dir']} run {r['run']}: Table 1 contrast (--table1-trials {sm['table1_trials']}) of "
                       f"the best genotype {best} (generation {r['best_generation']}), population "

@@ -98,7 +98,7 @@ def table(rows: list[dict]) -> list[str]:
     out = ["| re-test | run | generation | static | non-static | non-static without the backward flow | "
            "Fig. 2a | Table 1 half | transport half |", "|---|---|---|---|---|---|---|---|---|"]
     for r in sorted(rows, key=lambda r: (-r["fig2a_success"], r["source"], r["run"], r["generation"])):
-        gens = " = ".join(str(g) for g in r.get("generations", [r["generation"]]))
+        gens = " = ".join(str(g) for g in r["generations"])
         out.append(f"| `{r['source']}` | {r['run']} | {gens} | {r['static']:.2f} | {r['non-static']:.2f} | "
                    f"{r['non-static_no_backward_flow']:.2f} | {r['fig2a_successes']}/{r['fig2a_trials']} | "
                    f"{'yes' if r['table1'] else 'no'} | {'yes' if r['transport'] else 'no'} |")
