@@ -281,10 +281,10 @@ def _cmd_evolve(a) -> int:
             print(f"fitness: mean over each genotype's worst {cfg.worst_trials()} of its {cfg.trials} trials{mix} "
                   "(a deviation from the paper's mean over all)")
         if cfg.table1_trials:
-            gate = f", x min(1, f2 / {cfg.table1_gate:g} m)" if cfg.table1_gate else ""
-            gate += f", capped at {cfg.table1_cap:g}" if cfg.table1_cap else ""
+            terms = (f", x min(1, f2 / {cfg.table1_gate:g} m)" if cfg.table1_gate else "") \
+                + (f", capped at {cfg.table1_cap:g}" if cfg.table1_cap else "")
             print(f"fitness: + {cfg.table1_weight:g} x the Table 1 contrast over {cfg.table1_trials} static and "
-                  f"{cfg.table1_trials} non-static single-robot trials{gate} (a deviation from the paper)")
+                  f"{cfg.table1_trials} non-static single-robot trials{terms} (a deviation from the paper)")
     with _StopAtCheckpoint(run_dir) as stop:
         summary = evolve(run_dir, cfg, resume=bool(a.resume), progress=not a.no_progress, overwrite=a.overwrite,
                          stop=stop)
@@ -435,9 +435,8 @@ def _cmd_summary(a) -> int:
             if "best_contrast" in r:
                 best = "n/a (it moved nothing)" if r["best_contrast"] is None else f"{r['best_contrast']:+.2f}"
                 gated = f" (gated by min(1, f2 / {sm['table1_gate']:g} m))" if sm["table1_gate"] else ""
-                if sm.get("table1_cap"):
-                    best += f" (capped at {sm['table1_cap']:g}: at least that)" if r["best_contrast"] is not None \
-                        and r["best_contrast"] >= sm["table1_cap"] - 1e-3 else ""  # float32 stats
+                if sm["table1_cap"]:
+                    best += f" (capped at {sm['table1_cap']:g}: at least that)" if r["best_at_cap"] else ""
                     gated += f" (capped at {sm['table1_cap']:g})"
                 print(f"{sm['run_dir']} run {r['run']}: Table 1 contrast (--table1-trials {sm['table1_trials']}) of "
                       f"the best genotype {best} (generation {r['best_generation']}), population "

@@ -207,8 +207,8 @@ def run_summary(run_dir: str, generations: int | None = None, moved: float = 1.0
     undone, None when it moved nothing) and the population's mean in the
     last generation (``last_mean_contrast``; gated: the mean of each
     genotype's gated contrast, which stats.csv cannot undo). With
-    ``table1_cap`` c both are of the capped contrast min(contrast, c): a
-    best genotype at c has at least c."""
+    ``table1_cap`` c both are of the capped contrast min(contrast, c), and
+    ``best_at_cap`` says whether the best genotype is at c (has at least c)."""
     cfg = load_config(run_dir)
     try:
         stats = load_stats(run_dir, components=True)
@@ -244,6 +244,8 @@ def run_summary(run_dir: str, generations: int | None = None, moved: float = 1.0
                 gate = min(1.0, float(st[g, c["best_f2"]]) / cfg.table1_gate)
                 best_c = best_c / gate if gate > 0 else None
             runs[-1].update(best_contrast=best_c, last_mean_contrast=contrast(st[-1], "mean"))
+            if cfg.table1_cap:  # at the cap: at least that much (float32 stats: within 1e-3)
+                runs[-1]["best_at_cap"] = best_c is not None and best_c >= cfg.table1_cap - 1e-3
     return {"run_dir": os.path.normpath(run_dir), "trial_set": cfg.trial_set, "algorithm": cfg.algorithm,
             "disable_sensors": list(cfg.disable_sensors), "world": dict(cfg.world), "generations": at, "generations_run": have,
             "generations_planned": cfg.generations, "moved": moved, "table1_trials": cfg.table1_trials,

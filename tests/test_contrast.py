@@ -283,6 +283,7 @@ def test_summary_says_the_contrast_is_capped(tmp_path, capsys):
     sm = run_summary(run)
     assert sm["table1_cap"] == 0.5
     assert sm["runs"][0]["best_contrast"] == pytest.approx(0.5, abs=1e-5)
+    assert sm["runs"][0]["best_at_cap"] is True
     assert main(["summary", run]) == 0
     out = capsys.readouterr().out
     assert "of the best genotype +0.50 (capped at 0.5: at least that)" in out
