@@ -209,23 +209,37 @@ def test_single_robot_trials_use_the_evolution_solver():
     assert sim.counter_push and sim.counter_rule == "pushing" and not sim.walls
 
 
+def _run_with_stats(tmp_path, stats, **table1):
+    """A run directory whose stats.csv holds the hand-written ``stats``
+    (runs x generations x 9: best fitness, mean fitness, -, best f1 f2 f3,
+    mean f1 f2 f3) under a config with 2 Table 1 trials and ``table1``'s
+    weight / gate / cap: what `jaxtransport summary` reads the contrast from."""
+    from jaxtransport.ctrnn import N_GENES
+    from jaxtransport.evolution.rundir import RunState, prepare_run_dir, write_outputs
+
+    runs, generations = stats.shape[:2]
+    run = str(tmp_path / "run")
+    cfg = E.EvoConfig(runs=runs, generations=generations, population=4, n_elite=1, n_parents=2, trials=2,
+                      steps=10, table1_trials=2, **table1)
+    prepare_run_dir(run, cfg)
+    state = RunState(np.zeros((runs, 4, N_GENES), np.float32), generations, stats,
+                     np.zeros((runs, generations, N_GENES)))
+    write_outputs(run, cfg, state, plot=False)
+    return run
+
+
 def test_summary_reads_the_contrast_back(tmp_path, capsys):
     """`jaxtransport summary` recovers W x contrast = fitness - (f1 + f2 - f3)
     from stats.csv: +0.5 for the best genotype, -0.25 for the mean."""
     from jaxtransport.cli import main
-    from jaxtransport.evolution.rundir import RunState, prepare_run_dir, write_outputs
     from jaxtransport.results import run_summary
 
-    run = str(tmp_path / "run")
-    cfg = E.EvoConfig(runs=1, generations=3, population=4, n_elite=1, n_parents=2, trials=2, steps=10,
-                      table1_trials=2, table1_weight=0.4)
-    prepare_run_dir(run, cfg)
     stats = np.zeros((1, 3, 9), np.float32)
     stats[0, :, 3:6] = [4.0, 1.0, 0.5]  # best genotype's f1, f2, f3: 4.5 ...
     stats[0, :, 0] = [4.5, 4.7, 4.6]  # ... + 0.4 x 0.5 at generation 1
     stats[0, :, 6:9] = [3.0, 0.5, 1.0]  # mean f1, f2, f3: 2.5 ...
     stats[0, :, 1] = 2.5 - 0.4 * 0.25
-    write_outputs(run, cfg, RunState(np.zeros((1, 4, 165), np.float32), 3, stats, np.zeros((1, 3, 165))), plot=False)
+    run = _run_with_stats(tmp_path, stats, table1_weight=0.4)
     r = run_summary(run)["runs"][0]
     assert r["best_generation"] == 1
     assert r["best_contrast"] == pytest.approx(0.5, abs=1e-5) and r["last_mean_contrast"] == pytest.approx(-0.25, abs=1e-5)
@@ -239,13 +253,8 @@ def test_summary_undoes_the_gate(tmp_path, capsys):
     dividing by W x min(1, f2 / D); a best genotype that moved nothing has
     none to recover (n/a)."""
     from jaxtransport.cli import main
-    from jaxtransport.evolution.rundir import RunState, prepare_run_dir, write_outputs
     from jaxtransport.results import run_summary
 
-    run = str(tmp_path / "run")
-    cfg = E.EvoConfig(runs=2, generations=2, population=4, n_elite=1, n_parents=2, trials=2, steps=10,
-                      table1_trials=2, table1_weight=0.4, table1_gate=2.0)
-    prepare_run_dir(run, cfg)
     stats = np.zeros((2, 2, 9), np.float32)
     stats[0, :, 3:6] = [4.0, 0.5, 0.5]  # f2 0.5 of D = 2: a quarter of the bonus
     stats[0, :, 0] = 4.0 + 0.4 * 0.25 * 0.5  # contrast 0.5
@@ -253,7 +262,7 @@ def test_summary_undoes_the_gate(tmp_path, capsys):
     stats[1, :, 0] = 2.0
     stats[:, :, 6:9] = [3.0, 0.5, 1.0]
     stats[:, :, 1] = 2.5 + 0.4 * 0.1
-    write_outputs(run, cfg, RunState(np.zeros((2, 4, 165), np.float32), 2, stats, np.zeros((2, 2, 165))), plot=False)
+    run = _run_with_stats(tmp_path, stats, table1_weight=0.4, table1_gate=2.0)
     r0, r1 = run_summary(run)["runs"]
     assert r0["best_contrast"] == pytest.approx(0.5, abs=1e-4) and r1["best_contrast"] is None
     assert r0["last_mean_contrast"] == pytest.approx(0.1, abs=1e-4)
@@ -267,19 +276,14 @@ def test_summary_says_the_contrast_is_capped(tmp_path, capsys):
     """With --table1-cap c stats.csv holds W x min(contrast, c): a best
     genotype at the cap is read as "at least" c, the mean as capped."""
     from jaxtransport.cli import main
-    from jaxtransport.evolution.rundir import RunState, prepare_run_dir, write_outputs
     from jaxtransport.results import run_summary
 
-    run = str(tmp_path / "run")
-    cfg = E.EvoConfig(runs=1, generations=2, population=4, n_elite=1, n_parents=2, trials=2, steps=10,
-                      table1_trials=2, table1_weight=2.0, table1_cap=0.5)
-    prepare_run_dir(run, cfg)
     stats = np.zeros((1, 2, 9), np.float32)
     stats[0, :, 3:6] = [4.0, 1.0, 0.5]
     stats[0, :, 0] = 4.5 + 2.0 * 0.5  # at the cap
     stats[0, :, 6:9] = [3.0, 0.5, 1.0]
     stats[0, :, 1] = 2.5 + 2.0 * 0.125
-    write_outputs(run, cfg, RunState(np.zeros((1, 4, 165), np.float32), 2, stats, np.zeros((1, 2, 165))), plot=False)
+    run = _run_with_stats(tmp_path, stats, table1_weight=2.0, table1_cap=0.5)
     sm = run_summary(run)
     assert sm["table1_cap"] == 0.5
     assert sm["runs"][0]["best_contrast"] == pytest.approx(0.5, abs=1e-5)
