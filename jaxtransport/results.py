@@ -194,6 +194,15 @@ def load_run_history(run_dir: str) -> tuple[np.ndarray, np.ndarray]:
     return best, stats
 
 
+def _stats_contrast(row: np.ndarray, who: str, weight: float) -> float:
+    """The Table 1 term of one stats.csv row, for ``who`` ("best" or
+    "mean"): evolution/contrast.py adds weight x contrast (x gate, capped)
+    to f1 + f2 - f3, so (fitness - (f1 + f2 - f3)) / weight."""
+    c = {name: i for i, name in enumerate(STATS_COLUMNS)}
+    group = row[c[f"{who}_f1"]] + row[c[f"{who}_f2"]] - row[c[f"{who}_f3"]]
+    return float((row[c[who]] - group) / weight)
+
+
 def run_summary(run_dir: str, generations: int | None = None, moved: float = 1.0) -> dict:
     """What RESULTS.md reads off a run directory's stats.csv, per run, over
     its first ``generations`` generations (default: all it has): the best
@@ -235,15 +244,12 @@ def run_summary(run_dir: str, generations: int | None = None, moved: float = 1.0
             "first_moved": int(above[0]) if above.size else None,
             "last_mean_f2": num(st[-1, c["mean_f2"]]),
         })
-        if cfg.table1_trials:  # evolution/contrast.py: fitness - (f1 + f2 - f3) = weight x contrast (x gate)
-            def contrast(row, who):
-                return float((row[c[who]] - (row[c[f"{who}_f1"]] + row[c[f"{who}_f2"]] - row[c[f"{who}_f3"]]))
-                             / cfg.table1_weight)
-            best_c = contrast(st[g], "best")
+        if cfg.table1_trials:
+            best_c = _stats_contrast(st[g], "best", cfg.table1_weight)
             if cfg.table1_gate:  # the best genotype's own gate undone; none to undo when it moved nothing
                 gate = min(1.0, float(st[g, c["best_f2"]]) / cfg.table1_gate)
                 best_c = best_c / gate if gate > 0 else None
-            runs[-1].update(best_contrast=best_c, last_mean_contrast=contrast(st[-1], "mean"))
+            runs[-1].update(best_contrast=best_c, last_mean_contrast=_stats_contrast(st[-1], "mean", cfg.table1_weight))
             if cfg.table1_cap:  # at the cap: at least that much (float32 stats: within 1e-3)
                 runs[-1]["best_at_cap"] = best_c is not None and best_c >= cfg.table1_cap - 1e-3
     return {"run_dir": os.path.normpath(run_dir), "trial_set": cfg.trial_set, "algorithm": cfg.algorithm,
