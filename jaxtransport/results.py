@@ -196,7 +196,7 @@ def load_run_history(run_dir: str) -> tuple[np.ndarray, np.ndarray]:
 
 def _stats_contrast(row: np.ndarray, who: str, weight: float) -> float:
     """The Table 1 term of one stats.csv row, for ``who`` ("best" or
-    "mean"): evolution/contrast.py adds weight x contrast (x gate, capped)
+    "mean"): evolution/engine.py's table1_bonus adds weight x min(contrast, cap) (x gate)
     to f1 + f2 - f3, so (fitness - (f1 + f2 - f3)) / weight."""
     c = {name: i for i, name in enumerate(STATS_COLUMNS)}
     group = row[c[f"{who}_f1"]] + row[c[f"{who}_f2"]] - row[c[f"{who}_f3"]]

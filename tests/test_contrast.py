@@ -211,7 +211,7 @@ def test_single_robot_trials_use_the_evolution_solver():
 
 def _run_with_stats(tmp_path, stats, **table1):
     """A run directory whose stats.csv holds the hand-written ``stats``
-    (runs x generations x 9: best fitness, mean fitness, -, best f1 f2 f3,
+    (runs x generations x 9: best, mean and std of fitness, best f1 f2 f3,
     mean f1 f2 f3) under a config with 2 Table 1 trials and ``table1``'s
     weight / gate / cap: what `jaxtransport summary` reads the contrast from."""
     from jaxtransport.ctrnn import N_GENES
