@@ -194,11 +194,15 @@ def load_run_history(run_dir: str) -> tuple[np.ndarray, np.ndarray]:
     return best, stats
 
 
+#: stats.csv's column index by name (engine.STATS_COLUMNS)
+_STATS_INDEX = {name: i for i, name in enumerate(STATS_COLUMNS)}
+
+
 def _stats_contrast(row: np.ndarray, who: str, weight: float) -> float:
     """The Table 1 term of one stats.csv row, for ``who`` ("best" or
     "mean"): evolution/engine.py's table1_bonus adds weight x min(contrast, cap) (x gate)
     to f1 + f2 - f3, so (fitness - (f1 + f2 - f3)) / weight."""
-    c = {name: i for i, name in enumerate(STATS_COLUMNS)}
+    c = _STATS_INDEX
     group = row[c[f"{who}_f1"]] + row[c[f"{who}_f2"]] - row[c[f"{who}_f3"]]
     return float((row[c[who]] - group) / weight)
 
@@ -230,7 +234,7 @@ def run_summary(run_dir: str, generations: int | None = None, moved: float = 1.0
     def num(x):  # None where a run older than the fitness components lacks them
         return None if np.isnan(x) else float(x)
 
-    c = {name: i for i, name in enumerate(STATS_COLUMNS)}
+    c = _STATS_INDEX
     runs = []
     for r, st in enumerate(stats[:, :at]):
         g = int(np.argmax(st[:, c["best"]]))
