@@ -408,7 +408,9 @@ def _cmd_summary(a) -> int:
 
     if a.at is not None and a.at < 1:
         raise ConfigError(f"--at must be >= 1, got {a.at}")
-    summaries = [run_summary(d, a.at, a.moved) for d in a.run_dir]  # every directory checked before printing
+    if a.sustain < 1:
+        raise ConfigError(f"--sustain must be >= 1 generation, got {a.sustain}")
+    summaries = [run_summary(d, a.at, a.moved, a.sustain) for d in a.run_dir]  # every directory checked before printing
     if a.json:
         for sm in summaries:
             print(json.dumps(sm))
@@ -418,7 +420,8 @@ def _cmd_summary(a) -> int:
         return "n/a" if x is None else fmt.format(x)
 
     print(f"| run directory | trial set | run | generations | best fitness (generation: f1, f2, f3) | "
-          f"best genotype's largest f2 (generation) | first generation with best f2 >= {a.moved:g} m | "
+          f"best genotype's largest f2 (generation) | first generation with best f2 >= {a.moved:g} m"
+          f"{f' for {a.sustain} generations' if a.sustain > 1 else ''} | "
           f"population mean f2, last generation |")
     print("|---|---|---|---|---|---|---|---|")
     for sm in summaries:
@@ -782,11 +785,15 @@ def _add_evaluation(sub) -> None:
     m = sub.add_parser("summary", help="tabulate run directories: best fitness, f2, when transport emerged",
                        description="Read each run directory's config.json and stats.csv and print, per run, the "
                        "best fitness with its f1, f2, f3, the best genotype's largest f2, the first generation whose "
-                       "best genotype moved the object --moved m on average, and the population's mean f2 in the "
+                       "best genotype moved the object --moved m on average (with --sustain W: in W consecutive "
+                       "generations), and the population's mean f2 in the "
                        "last generation: a markdown table (the one RESULTS.md quotes), or JSON lines.")
     m.add_argument("run_dir", nargs="+")
     m.add_argument("--at", type=int, default=None, help="summarise the first G generations only (default: all)")
     m.add_argument("--moved", type=float, default=1.0, help="the distance (m) that counts as transport (default 1)")
+    m.add_argument("--sustain", type=int, default=1, metavar="W",
+                   help="count transport from the first of W consecutive generations at --moved (default 1: the "
+                   "first generation; a noisy run's best genotype can clear the bar once by luck)")
     m.add_argument("--json", action="store_true", help="one JSON line per run directory")
     m.set_defaults(func=_cmd_summary)
 

@@ -207,12 +207,26 @@ def _stats_contrast(row: np.ndarray, who: str, weight: float) -> float:
     return float((row[c[who]] - group) / weight)
 
 
-def run_summary(run_dir: str, generations: int | None = None, moved: float = 1.0) -> dict:
+def _first_sustained(above: np.ndarray, sustain: int) -> int | None:
+    """The first index from which ``above`` (bools, one per generation) holds
+    for ``sustain`` consecutive generations; None when it never does."""
+    run = 0
+    for g, ok in enumerate(above):
+        run = run + 1 if ok else 0
+        if run == sustain:
+            return g - sustain + 1
+    return None
+
+
+def run_summary(run_dir: str, generations: int | None = None, moved: float = 1.0, sustain: int = 1) -> dict:
     """What RESULTS.md reads off a run directory's stats.csv, per run, over
     its first ``generations`` generations (default: all it has): the best
     fitness and its generation's f1, f2, f3; the largest f2 of the best
     genotype and where; the first generation whose best genotype moved the
-    object ``moved`` m on average (None: never); the population's mean f2 in
+    object ``moved`` m on average (None: never), or with ``sustain`` W > 1 the
+    first from which it did so in W consecutive generations (a noisy run's
+    best genotype can clear the bar once by a lucky draw of trials: a
+    24-trial run's best f2 is the top of 100 noisy means); the population's mean f2 in
     the last generation. Also the run's trial set and how far it is from the
     generations its config asks for. A run evolved with ``table1_trials``
     also gets the Table 1 contrast (evolution/contrast.py, in [-1, 1]) of
@@ -231,6 +245,8 @@ def run_summary(run_dir: str, generations: int | None = None, moved: float = 1.0
     at = have if generations is None else generations
     if not 1 <= at <= have:
         raise ConfigError(f"{run_dir} has {have} generations; cannot summarise the first {at}")
+    if sustain < 1:
+        raise ConfigError(f"sustain must be >= 1 generation, got {sustain}")
     def num(x):  # None where a run older than the fitness components lacks them
         return None if np.isnan(x) else float(x)
 
@@ -240,12 +256,11 @@ def run_summary(run_dir: str, generations: int | None = None, moved: float = 1.0
         g = int(np.argmax(st[:, c["best"]]))
         f2 = st[:, c["best_f2"]]
         top = None if np.all(np.isnan(f2)) else int(np.nanargmax(f2))
-        above = np.flatnonzero(f2 >= moved)
         runs.append({
             "run": r, "best": float(st[g, c["best"]]), "best_generation": g,
             **{f"best_{k}": num(st[g, c[f"best_{k}"]]) for k in ("f1", "f2", "f3")},
             "max_f2": None if top is None else float(f2[top]), "max_f2_generation": top,
-            "first_moved": int(above[0]) if above.size else None,
+            "first_moved": _first_sustained(f2 >= moved, sustain),
             "last_mean_f2": num(st[-1, c["mean_f2"]]),
         })
         if cfg.table1_trials:
@@ -258,7 +273,7 @@ def run_summary(run_dir: str, generations: int | None = None, moved: float = 1.0
                 runs[-1]["best_at_cap"] = best_c is not None and best_c >= cfg.table1_cap - 1e-3
     return {"run_dir": os.path.normpath(run_dir), "trial_set": cfg.trial_set, "algorithm": cfg.algorithm,
             "disable_sensors": list(cfg.disable_sensors), "world": dict(cfg.world), "generations": at, "generations_run": have,
-            "generations_planned": cfg.generations, "moved": moved, "table1_trials": cfg.table1_trials,
+            "generations_planned": cfg.generations, "moved": moved, "sustain": sustain, "table1_trials": cfg.table1_trials,
             "table1_gate": cfg.table1_gate, "table1_cap": cfg.table1_cap, "runs": runs}
 
 

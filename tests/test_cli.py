@@ -113,6 +113,9 @@ def test_summary_reads_what_results_quote(tmp_path, capsys):
     # the first 2 generations only: no transport yet; --moved moves the bar
     assert run_summary(run, 2)["runs"][0]["first_moved"] is None
     assert run_summary(run, moved=1.85)["runs"][0]["first_moved"] == 4
+    # --sustain W: the first of W consecutive generations at the bar (f2 1.2, 1.8, 1.9 from generation 2)
+    assert [run_summary(run, sustain=w)["runs"][0]["first_moved"] for w in (2, 3, 4)] == [2, 2, None]
+    assert run_summary(run, moved=1.5, sustain=2)["runs"][0]["first_moved"] == 3
     assert main(["summary", run]) == 0
     rows = [r for r in capsys.readouterr().out.splitlines() if r.startswith(f"| {run} ")]
     assert len(rows) == 2
@@ -120,7 +123,12 @@ def test_summary_reads_what_results_quote(tmp_path, capsys):
     assert "| never |" in rows[1]
     assert main(["summary", run, "--at", "3", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["runs"][0]["best_generation"] == 2
-    for args, message in ((["--at", "6"], "has 5 generations"), (["--at", "0"], "--at must be >= 1")):
+    assert main(["summary", run, "--sustain", "4"]) == 0
+    out = capsys.readouterr().out
+    assert "first generation with best f2 >= 1 m for 4 generations |" in out
+    assert "| 1.900 m (4) | never | 0.250 m |" in out
+    for args, message in ((["--at", "6"], "has 5 generations"), (["--at", "0"], "--at must be >= 1"),
+                          (["--sustain", "0"], "--sustain must be >= 1")):
         assert main(["summary", run] + args) == 2
         assert message in capsys.readouterr().err
     assert main(["summary", str(tmp_path)]) == 2
