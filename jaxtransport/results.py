@@ -17,6 +17,7 @@ import numpy as np
 from jaxtransport import ctrnn
 from jaxtransport.analysis import champion
 from jaxtransport.analysis.champion import ChampionConfig, candidate_generations
+from jaxtransport.analysis.events import episodes
 from jaxtransport.analysis import grid
 from jaxtransport.analysis.grid import ConditionResult, fig2a_conditions
 from jaxtransport.config import ConfigError, SimConfig, default_params, world_text
@@ -209,13 +210,9 @@ def _stats_contrast(row: np.ndarray, who: str, weight: float) -> float:
 
 def _first_sustained(above: np.ndarray, sustain: int) -> int | None:
     """The first index from which ``above`` (bools, one per generation) holds
-    for ``sustain`` consecutive generations; None when it never does."""
-    run = 0
-    for g, ok in enumerate(above):
-        run = run + 1 if ok else 0
-        if run == sustain:
-            return g - sustain + 1
-    return None
+    for ``sustain`` consecutive generations (the maximal runs of True are
+    analysis/events.py's ``episodes``); None when it never does."""
+    return next((s for s, e in episodes(above) if e - s + 1 >= sustain), None)
 
 
 def run_summary(run_dir: str, generations: int | None = None, moved: float = 1.0, sustain: int = 1) -> dict:
