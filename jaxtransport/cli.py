@@ -410,6 +410,10 @@ def _cmd_summary(a) -> int:
         raise ConfigError(f"--at must be >= 1, got {a.at}")
     if a.sustain < 1:
         raise ConfigError(f"--sustain must be >= 1 generation, got {a.sustain}")
+    if a.start is not None and a.blocks is None:
+        raise ConfigError("--from needs --blocks")
+    if a.blocks is not None:
+        return _print_blocks(a)
     summaries = [run_summary(d, a.at, a.moved, a.sustain) for d in a.run_dir]  # every directory checked before printing
     if a.json:
         for sm in summaries:
@@ -444,6 +448,46 @@ def _cmd_summary(a) -> int:
                 print(f"{sm['run_dir']} run {r['run']}: Table 1 contrast (--table1-trials {sm['table1_trials']}) of "
                       f"the best genotype {best} (generation {r['best_generation']}), population "
                       f"mean{gated} {r['last_mean_contrast']:+.2f} in the last generation")
+    return 0
+
+
+def _print_blocks(a) -> int:
+    from jaxtransport.results import run_blocks
+
+    if a.blocks < 1:
+        raise ConfigError(f"--blocks must be >= 1 generation, got {a.blocks}")
+    if a.start is not None and a.start < 0:
+        raise ConfigError(f"--from must be >= 0, got {a.start}")
+    tables = [run_blocks(d, a.blocks, a.start or 0, a.at) for d in a.run_dir]  # every directory checked first
+    if a.json:
+        for t in tables:
+            print(json.dumps(t))
+        return 0
+
+    def f(x, fmt="{:.2f}"):
+        return "n/a" if x is None else fmt.format(x)
+
+    for i, t in enumerate(tables):
+        table1 = bool(t["table1_trials"])
+        gate = f", gate min(1, f2 / {t['table1_gate']:g} m) undone" if t["table1_gate"] else ""
+        head = ["run", "generations", "best fitness", "population mean fitness", "best genotype's f2"]
+        if table1:
+            head.append(f"best genotype's Table 1 contrast{gate}")
+            if t["table1_cap"]:
+                head.append(f"at the cap {t['table1_cap']:g}")
+        head.append("population mean f2")
+        print(("\n" if i else "") + f"{t['run_dir']}: means per {t['block']} generations")
+        print("| " + " | ".join(head) + " |")
+        print("|" + "---|" * len(head))
+        for r in t["runs"]:
+            for b in r["blocks"]:
+                cells = [str(r["run"]), f"{b['first']}-{b['last']}", f(b["best"]), f(b["mean"]), f(b["best_f2"]) + " m"]
+                if table1:
+                    cells.append(f(b["best_contrast"], "{:+.2f}"))
+                    if t["table1_cap"]:
+                        cells.append(f"{100 * b['best_at_cap']:.0f} %")
+                cells.append(f(b["mean_f2"]) + " m")
+                print("| " + " | ".join(cells) + " |")
     return 0
 
 
@@ -794,6 +838,12 @@ def _add_evaluation(sub) -> None:
     m.add_argument("--sustain", type=int, default=1, metavar="W",
                    help="count transport from the first of W consecutive generations at --moved (default 1: the "
                    "first generation; a noisy run's best genotype can clear the bar once by luck)")
+    m.add_argument("--blocks", type=int, default=None, metavar="B",
+                   help="instead: per run, the means over each B generations of the best and the mean fitness, "
+                   "the best genotype's f2 (and Table 1 contrast, gate undone, with the share at the cap, for a "
+                   "run evolved with --table1-trials) and the population's mean f2")
+    m.add_argument("--from", dest="start", type=int, default=None, metavar="G",
+                   help="with --blocks: start the first block at generation G (default 0)")
     m.add_argument("--json", action="store_true", help="one JSON line per run directory")
     m.set_defaults(func=_cmd_summary)
 

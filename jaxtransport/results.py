@@ -199,13 +199,13 @@ def load_run_history(run_dir: str) -> tuple[np.ndarray, np.ndarray]:
 _STATS_INDEX = {name: i for i, name in enumerate(STATS_COLUMNS)}
 
 
-def _stats_contrast(row: np.ndarray, who: str, weight: float) -> float:
-    """The Table 1 term of one stats.csv row, for ``who`` ("best" or
+def _stats_contrast(row: np.ndarray, who: str, weight: float) -> np.ndarray:
+    """The Table 1 term of stats.csv rows (the last axis: the columns), for ``who`` ("best" or
     "mean"): evolution/engine.py's table1_bonus adds weight x min(contrast, cap) (x gate)
     to f1 + f2 - f3, so (fitness - (f1 + f2 - f3)) / weight."""
     c = _STATS_INDEX
-    group = row[c[f"{who}_f1"]] + row[c[f"{who}_f2"]] - row[c[f"{who}_f3"]]
-    return float((row[c[who]] - group) / weight)
+    group = row[..., c[f"{who}_f1"]] + row[..., c[f"{who}_f2"]] - row[..., c[f"{who}_f3"]]
+    return (row[..., c[who]] - group) / weight
 
 
 def _first_sustained(above: np.ndarray, sustain: int) -> int | None:
@@ -261,11 +261,11 @@ def run_summary(run_dir: str, generations: int | None = None, moved: float = 1.0
             "last_mean_f2": num(st[-1, c["mean_f2"]]),
         })
         if cfg.table1_trials:
-            best_c = _stats_contrast(st[g], "best", cfg.table1_weight)
+            best_c = float(_stats_contrast(st[g], "best", cfg.table1_weight))
             if cfg.table1_gate:  # the best genotype's own gate undone; none to undo when it moved nothing
                 gate = min(1.0, float(st[g, c["best_f2"]]) / cfg.table1_gate)
                 best_c = best_c / gate if gate > 0 else None
-            runs[-1].update(best_contrast=best_c, last_mean_contrast=_stats_contrast(st[-1], "mean", cfg.table1_weight))
+            runs[-1].update(best_contrast=best_c, last_mean_contrast=float(_stats_contrast(st[-1], "mean", cfg.table1_weight)))
             if cfg.table1_cap:  # at the cap: at least that much (float32 stats: within 1e-3)
                 runs[-1]["best_at_cap"] = best_c is not None and best_c >= cfg.table1_cap - 1e-3
     return {"run_dir": os.path.normpath(run_dir), "trial_set": cfg.trial_set, "algorithm": cfg.algorithm,
@@ -512,3 +512,53 @@ def load_evaluation(path: str) -> tuple[dict, list[ConditionResult]]:
     except (KeyError, TypeError, ValueError) as e:
         raise ConfigError(f"{path} is not an evaluation result: {e}") from None
     return d, results
+
+
+def run_blocks(run_dir: str, block: int, start: int = 0, generations: int | None = None) -> dict:
+    """stats.csv per ``block`` generations, from generation ``start`` to the
+    first ``generations`` (default: all): per run and block the means of the
+    best and the population's mean fitness, of the best genotype's f2 and of
+    the population's mean f2. A run evolved with ``table1_trials`` also gets
+    the best genotype's Table 1 contrast (as ``run_summary`` reads it: the
+    gate undone, generations whose best genotype moved nothing left out;
+    None when all of a block's did) and, with ``table1_cap`` c, the share of
+    the block's generations whose best genotype is at c. What RESULTS.md
+    quotes when it watches a run "per 25 generations"."""
+    cfg = load_config(run_dir)
+    try:
+        stats = load_stats(run_dir, components=True)
+    except (OSError, ValueError) as e:
+        raise ConfigError(f"{run_dir}: cannot read stats.csv ({e})") from None
+    have = stats.shape[1]
+    at = have if generations is None else generations
+    if not 1 <= at <= have:
+        raise ConfigError(f"{run_dir} has {have} generations; cannot summarise the first {at}")
+    if block < 1:
+        raise ConfigError(f"block must be >= 1 generation, got {block}")
+    if not 0 <= start < at:
+        raise ConfigError(f"{run_dir}: blocks from generation {start} outside its first {at} generations")
+    c = _STATS_INDEX
+
+    def mean(x):  # None where a run older than the fitness components lacks them
+        return None if x.size == 0 or np.all(np.isnan(x)) else float(np.nanmean(x))
+
+    runs = []
+    for r, st in enumerate(stats[:, :at]):
+        blocks = []
+        for b in range(start, at, block):
+            x = st[b:b + block]
+            row = {"first": b, "last": b + len(x) - 1, "best": mean(x[:, c["best"]]), "mean": mean(x[:, c["mean"]]),
+                   "best_f2": mean(x[:, c["best_f2"]]), "mean_f2": mean(x[:, c["mean_f2"]])}
+            if cfg.table1_trials:
+                con = _stats_contrast(x, "best", cfg.table1_weight)
+                if cfg.table1_gate:  # undone per generation; a best genotype that moved nothing has none to undo
+                    gate = np.minimum(1.0, x[:, c["best_f2"]] / cfg.table1_gate)
+                    con = np.where(gate > 0, con / np.where(gate > 0, gate, 1.0), np.nan)
+                row["best_contrast"] = mean(con)
+                if cfg.table1_cap:
+                    row["best_at_cap"] = float(np.mean(np.nan_to_num(con, nan=-np.inf) >= cfg.table1_cap - 1e-3))
+            blocks.append(row)
+        runs.append({"run": r, "blocks": blocks})
+    return {"run_dir": os.path.normpath(run_dir), "block": block, "start": start, "generations": at,
+            "table1_trials": cfg.table1_trials, "table1_weight": cfg.table1_weight, "table1_gate": cfg.table1_gate,
+            "table1_cap": cfg.table1_cap, "runs": runs}

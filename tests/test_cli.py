@@ -135,6 +135,34 @@ def test_summary_reads_what_results_quote(tmp_path, capsys):
     assert "not a run directory" in capsys.readouterr().err
 
 
+def test_summary_blocks(tmp_path, capsys):
+    """--blocks B --from G: per run the means over each B generations from G
+    (the last block may be shorter); --from alone, B < 1, G outside: exit 2."""
+    from jaxtransport.results import run_blocks
+
+    run = str(tmp_path / "run")
+    _stats_run(run)
+    t = run_blocks(run, 2, start=1)
+    b0 = t["runs"][0]["blocks"]
+    assert [(b["first"], b["last"]) for b in b0] == [(1, 2), (3, 4)]
+    assert [b["best"] for b in b0] == pytest.approx([4.2, 5.25])
+    assert [b["best_f2"] for b in b0] == pytest.approx([0.8, 1.85])
+    assert [b["mean_f2"] for b in b0] == pytest.approx([0.15, 0.275])
+    assert "best_contrast" not in b0[0]  # evolved without --table1-trials
+    assert [(b["first"], b["last"]) for b in run_blocks(run, 2, generations=3)["runs"][1]["blocks"]] == [(0, 1), (2, 2)]
+    assert main(["summary", run, "--blocks", "2", "--from", "1"]) == 0
+    out = capsys.readouterr().out
+    assert f"{run}: means per 2 generations" in out
+    assert "| 0 | 3-4 | 5.25 | 0.00 | 1.85 m | 0.28 m |" in out and "| 1 | 1-2 | 3.15 |" in out
+    assert main(["summary", run, "--blocks", "5", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["runs"][0]["blocks"][0]["best"] == pytest.approx(4.38)
+    for args, message in ((["--from", "1"], "--from needs --blocks"), (["--blocks", "0"], "--blocks must be >= 1"),
+                          (["--blocks", "2", "--from", "5"], "outside its first 5 generations"),
+                          (["--blocks", "2", "--from", "-1"], "--from must be >= 0")):
+        assert main(["summary", run] + args) == 2
+        assert message in capsys.readouterr().err
+
+
 def test_summary_of_a_run_without_fitness_components(tmp_path, capsys):
     """stats.csv written before the components existed: best fitness only."""
     run = str(tmp_path / "old")

@@ -294,6 +294,32 @@ def test_summary_says_the_contrast_is_capped(tmp_path, capsys):
     assert "population mean (capped at 0.5) +0.12" in out
 
 
+def test_summary_blocks_undo_the_gate_per_generation(tmp_path, capsys):
+    """summary --blocks: each generation's contrast is recovered with its own
+    gate min(1, f2 / D) before the block mean; a generation whose best
+    genotype moved nothing is left out (n/a when a whole block is); the
+    share at the cap counts the generations with the capped contrast."""
+    from jaxtransport.cli import main
+    from jaxtransport.results import run_blocks
+
+    f2 = np.array([1.0, 0.5, 0.0, 2.0], np.float32)
+    contrast = np.array([0.5, 0.2, 0.0, 0.1], np.float32)  # generation 0 at the cap
+    stats = np.zeros((1, 4, 9), np.float32)
+    stats[0, :, 3], stats[0, :, 4], stats[0, :, 5] = 4.0, f2, 0.5
+    stats[0, :, 0] = 3.5 + f2 + 2.0 * np.minimum(1, f2 / 1.0) * contrast
+    run = _run_with_stats(tmp_path, stats, table1_weight=2.0, table1_gate=1.0, table1_cap=0.5)
+    b = run_blocks(run, 2)["runs"][0]["blocks"]
+    assert b[0]["best_contrast"] == pytest.approx(0.35, abs=1e-4) and b[0]["best_at_cap"] == 0.5
+    assert b[1]["best_contrast"] == pytest.approx(0.1, abs=1e-4) and b[1]["best_at_cap"] == 0.0
+    assert run_blocks(run, 1, start=2)["runs"][0]["blocks"][0]["best_contrast"] is None
+    assert main(["summary", run, "--blocks", "2"]) == 0
+    out = capsys.readouterr().out
+    assert "Table 1 contrast, gate min(1, f2 / 1 m) undone | at the cap 0.5 |" in out
+    assert "| 0 | 0-1 | " in out and "| +0.35 | 50 % |" in out and "| +0.10 | 0 % |" in out
+    assert main(["summary", run, "--blocks", "1", "--from", "2"]) == 0
+    assert "| 0.00 m | n/a | 0 % |" in capsys.readouterr().out
+
+
 def test_es_generation_gains_the_contrast_too():
     """--algorithm openai-es: the ES's sampled population is scored the same
     way (group fitness + W x contrast), and the ES mean moves on that fitness."""
