@@ -215,6 +215,21 @@ def _first_sustained(above: np.ndarray, sustain: int) -> int | None:
     return next((s for s, e in episodes(above) if e - s + 1 >= sustain), None)
 
 
+def _summarised(run_dir: str, generations: int | None):
+    """``(config, every stats.csv column (R, G, C), the G to summarise)`` of a
+    run directory, G checked against what it has (default: all)."""
+    cfg = load_config(run_dir)
+    try:
+        stats = load_stats(run_dir, components=True)
+    except (OSError, ValueError) as e:
+        raise ConfigError(f"{run_dir}: cannot read stats.csv ({e})") from None
+    have = stats.shape[1]
+    at = have if generations is None else generations
+    if not 1 <= at <= have:
+        raise ConfigError(f"{run_dir} has {have} generations; cannot summarise the first {at}")
+    return cfg, stats, at
+
+
 def run_summary(run_dir: str, generations: int | None = None, moved: float = 1.0, sustain: int = 1) -> dict:
     """What RESULTS.md reads off a run directory's stats.csv, per run, over
     its first ``generations`` generations (default: all it has): the best
@@ -233,15 +248,8 @@ def run_summary(run_dir: str, generations: int | None = None, moved: float = 1.0
     genotype's gated contrast, which stats.csv cannot undo). With
     ``table1_cap`` c both are of the capped contrast min(contrast, c), and
     ``best_at_cap`` says whether the best genotype is at c (has at least c)."""
-    cfg = load_config(run_dir)
-    try:
-        stats = load_stats(run_dir, components=True)
-    except (OSError, ValueError) as e:
-        raise ConfigError(f"{run_dir}: cannot read stats.csv ({e})") from None
+    cfg, stats, at = _summarised(run_dir, generations)
     have = stats.shape[1]
-    at = have if generations is None else generations
-    if not 1 <= at <= have:
-        raise ConfigError(f"{run_dir} has {have} generations; cannot summarise the first {at}")
     if sustain < 1:
         raise ConfigError(f"sustain must be >= 1 generation, got {sustain}")
     def num(x):  # None where a run older than the fitness components lacks them
@@ -524,15 +532,7 @@ def run_blocks(run_dir: str, block: int, start: int = 0, generations: int | None
     None when all of a block's did) and, with ``table1_cap`` c, the share of
     the block's generations whose best genotype is at c. What RESULTS.md
     quotes when it watches a run "per 25 generations"."""
-    cfg = load_config(run_dir)
-    try:
-        stats = load_stats(run_dir, components=True)
-    except (OSError, ValueError) as e:
-        raise ConfigError(f"{run_dir}: cannot read stats.csv ({e})") from None
-    have = stats.shape[1]
-    at = have if generations is None else generations
-    if not 1 <= at <= have:
-        raise ConfigError(f"{run_dir} has {have} generations; cannot summarise the first {at}")
+    cfg, stats, at = _summarised(run_dir, generations)
     if block < 1:
         raise ConfigError(f"block must be >= 1 generation, got {block}")
     if not 0 <= start < at:
