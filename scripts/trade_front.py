@@ -117,12 +117,17 @@ def _plot(path: str, rows: list[dict], s: dict) -> None:
     for k, src in enumerate(sources):
         rs = [r for r in rows if r["source"] == src]
         label = os.path.join(*src.split(os.sep)[-2:])  # run directory / re-test directory
+        # ten colours, then a new marker: more than ten re-tests stay apart in the legend
+        style = {"color": f"C{k % 10}", "marker": "osD^v"[k // 10 % 5]}
         for filled in (True, False):
             sel = [r for r in rs if (r["static"] >= s["static_min"]) == filled]
-            ax.scatter([100 * r["fig2a_success"] for r in sel], [r["non-static"] for r in sel], s=40,
-                       color=f"C{k % 10}", facecolors=None if filled else "none", label=label if filled else None)
+            if not sel:
+                continue
+            ax.scatter([100 * r["fig2a_success"] for r in sel], [r["non-static"] for r in sel], s=40, **style,
+                       facecolors=None if filled else "none", label=label)
+            label = None  # one legend entry per re-test, filled or not
             bx.scatter([r["non-static"] for r in sel], [r["non-static_no_backward_flow"] for r in sel], s=40,
-                       color=f"C{k % 10}", facecolors=None if filled else "none")
+                       **style, facecolors=None if filled else "none")
     ax.set_xlim(-2, 102)
     ax.set_ylim(-0.05, ymax * 1.1)
     ax.set_xlabel("Fig. 2a success, % of the re-test's grid trials")
