@@ -403,6 +403,18 @@ def _cmd_champion(a) -> int:
     return 0
 
 
+def _or_na(x, fmt: str = "{:.3f}") -> str:
+    """``x`` formatted, "n/a" where a run lacks it (None)."""
+    return "n/a" if x is None else fmt.format(x)
+
+
+def _json_lines(items: list[dict]) -> int:
+    """``summary --json``: one JSON line per run directory."""
+    for x in items:
+        print(json.dumps(x))
+    return 0
+
+
 def _cmd_summary(a) -> int:
     from jaxtransport.results import run_summary
 
@@ -416,13 +428,8 @@ def _cmd_summary(a) -> int:
         return _print_blocks(a)
     summaries = [run_summary(d, a.at, a.moved, a.sustain) for d in a.run_dir]  # every directory checked before printing
     if a.json:
-        for sm in summaries:
-            print(json.dumps(sm))
-        return 0
-
-    def f(x, fmt="{:.3f}"):
-        return "n/a" if x is None else fmt.format(x)
-
+        return _json_lines(summaries)
+    f = _or_na
     print(f"| run directory | trial set | run | generations | best fitness (generation: f1, f2, f3) | "
           f"best genotype's largest f2 (generation) | first generation with best f2 >= {a.moved:g} m"
           f"{f' for {a.sustain} generations' if a.sustain > 1 else ''} | "
@@ -460,12 +467,10 @@ def _print_blocks(a) -> int:
         raise ConfigError(f"--from must be >= 0, got {a.start}")
     tables = [run_blocks(d, a.blocks, a.start or 0, a.at) for d in a.run_dir]  # every directory checked first
     if a.json:
-        for t in tables:
-            print(json.dumps(t))
-        return 0
+        return _json_lines(tables)
 
     def f(x, fmt="{:.2f}"):
-        return "n/a" if x is None else fmt.format(x)
+        return _or_na(x, fmt)
 
     for i, t in enumerate(tables):
         table1 = bool(t["table1_trials"])
