@@ -208,6 +208,18 @@ def _stats_contrast(row: np.ndarray, who: str, weight: float) -> np.ndarray:
     return (row[..., c[who]] - group) / weight
 
 
+def _best_contrast(rows: np.ndarray, cfg) -> tuple[np.ndarray, np.ndarray]:
+    """The best genotype's Table 1 contrast in stats.csv rows, with its own
+    gate min(1, f2 / D) undone per row (NaN where it moved nothing: no gate
+    to undo), and whether it is at ``table1_cap`` (at least that much;
+    float32 stats: within 1e-3; False where NaN)."""
+    con = _stats_contrast(rows, "best", cfg.table1_weight)
+    if cfg.table1_gate:
+        gate = np.minimum(1.0, rows[..., _STATS_INDEX["best_f2"]] / cfg.table1_gate)
+        con = np.where(gate > 0, con / np.where(gate > 0, gate, 1.0), np.nan)
+    return con, np.nan_to_num(con, nan=-np.inf) >= cfg.table1_cap - 1e-3
+
+
 def _first_sustained(above: np.ndarray, sustain: int) -> int | None:
     """The first index from which ``above`` (bools, one per generation) holds
     for ``sustain`` consecutive generations (the maximal runs of True are
@@ -269,13 +281,11 @@ def run_summary(run_dir: str, generations: int | None = None, moved: float = 1.0
             "last_mean_f2": num(st[-1, c["mean_f2"]]),
         })
         if cfg.table1_trials:
-            best_c = float(_stats_contrast(st[g], "best", cfg.table1_weight))
-            if cfg.table1_gate:  # the best genotype's own gate undone; none to undo when it moved nothing
-                gate = min(1.0, float(st[g, c["best_f2"]]) / cfg.table1_gate)
-                best_c = best_c / gate if gate > 0 else None
+            con, at_cap = _best_contrast(st[g], cfg)
+            best_c = None if np.isnan(con) else float(con)
             runs[-1].update(best_contrast=best_c, last_mean_contrast=float(_stats_contrast(st[-1], "mean", cfg.table1_weight)))
-            if cfg.table1_cap:  # at the cap: at least that much (float32 stats: within 1e-3)
-                runs[-1]["best_at_cap"] = best_c is not None and best_c >= cfg.table1_cap - 1e-3
+            if cfg.table1_cap:
+                runs[-1]["best_at_cap"] = bool(at_cap)
     return {"run_dir": os.path.normpath(run_dir), "trial_set": cfg.trial_set, "algorithm": cfg.algorithm,
             "disable_sensors": list(cfg.disable_sensors), "world": dict(cfg.world), "generations": at, "generations_run": have,
             "generations_planned": cfg.generations, "moved": moved, "sustain": sustain, "table1_trials": cfg.table1_trials,
@@ -550,13 +560,10 @@ def run_blocks(run_dir: str, block: int, start: int = 0, generations: int | None
             row = {"first": b, "last": b + len(x) - 1, "best": mean(x[:, c["best"]]), "mean": mean(x[:, c["mean"]]),
                    "best_f2": mean(x[:, c["best_f2"]]), "mean_f2": mean(x[:, c["mean_f2"]])}
             if cfg.table1_trials:
-                con = _stats_contrast(x, "best", cfg.table1_weight)
-                if cfg.table1_gate:  # undone per generation; a best genotype that moved nothing has none to undo
-                    gate = np.minimum(1.0, x[:, c["best_f2"]] / cfg.table1_gate)
-                    con = np.where(gate > 0, con / np.where(gate > 0, gate, 1.0), np.nan)
+                con, at_cap = _best_contrast(x, cfg)
                 row["best_contrast"] = mean(con)
                 if cfg.table1_cap:
-                    row["best_at_cap"] = float(np.mean(np.nan_to_num(con, nan=-np.inf) >= cfg.table1_cap - 1e-3))
+                    row["best_at_cap"] = float(np.mean(at_cap))
             blocks.append(row)
         runs.append({"run": r, "blocks": blocks})
     return {"run_dir": os.path.normpath(run_dir), "block": block, "start": start, "generations": at,
