@@ -735,8 +735,9 @@ def _controller_args(p, name: str, printed: str, progress: bool = True) -> None:
     --overwrite, --json."""
     p.add_argument("source", nargs="?", default=None,
                    help="run directory, genotype .npy, or .json with a 'genotype' list; packaged:best for the "
-                   "packaged champion evolved with deviations (default: packaged:paper, the champion of the "
-                   "paper's protocol shipped with the package)")
+                   "packaged champion evolved with deviations, packaged:table1 for the packaged genotype with "
+                   "the paper's Table 1 (default: packaged:paper, the champion of the paper's protocol shipped "
+                   "with the package)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--disable-sensor", action="append", choices=list(SENSOR_SLICES), default=None,
                    help="zero these inputs too (those a run was evolved without are zeroed anyway)")

@@ -43,8 +43,12 @@ _DATA = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data")
 #: SOURCE, also ``champion``) is the best of the paper's own protocol; "best"
 #: the most successful on the Fig. 2a grid, evolved with named deviations
 #: (its provenance says which; commands run it in the world it was evolved in).
+#: "table1" is not a champion: the re-tested genotype with the paper's
+#: Table 1 on fresh single-robot trials that transports best (RESULTS.md,
+#: "Shipping a Table 1 genotype"; ``scripts/ship_champion.py --genotype``).
 PACKAGED_CHAMPIONS = {"paper": os.path.join(_DATA, "champion.json"),
-                      "best": os.path.join(_DATA, "champion-best.json")}
+                      "best": os.path.join(_DATA, "champion-best.json"),
+                      "table1": os.path.join(_DATA, "champion-table1.json")}
 PACKAGED_CHAMPION = PACKAGED_CHAMPIONS["paper"]
 
 
@@ -80,8 +84,11 @@ def packaged_champion(name: str = "paper") -> dict:
 def describe_champion(d: dict, where: str) -> str:
     prov = d.get("provenance", {})
     src = prov.get("run_dir", where)
-    return (f"champion of {src} (run {d['run']}, generation {d['generation']}, "
-            f"selection score {d['score']:.3f})" + ("" if where == src else f" from {where}"))
+    if "score" in d:
+        return (f"champion of {src} (run {d['run']}, generation {d['generation']}, "
+                f"selection score {d['score']:.3f})" + ("" if where == src else f" from {where}"))
+    # a shipped genotype that was re-tested, not selected (ship_genotype)
+    return f"genotype of {src} (run {d['run']}, generation {d['generation']}) from {where}"
 
 
 def _evolved_in(d: dict) -> tuple[tuple[str, ...], dict]:
@@ -106,7 +113,8 @@ def _read_source(source: str | None) -> tuple[np.ndarray, str, tuple[str, ...], 
     name = packaged_name(source)
     if name is not None:
         d = packaged_champion(name)
-        where = "the packaged champion" + ("" if name == "paper" else f" {name!r}")
+        kind = "champion" if "score" in d else "genotype"  # table1: re-tested, not selected
+        where = f"the packaged {kind}" + ("" if name == "paper" else f" {name!r}")
         return check_genotype(d["genotype"]), describe_champion(d, where), *_evolved_in(d)
     if os.path.isdir(source):
         champ = os.path.join(source, "champion.json")
@@ -481,15 +489,99 @@ def ship_champion(run_dir: str, evaluation_dir: str | None = None, path: str = P
     if "provenance" not in d:  # a champion file from before provenance was recorded
         d["provenance"] = _provenance(run_dir, load_run_history(run_dir)[0].shape[1])
     if evaluation_dir is not None:
-        meta, results = load_evaluation(evaluation_dir)
-        overall = grid.total(results)
-        d["fig2a"] = {"source": os.path.normpath(evaluation_dir), "trials": meta.get("trials"),
-                      "steps": meta.get("steps"), "seed": meta.get("seed"),
-                      "conditions": {r.condition.label: r.rate for r in results},
-                      "successes": overall.successes, "of": overall.trials}
+        d["fig2a"] = _fig2a_entry(evaluation_dir)[0]
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     write_json(path, d)
     return d
+
+
+def _fig2a_entry(evaluation_dir: str) -> dict:
+    meta, results = load_evaluation(evaluation_dir)
+    overall = grid.total(results)
+    return {"source": os.path.normpath(evaluation_dir), "trials": meta.get("trials"), "steps": meta.get("steps"),
+            "seed": meta.get("seed"), "conditions": {r.condition.label: r.rate for r in results},
+            "successes": overall.successes, "of": overall.trials}, meta
+
+
+def _behaviour_entry(behaviour_dir: str) -> tuple[dict, dict]:
+    path = os.path.join(behaviour_dir, "behaviour.json") if os.path.isdir(behaviour_dir) else behaviour_dir
+    d = read_json(path)
+    try:
+        tests = {t["test"]: {k: t[k] for k in ("trials", "repositioning_mean", "first_long_side_mean",
+                                               "trials_none_on_first_long_side")} for t in d["summary"]}
+    except (KeyError, TypeError) as e:
+        raise ConfigError(f"{path} is not a behaviour result: {e}") from None
+    return {"source": os.path.normpath(behaviour_dir), "seed": d.get("seed"), "hand": d.get("hand"),
+            "tests": tests}, d
+
+
+def pooled_behaviour(samples: list[dict]) -> dict:
+    """Per test, the trial-weighted means of several behaviour samples
+    (``ship_genotype``'s ``table1`` entries): what RESULTS.md reads Table 1
+    on ("pooled over 100 trials")."""
+    pooled = {}
+    for name in samples[0]["tests"]:
+        rows = [s["tests"][name] for s in samples if name in s["tests"]]
+        n = sum(r["trials"] for r in rows)
+        pooled[name] = {"trials": n,
+                        "repositioning_mean": sum(r["repositioning_mean"] * r["trials"] for r in rows) / n,
+                        "first_long_side_mean": sum(r["first_long_side_mean"] * r["trials"] for r in rows) / n,
+                        "trials_none_on_first_long_side": sum(r["trials_none_on_first_long_side"] for r in rows)}
+    return pooled
+
+
+def ship_genotype(genotype_file: str, evaluation_dirs=(), behaviour_dirs=(), path: str = PACKAGED_CHAMPIONS["table1"],
+                  note: str = "") -> dict:
+    """Ship a genotype file of one generation's best (``retest_genotypes.py``,
+    ``behaviour_screen.py``, ``export_genotype.py``: genotype, run,
+    generation, provenance) to ``path`` (by default the package's
+    ``data/champion-table1.json``) with what it was re-tested on: each
+    evaluation as a Fig. 2a sample (``fig2a`` the first, ``fig2a_samples``
+    all), each behaviour result as a Table 1 / Fig. 2b sample (``table1``,
+    with the samples pooled per test). Every sample must be of this file and
+    in the world the genotype was evolved in, with its sensors (a check, so
+    that a result of another genotype, of the model's world or of an
+    ablation is never shipped as its own)."""
+    genes, d = read_genotype_file(genotype_file)
+    check_genotype(genes)
+    missing = [k for k in ("run", "generation", "provenance") if k not in d]
+    if not genotype_file.endswith(".json") or missing:
+        raise ConfigError(f"{genotype_file}: a genotype to ship needs a .json with run, generation and provenance "
+                          f"(missing: {', '.join(missing) or 'all'}); `python scripts/export_genotype.py` writes one")
+    disabled, world = _evolved_in(d)
+    me = os.path.abspath(genotype_file)
+
+    def check(meta: dict, where: str):
+        src = meta.get("source")
+        if src is None or os.path.abspath(src) != me:
+            raise ConfigError(f"{where} is a result of {src}, not of {genotype_file}")
+        if dict(meta.get("world") or {}) != world:
+            raise ConfigError(f"{where} ran in the world {meta.get('world') or {}}, not in the one "
+                              f"{genotype_file} was evolved in ({world or 'the model'})")
+        if tuple(meta.get("disable_sensors") or ()) != disabled:
+            raise ConfigError(f"{where} ran without {', '.join(meta['disable_sensors'])}: an ablation, not the "
+                              f"genotype as evolved")
+
+    out = {k: v for k, v in d.items() if k != "genotype"}
+    out["genotype"] = [float(x) for x in np.asarray(genes, np.float32)]
+    out["note"] = note
+    if evaluation_dirs:
+        samples = []
+        for e in evaluation_dirs:
+            entry, meta = _fig2a_entry(e)
+            check(meta, e)
+            samples.append(entry)
+        out["fig2a"], out["fig2a_samples"] = samples[0], samples
+    if behaviour_dirs:
+        samples = []
+        for b in behaviour_dirs:
+            entry, meta = _behaviour_entry(b)
+            check(meta, b)
+            samples.append(entry)
+        out["table1"] = {"samples": samples, "pooled": pooled_behaviour(samples)}
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    write_json(path, out)
+    return out
 
 
 

@@ -1,4 +1,4 @@
-"""Ship a run's champion with the package.
+"""Ship a run's champion, or one re-tested genotype, with the package.
 
 Copies RUN_DIR/champion.json (genotype, run, generation, selection score and
 provenance: the run directory, its evolution config, the package version) to
@@ -11,6 +11,18 @@ with SOURCE ``packaged:best``).
     jaxtransport champion results/paper-r2-s0 --generations 200-1000
     jaxtransport evaluate results/paper-r2-s0 --trials 100
     python scripts/ship_champion.py results/paper-r2-s0 --evaluation results/paper-r2-s0/evaluation
+
+``--genotype FILE`` ships one generation's best instead (a genotype .json
+that ``retest_genotypes.py`` or ``export_genotype.py`` wrote), to
+``champion-table1.json`` (SOURCE ``packaged:table1``) by default, with every
+Fig. 2a sample (--evaluation, repeated) and every Table 1 / Fig. 2b sample
+(--behaviour, repeated) it was re-tested on, pooled per test; each must be a
+result of that file, in the world it was evolved in:
+
+    S=results/RUN/behaviour-screen-630-1290
+    python scripts/ship_champion.py --genotype $S/genotype-r1-g830.json \\
+        --evaluation $S/r1-g830-evaluation --evaluation $S/r1-g830-evaluation-seed1 \\
+        --behaviour $S/r1-g830-seed1 --behaviour $S/r1-g830-seed2
 """
 
 from __future__ import annotations
@@ -20,27 +32,50 @@ import os
 import sys
 
 from jaxtransport.config import ConfigError
-from jaxtransport.results import PACKAGED_CHAMPIONS, ship_champion
+from jaxtransport.results import PACKAGED_CHAMPIONS, ship_champion, ship_genotype
 
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("run_dir", help="run directory with a champion.json (`jaxtransport champion RUN_DIR`)")
-    p.add_argument("--evaluation", default=None, help="evaluation directory of that champion (Fig. 2a rates)")
-    p.add_argument("--name", choices=sorted(PACKAGED_CHAMPIONS), default="paper",
-                   help="which packaged champion to replace: paper (the default SOURCE) or best (packaged:best)")
-    p.add_argument("--out", default=None, help="where to write (default: the package's champion --name)")
+    p.add_argument("run_dir", nargs="?", default=None,
+                   help="run directory with a champion.json (`jaxtransport champion RUN_DIR`)")
+    p.add_argument("--genotype", default=None, metavar="FILE",
+                   help="ship this genotype .json (run, generation, provenance) instead of a run's champion")
+    p.add_argument("--evaluation", action="append", default=[],
+                   help="evaluation directory of it (Fig. 2a rates); with --genotype repeatable, one per sample")
+    p.add_argument("--behaviour", action="append", default=[],
+                   help="with --genotype: a `jaxtransport behaviour` directory of it (Table 1 / Fig. 2b); repeatable")
+    p.add_argument("--note", default="", help="with --genotype: why it is shipped (kept in the file)")
+    p.add_argument("--name", choices=sorted(PACKAGED_CHAMPIONS), default=None,
+                   help="which packaged file to replace: paper (the default SOURCE), best (packaged:best) or "
+                        "table1 (packaged:table1); default paper, with --genotype table1")
+    p.add_argument("--out", default=None, help="where to write (default: the package's file --name)")
     a = p.parse_args(argv)
+    if (a.run_dir is None) == (a.genotype is None):
+        p.error("name either RUN_DIR or --genotype FILE")
+    if a.run_dir is not None and (len(a.evaluation) > 1 or a.behaviour or a.note):
+        p.error("a run's champion takes one --evaluation and no --behaviour or --note (those are for --genotype)")
+    a.name = a.name or ("table1" if a.genotype else "paper")
     a.out = a.out or PACKAGED_CHAMPIONS[a.name]
     try:
-        d = ship_champion(a.run_dir, a.evaluation, a.out)
+        if a.genotype:
+            d = ship_genotype(a.genotype, a.evaluation, a.behaviour, a.out, a.note)
+        else:
+            d = ship_champion(a.run_dir, a.evaluation[0] if a.evaluation else None, a.out)
     except ConfigError as e:
         print(f"ship_champion: error: {e}", file=sys.stderr)
         return 2
-    fig = d.get("fig2a")
-    extra = f", Fig. 2a {fig['successes']}/{fig['of']} successful trials" if fig else ""
+    fig = d.get("fig2a_samples") or ([d["fig2a"]] if d.get("fig2a") else [])
+    extra = (", Fig. 2a " + " / ".join(f"{f['successes']}" for f in fig) + f" of {fig[0]['of']} successful trials"
+             if fig else "")
+    what = f"selection score {d['score']:.3f}" if "score" in d else "re-tested"
+    if "table1" in d:
+        pooled = d["table1"]["pooled"]
+        if "static" in pooled and "non-static" in pooled:
+            extra += (f", first long face static {pooled['static']['first_long_side_mean']:.2f} / non-static "
+                      f"{pooled['non-static']['first_long_side_mean']:.2f} over {pooled['static']['trials']} trials")
     print(f"shipped run {d['run']}, generation {d['generation']} of {d['provenance']['run_dir']} "
-          f"(selection score {d['score']:.3f}{extra}) -> {os.path.relpath(a.out)}")
+          f"({what}{extra}) -> {os.path.relpath(a.out)}")
     return 0
 
 

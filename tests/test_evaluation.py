@@ -570,7 +570,19 @@ def test_packaged_champion_is_a_committed_runs_best_genotype():
     best, _ = load_run_history(os.path.join(root, b["provenance"]["run_dir"]))
     assert np.array_equal(best[b["run"], b["generation"]], g)
     assert b["fig2a"]["successes"] > d["fig2a"]["successes"]  # what makes it "best"
-    with pytest.raises(ConfigError, match="unknown packaged champion 'nope' \\(packaged: paper, best\\)"):
+    # the Table 1 genotype: re-tested, not selected; shipped by the rule RESULTS.md fixed before it
+    t = packaged_champion("table1")
+    g, desc, sensors, world = load_controller("packaged:table1")
+    assert desc.startswith("genotype of ") and "from the packaged genotype 'table1'" in desc
+    assert np.array_equal(g, np.asarray(t["genotype"], np.float32)) and world == t["provenance"]["evolution"]["world"]
+    best, _ = load_run_history(os.path.join(root, t["provenance"]["run_dir"]))
+    assert np.array_equal(best[t["run"], t["generation"]], g)
+    pooled = t["table1"]["pooled"]
+    assert pooled["static"]["trials"] >= 100 and len(t["table1"]["samples"]) >= 2
+    assert pooled["static"]["first_long_side_mean"] >= 1 and pooled["non-static"]["first_long_side_mean"] <= 0.2
+    assert len(t["fig2a_samples"]) >= 2 and all(f["successes"] >= 1000 and f["of"] == 1600 for f in t["fig2a_samples"])
+    assert {f["seed"] for f in t["fig2a_samples"]} >= {0, 1} and "not as a champion" in t["note"]
+    with pytest.raises(ConfigError, match="unknown packaged champion 'nope' \\(packaged: paper, best, table1\\)"):
         load_genotype("packaged:nope")
 
 

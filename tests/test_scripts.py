@@ -5,8 +5,10 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 
 import numpy as np
+import pytest
 
 from tests._scripts import ROOT, script, script_main
 
@@ -383,6 +385,49 @@ def test_retest_genotypes_reruns_the_tests_with_and_without_the_backward_flow(tm
     assert mod["main"]([run, "--genotypes", "9:1", "--out", str(tmp_path / "bad")]) == 2
     assert "no run 9" in capsys.readouterr().err and not os.path.exists(str(tmp_path / "bad"))
     assert open(os.path.join(out, "retest.json")).read() == before
+
+    # the re-tested genotype shipped with its samples (scripts/ship_champion.py --genotype)
+    from jaxtransport.results import load_controller
+
+    ship = script_main("ship_champion")
+    g, base = os.path.join(out, "genotype-r0-g116.json"), os.path.join(out, "r0-g116")
+    shipped = str(tmp_path / "table1.json")
+    assert ship(["--genotype", g, "--evaluation", base + "-evaluation", "--behaviour", base + "-seed1",
+                 "--behaviour", base + "-seed1", "--note", "why", "--out", shipped]) == 0
+    assert "re-tested, Fig. 2a" in capsys.readouterr().out
+    d = json.load(open(shipped))
+    assert np.array_equal(np.asarray(d["genotype"], np.float32), best[0, 116]) and d["note"] == "why"
+    assert (d["run"], d["generation"]) == (0, 116) and d["provenance"]["evolution"]["trials"] > 0
+    assert d["fig2a"]["successes"] == grid.successes and len(d["fig2a_samples"]) == 1
+    pooled = d["table1"]["pooled"]
+    assert pooled["non-static"]["trials"] == 2 and len(d["table1"]["samples"]) == 2
+    assert pooled["non-static"]["first_long_side_mean"] == pytest.approx(want["non-static"]["first_long_side_mean"])
+    genes, desc, sensors, w = load_controller(shipped)
+    assert np.array_equal(genes, best[0, 116]) and w == world and sensors == ()
+    # refused, nothing written: an ablation's result, another file's result, a run's champion with --behaviour
+    bad = str(tmp_path / "bad.json")
+    assert ship(["--genotype", g, "--behaviour", base + "-seed1-no-backward-flow", "--out", bad]) == 2
+    assert "an ablation" in capsys.readouterr().err
+    other = str(tmp_path / "other.json")
+    shutil.copy(g, other)
+    assert ship(["--genotype", other, "--evaluation", base + "-evaluation", "--out", bad]) == 2
+    assert "not of" in capsys.readouterr().err and not os.path.exists(bad)
+    with pytest.raises(SystemExit):
+        ship([run, "--behaviour", base + "-seed1", "--out", bad])
+
+
+def test_pooled_behaviour_weights_by_trials():
+    """Two Table 1 samples of 50 and 150 trials pooled per test by hand."""
+    from jaxtransport.results import pooled_behaviour
+
+    a = {"tests": {"static": {"trials": 50, "repositioning_mean": 2.0, "first_long_side_mean": 1.0,
+                              "trials_none_on_first_long_side": 4}}}
+    b = {"tests": {"static": {"trials": 150, "repositioning_mean": 1.0, "first_long_side_mean": 0.6,
+                              "trials_none_on_first_long_side": 10}}}
+    p = pooled_behaviour([a, b])["static"]
+    assert p["trials"] == 200 and p["trials_none_on_first_long_side"] == 14
+    assert p["repositioning_mean"] == pytest.approx((100 + 150) / 200)
+    assert p["first_long_side_mean"] == pytest.approx((50 + 90) / 200)
 
 
 def test_trade_front_flags_the_bar_by_hand(tmp_path, capsys):
