@@ -170,3 +170,10 @@ def test_summary_of_a_run_without_fitness_components(tmp_path, capsys):
     assert main(["summary", run]) == 0
     row = next(r for r in capsys.readouterr().out.splitlines() if r.startswith(f"| {run} "))
     assert "5.400 (3: n/a, n/a m, n/a) | n/a m (n/a) | never |" in row
+    # --blocks on it: fitness means, the missing f2 columns n/a (None in JSON), not 0 or NaN
+    assert main(["summary", run, "--blocks", "5"]) == 0
+    out = capsys.readouterr().out
+    assert "| 0 | 0-4 | 4.38 |" in out and "| n/a m | n/a m |" in out and "nan" not in out
+    assert main(["summary", run, "--blocks", "5", "--json"]) == 0
+    b = json.loads(capsys.readouterr().out)["runs"][0]["blocks"][0]
+    assert b["best"] == pytest.approx(4.38) and b["best_f2"] is None and b["mean_f2"] is None
