@@ -559,26 +559,28 @@ def ship_genotype(genotype_file: str, evaluation_dirs=(), behaviour_dirs=(), pat
             raise ConfigError(f"{where} ran in the world {meta.get('world') or {}}, not in the one "
                               f"{genotype_file} was evolved in ({world or 'the model'})")
         if tuple(meta.get("disable_sensors") or ()) != disabled:
-            raise ConfigError(f"{where} ran without {', '.join(meta['disable_sensors'])}: an ablation, not the "
-                              f"genotype as evolved")
+            ran = ", ".join(meta.get("disable_sensors") or ()) or "none"
+            evolved = ", ".join(disabled) or "none"
+            raise ConfigError(f"{where} ran with its sensors disabled: {ran}, not as {genotype_file} was evolved "
+                              f"({evolved}): an ablation's result")
+
+    def samples(dirs, read) -> list[dict]:
+        entries = []
+        for where in dirs:
+            entry, meta = read(where)
+            check(meta, where)
+            entries.append(entry)
+        return entries
 
     out = {k: v for k, v in d.items() if k != "genotype"}
     out["genotype"] = [float(x) for x in np.asarray(genes, np.float32)]
     out["note"] = note
     if evaluation_dirs:
-        samples = []
-        for e in evaluation_dirs:
-            entry, meta = _fig2a_entry(e)
-            check(meta, e)
-            samples.append(entry)
-        out["fig2a"], out["fig2a_samples"] = samples[0], samples
+        fig2a = samples(evaluation_dirs, _fig2a_entry)
+        out["fig2a"], out["fig2a_samples"] = fig2a[0], fig2a
     if behaviour_dirs:
-        samples = []
-        for b in behaviour_dirs:
-            entry, meta = _behaviour_entry(b)
-            check(meta, b)
-            samples.append(entry)
-        out["table1"] = {"samples": samples, "pooled": pooled_behaviour(samples)}
+        tests = samples(behaviour_dirs, _behaviour_entry)
+        out["table1"] = {"samples": tests, "pooled": pooled_behaviour(tests)}
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     write_json(path, out)
     return out

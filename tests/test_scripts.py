@@ -407,7 +407,7 @@ def test_retest_genotypes_reruns_the_tests_with_and_without_the_backward_flow(tm
     # refused, nothing written: an ablation's result, another file's result, a run's champion with --behaviour
     bad = str(tmp_path / "bad.json")
     assert ship(["--genotype", g, "--behaviour", base + "-seed1-no-backward-flow", "--out", bad]) == 2
-    assert "an ablation" in capsys.readouterr().err
+    assert "an ablation" in capsys.readouterr().err  # without optic_flow_backward
     other = str(tmp_path / "other.json")
     shutil.copy(g, other)
     assert ship(["--genotype", other, "--evaluation", base + "-evaluation", "--out", bad]) == 2
