@@ -495,7 +495,7 @@ def ship_champion(run_dir: str, evaluation_dir: str | None = None, path: str = P
     return d
 
 
-def _fig2a_entry(evaluation_dir: str) -> dict:
+def _fig2a_entry(evaluation_dir: str) -> tuple[dict, dict]:
     meta, results = load_evaluation(evaluation_dir)
     overall = grid.total(results)
     return {"source": os.path.normpath(evaluation_dir), "trials": meta.get("trials"), "steps": meta.get("steps"),
