@@ -18,7 +18,7 @@ from jaxtransport import ctrnn
 from jaxtransport.analysis import champion
 from jaxtransport.analysis.champion import ChampionConfig, candidate_generations
 from jaxtransport.analysis.events import episodes
-from jaxtransport.analysis import grid
+from jaxtransport.analysis import behaviour, grid
 from jaxtransport.analysis.grid import ConditionResult, fig2a_conditions
 from jaxtransport.config import ConfigError, SimConfig, default_params, world_text
 from jaxtransport.ctrnn import check_genotype
@@ -506,10 +506,11 @@ def _fig2a_entry(evaluation_dir: str) -> tuple[dict, dict]:
 def _behaviour_entry(behaviour_dir: str) -> tuple[dict, dict]:
     path = os.path.join(behaviour_dir, "behaviour.json") if os.path.isdir(behaviour_dir) else behaviour_dir
     d = read_json(path)
-    try:
+    try:  # from the per-trial lists, as paper_pipeline and retest_genotypes read it: older files' summaries differ
         tests = {t["test"]: {k: t[k] for k in ("trials", "repositioning_mean", "first_long_side_mean",
-                                               "trials_none_on_first_long_side")} for t in d["summary"]}
-    except (KeyError, TypeError) as e:
+                                               "trials_none_on_first_long_side")}
+                 for t in behaviour.summarize(d["tests"])}
+    except (KeyError, TypeError, ValueError) as e:
         raise ConfigError(f"{path} is not a behaviour result: {e}") from None
     return {"source": os.path.normpath(behaviour_dir), "seed": d.get("seed"), "hand": d.get("hand"),
             "tests": tests}, d
