@@ -343,15 +343,16 @@ def _out_dir(a, source: str, name: str, marker: str) -> str:
     return path
 
 
-def _meta(a, source: str, desc: str, **extra) -> dict:
+def _meta(a, source: str, desc: str, genes, **extra) -> dict:
     import jax
 
     from jaxtransport import __version__
+    from jaxtransport.files import genotype_digest
     from jaxtransport.parallel import cpu_model
 
     return {"jaxtransport": __version__, "command": _COMMAND,
             "source": source or "packaged champion",
-            "genotype": desc, "seed": a.seed, "jax": jax.__version__, "backend": jax.default_backend(),
+            "genotype": desc, "genotype_sha256": genotype_digest(genes), "seed": a.seed, "jax": jax.__version__, "backend": jax.default_backend(),
             "devices": len(jax.devices()), "cpu": cpu_model(), **extra}
 
 
@@ -535,8 +536,8 @@ def _cmd_evaluate(a) -> int:
     wall = time.time() - t0
     if bar:
         bar.close()
-    meta = _meta(a, a.source, desc, trials=a.trials, steps=a.steps, groups=list(a.groups), wall_seconds=round(wall, 2),
-                 disable_sensors=list(disabled), world=world,
+    meta = _meta(a, a.source, desc, genotype, trials=a.trials, steps=a.steps, groups=list(a.groups),
+                 wall_seconds=round(wall, 2), disable_sensors=list(disabled), world=world,
                  protocol="Fig. 2a: walled 2.2 m arena, half the trials at the long sides, half at the short sides, "
                           "success when the object moved 1 m")
     names = write_evaluation(out, results, meta)
@@ -600,7 +601,7 @@ def _cmd_behaviour(a) -> int:
                                                    progress=bar.update if bar else None, mask=mask, world=world)
         if bar:
             bar.close()
-    meta = _meta(a, a.source, desc, trials=a.trials, grid_trials=a.grid_trials, disable_sensors=list(disabled),
+    meta = _meta(a, a.source, desc, genotype, trials=a.trials, grid_trials=a.grid_trials, disable_sensors=list(disabled),
                  world=world, counter_factor=behaviour.COUNTER_FACTOR, hand=a.hand,
                  protocol="one robot 0.2 m from a long face, facing it, 60 s, unbounded plane; non-static: the object "
                           f"pushed against the robot's heading while it {HAND_WORDS[a.hand]}")
@@ -658,7 +659,7 @@ def _cmd_render(a) -> int:
     import numpy as np
 
     disp = float(np.linalg.norm(final.bodies.obj_pos - final.obj_start))
-    info = {**_meta(a, a.source, desc), "render": {k: getattr(rc, k) for k in rc.__dataclass_fields__},
+    info = {**_meta(a, a.source, desc, genotype), "render": {k: getattr(rc, k) for k in rc.__dataclass_fields__},
             "obj_mass": rc.obj_mass, "world": world, "success": bool(final.done), "steps_used": int(final.steps),
             "displacement": disp}
     write_json(os.path.join(out, "trial.json"), info)

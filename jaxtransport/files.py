@@ -3,6 +3,7 @@ fresh output directories (a finished result is never overwritten unasked)."""
 
 from __future__ import annotations
 
+import hashlib
 import io
 import json
 import os
@@ -98,6 +99,13 @@ def read_genotype_file(path: str) -> tuple[np.ndarray, dict]:
         return np.asarray(genes, np.float32), fields
     except (TypeError, ValueError):
         raise ConfigError(f"{path}: the genotypes are not an array of numbers") from None
+
+
+def genotype_digest(genes) -> str:
+    """SHA-256 (hex) of a genotype's genes as float32: recorded with every
+    evaluation and behaviour result (``genotype_sha256``), so that a result
+    is matched to its genotype by content, wherever the file was moved."""
+    return hashlib.sha256(np.ascontiguousarray(np.asarray(genes, np.float32)).tobytes()).hexdigest()
 
 
 def fresh_dir(base: str, marker: str) -> str:

@@ -26,6 +26,7 @@ from jaxtransport.evolution.engine import STATS_COLUMNS
 from jaxtransport.evolution.rundir import load_config, load_stats
 from jaxtransport.files import (
     atomic_write,
+    genotype_digest,
     load_npy,
     npy_bytes,
     read_genotype_file,
@@ -539,8 +540,9 @@ def ship_genotype(genotype_file: str, evaluation_dirs=(), behaviour_dirs=(), pat
     ``data/champion-table1.json``) with what it was re-tested on: each
     evaluation as a Fig. 2a sample (``fig2a`` the first, ``fig2a_samples``
     all), each behaviour result as a Table 1 / Fig. 2b sample (``table1``,
-    with the samples pooled per test). Every sample must be of this file and
-    in the world the genotype was evolved in, with its sensors (a check, so
+    with the samples pooled per test). Every sample must be of this genotype
+    (the digest of its genes, ``genotype_sha256``; for results written before
+    0.8.23, the path of this file) and in the world the genotype was evolved in, with its sensors (a check, so
     that a result of another genotype, of the model's world or of an
     ablation is never shipped as its own)."""
     genes, d = read_genotype_file(genotype_file)
@@ -550,11 +552,14 @@ def ship_genotype(genotype_file: str, evaluation_dirs=(), behaviour_dirs=(), pat
         raise ConfigError(f"{genotype_file}: a genotype to ship needs a .json with run, generation and provenance "
                           f"(missing: {', '.join(missing) or 'all'}); `python scripts/export_genotype.py` writes one")
     disabled, world = _evolved_in(d)
-    me = os.path.abspath(genotype_file)
+    me, digest = os.path.abspath(genotype_file), genotype_digest(genes)
 
     def check(meta: dict, where: str):
-        src = meta.get("source")
-        if src is None or os.path.abspath(src) != me:
+        # by the genes' digest (results from 0.8.23 on: the file may have moved), else by the path
+        src, theirs = meta.get("source"), meta.get("genotype_sha256")
+        if theirs is not None and theirs != digest:
+            raise ConfigError(f"{where} is a result of another genotype ({src}), not of {genotype_file}")
+        if theirs is None and (src is None or os.path.abspath(src) != me):
             raise ConfigError(f"{where} is a result of {src}, not of {genotype_file}")
         if dict(meta.get("world") or {}) != world:
             raise ConfigError(f"{where} ran in the world {meta.get('world') or {}}, not in the one "

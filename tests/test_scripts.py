@@ -387,6 +387,7 @@ def test_retest_genotypes_reruns_the_tests_with_and_without_the_backward_flow(tm
     assert open(os.path.join(out, "retest.json")).read() == before
 
     # the re-tested genotype shipped with its samples (scripts/ship_champion.py --genotype)
+    from jaxtransport.files import genotype_digest
     from jaxtransport.results import load_controller
 
     ship = script_main("ship_champion")
@@ -408,9 +409,24 @@ def test_retest_genotypes_reruns_the_tests_with_and_without_the_backward_flow(tm
     bad = str(tmp_path / "bad.json")
     assert ship(["--genotype", g, "--behaviour", base + "-seed1-no-backward-flow", "--out", bad]) == 2
     assert "an ablation" in capsys.readouterr().err  # without optic_flow_backward
+    # matched by the genes' digest: a moved copy of the file ships, another genotype does not
+    assert json.load(open(os.path.join(base + "-evaluation", "evaluation.json")))["genotype_sha256"] == \
+        genotype_digest(best[0, 116])
+    moved = str(tmp_path / "moved.json")
+    shutil.copy(g, moved)
+    assert ship(["--genotype", moved, "--evaluation", base + "-evaluation", "--out", str(tmp_path / "m.json")]) == 0
+    capsys.readouterr()
     other = str(tmp_path / "other.json")
-    shutil.copy(g, other)
+    d["genotype"][0] = d["genotype"][0] * 0.5 + 0.1
+    json.dump(d, open(other, "w"))
     assert ship(["--genotype", other, "--evaluation", base + "-evaluation", "--out", bad]) == 2
+    assert "another genotype" in capsys.readouterr().err and not os.path.exists(bad)
+    legacy = str(tmp_path / "legacy-evaluation")  # a result from before 0.8.23: no digest, matched by the path
+    shutil.copytree(base + "-evaluation", legacy)
+    e = json.load(open(os.path.join(legacy, "evaluation.json")))
+    del e["genotype_sha256"]
+    json.dump(e, open(os.path.join(legacy, "evaluation.json"), "w"))
+    assert ship(["--genotype", moved, "--evaluation", legacy, "--out", bad]) == 2
     assert "not of" in capsys.readouterr().err and not os.path.exists(bad)
     with pytest.raises(SystemExit):
         ship([run, "--behaviour", base + "-seed1", "--out", bad])
