@@ -17,12 +17,13 @@ that ``retest_genotypes.py`` or ``export_genotype.py`` wrote), to
 ``champion-table1.json`` (SOURCE ``packaged:table1``) by default, with every
 Fig. 2a sample (--evaluation, repeated) and every Table 1 / Fig. 2b sample
 (--behaviour, repeated) it was re-tested on, pooled per test; each must be a
-result of that file, in the world it was evolved in:
+result of that genotype (matched by the digest of its genes, older results by
+the path of the file), in the world it was evolved in:
 
-    S=results/RUN/behaviour-screen-630-1290
-    python scripts/ship_champion.py --genotype $S/genotype-r1-g830.json \\
-        --evaluation $S/r1-g830-evaluation --evaluation $S/r1-g830-evaluation-seed1 \\
-        --behaviour $S/r1-g830-seed1 --behaviour $S/r1-g830-seed2
+    S=results/RUN/behaviour-screen-1745-2630
+    python scripts/ship_champion.py --genotype $S/genotype-r1-g2215.json \\
+        --evaluation $S/r1-g2215-evaluation --evaluation $S/r1-g2215-evaluation-seed1 \\
+        --behaviour $S/r1-g2215-seed1 --behaviour $S/r1-g2215-seed2
 """
 
 from __future__ import annotations
