@@ -352,8 +352,8 @@ def _meta(a, source: str, desc: str, genes, **extra) -> dict:
 
     return {"jaxtransport": __version__, "command": _COMMAND,
             "source": source or "packaged champion",
-            "genotype": desc, "genotype_sha256": genotype_digest(genes), "seed": a.seed, "jax": jax.__version__, "backend": jax.default_backend(),
-            "devices": len(jax.devices()), "cpu": cpu_model(), **extra}
+            "genotype": desc, "genotype_sha256": genotype_digest(genes), "seed": a.seed, "jax": jax.__version__,
+            "backend": jax.default_backend(), "devices": len(jax.devices()), "cpu": cpu_model(), **extra}
 
 
 def _cmd_champion(a) -> int:

@@ -541,10 +541,11 @@ def ship_genotype(genotype_file: str, evaluation_dirs=(), behaviour_dirs=(), pat
     evaluation as a Fig. 2a sample (``fig2a`` the first, ``fig2a_samples``
     all), each behaviour result as a Table 1 / Fig. 2b sample (``table1``,
     with the samples pooled per test). Every sample must be of this genotype
-    (the digest of its genes, ``genotype_sha256``; for results written before
-    0.8.23, the path of this file) and in the world the genotype was evolved in, with its sensors (a check, so
-    that a result of another genotype, of the model's world or of an
-    ablation is never shipped as its own)."""
+    (the digest of its genes, ``genotype_sha256``; for results written
+    before 0.8.23, the path of this file) and in the world the genotype was
+    evolved in, with its sensors (a check, so that a result of another
+    genotype, of the model's world or of an ablation is never shipped as
+    its own)."""
     genes, d = read_genotype_file(genotype_file)
     check_genotype(genes)
     missing = [k for k in ("run", "generation", "provenance") if k not in d]
