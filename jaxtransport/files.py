@@ -96,9 +96,14 @@ def read_genotype_file(path: str) -> tuple[np.ndarray, dict]:
     else:
         raise ConfigError(f"{path}: expected a .npy or a .json genotype file")
     try:
-        return np.asarray(genes, np.float32), fields
+        genes = np.asarray(genes, np.float32)
     except (TypeError, ValueError):
         raise ConfigError(f"{path}: the genotypes are not an array of numbers") from None
+    if "genotype_sha256" in fields and fields["genotype_sha256"] != genotype_digest(genes):
+        # a shipped file (``results.ship_genotype``) states its genes' digest: a damaged or hand-edited file
+        # is refused rather than run as the genotype its samples were measured on
+        raise ConfigError(f"{path}: its genes do not match its genotype_sha256 (a damaged or edited file)")
+    return genes, fields
 
 
 def genotype_digest(genes) -> str:

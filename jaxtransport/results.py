@@ -576,11 +576,13 @@ def ship_genotype(genotype_file: str, evaluation_dirs=(), behaviour_dirs=(), pat
         for where in dirs:
             entry, meta = read(where)
             check(meta, where)
-            entries.append(entry)
+            # the sample's own record of its genes (None for results before 0.8.23, matched by the path)
+            entries.append({**entry, "genotype_sha256": meta.get("genotype_sha256")})
         return entries
 
     out = {k: v for k, v in d.items() if k != "genotype"}
     out["genotype"] = [float(x) for x in np.asarray(genes, np.float32)]
+    out["genotype_sha256"] = digest  # read_genotype_file checks the genes against it
     out["note"] = note
     if evaluation_dirs:
         fig2a = samples(evaluation_dirs, _fig2a_entry)

@@ -387,6 +387,7 @@ def test_retest_genotypes_reruns_the_tests_with_and_without_the_backward_flow(tm
     assert open(os.path.join(out, "retest.json")).read() == before
 
     # the re-tested genotype shipped with its samples (scripts/ship_champion.py --genotype)
+    from jaxtransport.config import ConfigError
     from jaxtransport.files import genotype_digest
     from jaxtransport.results import load_controller
 
@@ -405,6 +406,13 @@ def test_retest_genotypes_reruns_the_tests_with_and_without_the_backward_flow(tm
     assert pooled["non-static"]["first_long_side_mean"] == pytest.approx(want["non-static"]["first_long_side_mean"])
     genes, desc, sensors, w = load_controller(shipped)
     assert np.array_equal(genes, best[0, 116]) and w == world and sensors == ()
+    # the shipped file states its genes' digest and each sample's, so it can be checked without the samples
+    assert d["genotype_sha256"] == genotype_digest(best[0, 116])
+    assert {s["genotype_sha256"] for s in [*d["fig2a_samples"], *d["table1"]["samples"]]} == {d["genotype_sha256"]}
+    edited = str(tmp_path / "edited.json")
+    json.dump({**d, "genotype": [d["genotype"][0] + 0.25, *d["genotype"][1:]]}, open(edited, "w"))
+    with pytest.raises(ConfigError, match="do not match its genotype_sha256"):
+        load_controller(edited)
     # refused, nothing written: an ablation's result, another file's result, a run's champion with --behaviour
     bad = str(tmp_path / "bad.json")
     assert ship(["--genotype", g, "--behaviour", base + "-seed1-no-backward-flow", "--out", bad]) == 2
@@ -418,7 +426,7 @@ def test_retest_genotypes_reruns_the_tests_with_and_without_the_backward_flow(tm
     capsys.readouterr()
     other = str(tmp_path / "other.json")
     d["genotype"][0] = d["genotype"][0] * 0.5 + 0.1
-    json.dump(d, open(other, "w"))
+    json.dump({k: v for k, v in d.items() if k != "genotype_sha256"}, open(other, "w"))
     assert ship(["--genotype", other, "--evaluation", base + "-evaluation", "--out", bad]) == 2
     assert "another genotype" in capsys.readouterr().err and not os.path.exists(bad)
     legacy = str(tmp_path / "legacy-evaluation")  # a result from before 0.8.23: no digest, matched by the path
