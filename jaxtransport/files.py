@@ -99,10 +99,7 @@ def read_genotype_file(path: str) -> tuple[np.ndarray, dict]:
         genes = np.asarray(genes, np.float32)
     except (TypeError, ValueError):
         raise ConfigError(f"{path}: the genotypes are not an array of numbers") from None
-    if "genotype_sha256" in fields and fields["genotype_sha256"] != genotype_digest(genes):
-        # a shipped file (``results.ship_genotype``) states its genes' digest: a damaged or hand-edited file
-        # is refused rather than run as the genotype its samples were measured on
-        raise ConfigError(f"{path}: its genes do not match its genotype_sha256 (a damaged or edited file)")
+    check_stated_digest(fields, genes, path)
     return genes, fields
 
 
@@ -111,6 +108,14 @@ def genotype_digest(genes) -> str:
     evaluation and behaviour result (``genotype_sha256``), so that a result
     is matched to its genotype by content, wherever the file was moved."""
     return hashlib.sha256(np.ascontiguousarray(np.asarray(genes, np.float32)).tobytes()).hexdigest()
+
+
+def check_stated_digest(fields: dict, genes, where: str) -> None:
+    """A shipped file (``results.ship_genotype``) states its genes' digest:
+    a damaged or hand-edited file is refused rather than run as the
+    genotype its samples were measured on (files without one pass)."""
+    if "genotype_sha256" in fields and fields["genotype_sha256"] != genotype_digest(genes):
+        raise ConfigError(f"{where}: its genes do not match its genotype_sha256 (a damaged or edited file)")
 
 
 def fresh_dir(base: str, marker: str) -> str:

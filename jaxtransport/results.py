@@ -26,6 +26,7 @@ from jaxtransport.evolution.engine import STATS_COLUMNS
 from jaxtransport.evolution.rundir import load_config, load_stats
 from jaxtransport.files import (
     atomic_write,
+    check_stated_digest,
     genotype_digest,
     load_npy,
     npy_bytes,
@@ -78,14 +79,21 @@ def packaged_champion(name: str = "paper") -> dict:
         raise ConfigError(f"this installation has no packaged champion {name!r} (jaxtransport/data/"
                           f"{os.path.basename(path)})")
     d = read_json(path)
-    check_genotype(d.get("genotype"))
+    check_stated_digest(d, check_genotype(d.get("genotype")), f"the packaged champion {name!r}")
     return d
+
+
+def is_selected(d: dict) -> bool:
+    """Whether a champion file is a selection's champion (``champion``,
+    ``paper_pipeline.py``: it has the selection score) rather than a
+    re-tested genotype shipped by :func:`ship_genotype`."""
+    return "score" in d
 
 
 def describe_champion(d: dict, where: str) -> str:
     prov = d.get("provenance", {})
     src = prov.get("run_dir", where)
-    if "score" in d:
+    if is_selected(d):
         return (f"champion of {src} (run {d['run']}, generation {d['generation']}, "
                 f"selection score {d['score']:.3f})" + ("" if where == src else f" from {where}"))
     # a shipped genotype that was re-tested, not selected (ship_genotype)
@@ -114,7 +122,7 @@ def _read_source(source: str | None) -> tuple[np.ndarray, str, tuple[str, ...], 
     name = packaged_name(source)
     if name is not None:
         d = packaged_champion(name)
-        kind = "champion" if "score" in d else "genotype"  # table1: re-tested, not selected
+        kind = "champion" if is_selected(d) else "genotype"  # table1: re-tested, not selected
         where = f"the packaged {kind}" + ("" if name == "paper" else f" {name!r}")
         return check_genotype(d["genotype"]), describe_champion(d, where), *_evolved_in(d)
     if os.path.isdir(source):

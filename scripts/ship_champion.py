@@ -33,7 +33,7 @@ import os
 import sys
 
 from jaxtransport.config import ConfigError
-from jaxtransport.results import PACKAGED_CHAMPIONS, ship_champion, ship_genotype
+from jaxtransport.results import PACKAGED_CHAMPIONS, is_selected, ship_champion, ship_genotype
 
 
 def main(argv=None) -> int:
@@ -69,7 +69,7 @@ def main(argv=None) -> int:
     fig = d.get("fig2a_samples") or ([d["fig2a"]] if d.get("fig2a") else [])
     extra = (", Fig. 2a " + " / ".join(f"{f['successes']}" for f in fig) + f" of {fig[0]['of']} successful trials"
              if fig else "")
-    what = f"selection score {d['score']:.3f}" if "score" in d else "re-tested"
+    what = f"selection score {d['score']:.3f}" if is_selected(d) else "re-tested"
     if "table1" in d:
         pooled = d["table1"]["pooled"]
         if "static" in pooled and "non-static" in pooled:

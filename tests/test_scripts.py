@@ -336,7 +336,7 @@ def test_behaviour_screen_resumes_an_interrupted_screen(tmp_path, capsys):
         assert json.loads((other / mod["PARTIAL"]).read_text()) == bad
 
 
-def test_retest_genotypes_reruns_the_tests_with_and_without_the_backward_flow(tmp_path, capsys):
+def test_retest_genotypes_reruns_the_tests_with_and_without_the_backward_flow(tmp_path, capsys, monkeypatch):
     """scripts/retest_genotypes.py: each stage is the genotype's own test in
     the run's world (the table's numbers equal the library's), a second call
     reuses every stage, and other settings or an unknown run are refused."""
@@ -410,9 +410,17 @@ def test_retest_genotypes_reruns_the_tests_with_and_without_the_backward_flow(tm
     assert d["genotype_sha256"] == genotype_digest(best[0, 116])
     assert {s["genotype_sha256"] for s in [*d["fig2a_samples"], *d["table1"]["samples"]]} == {d["genotype_sha256"]}
     edited = str(tmp_path / "edited.json")
-    json.dump({**d, "genotype": [d["genotype"][0] + 0.25, *d["genotype"][1:]]}, open(edited, "w"))
+    json.dump({**d, "genotype": [d["genotype"][0] * 0.5 + 0.25, *d["genotype"][1:]]}, open(edited, "w"))
     with pytest.raises(ConfigError, match="do not match its genotype_sha256"):
         load_controller(edited)
+    with monkeypatch.context() as m:  # the same check when it is the installation's packaged file
+        from jaxtransport import results
+
+        m.setitem(results.PACKAGED_CHAMPIONS, "table1", edited)
+        with pytest.raises(ConfigError, match="packaged champion 'table1': its genes do not match"):
+            load_controller("packaged:table1")
+        m.setitem(results.PACKAGED_CHAMPIONS, "table1", shipped)
+        assert np.array_equal(load_controller("packaged:table1")[0], best[0, 116])
     # refused, nothing written: an ablation's result, another file's result, a run's champion with --behaviour
     bad = str(tmp_path / "bad.json")
     assert ship(["--genotype", g, "--behaviour", base + "-seed1-no-backward-flow", "--out", bad]) == 2
