@@ -14,6 +14,7 @@ from jaxtransport.analysis import behaviour, champion, grid, stats
 from jaxtransport.config import ConfigError, SimConfig
 from jaxtransport.evolution.engine import EvoConfig
 from jaxtransport.evolution.rundir import RunState, prepare_run_dir, write_outputs
+from jaxtransport.files import genotype_digest
 
 PUSH = jnp.ones(2)  # scripted pushers: both wheels at full speed
 
@@ -582,6 +583,9 @@ def test_packaged_champion_is_a_committed_runs_best_genotype():
     assert pooled["static"]["first_long_side_mean"] >= 1 and pooled["non-static"]["first_long_side_mean"] <= 0.2
     assert len(t["fig2a_samples"]) >= 2 and all(f["successes"] >= 1000 and f["of"] == 1600 for f in t["fig2a_samples"])
     assert {f["seed"] for f in t["fig2a_samples"]} >= {0, 1} and "not as a champion" in t["note"]
+    # its stated digest is its genes' and every sample's (shipped with 0.8.24 or later)
+    assert t["genotype_sha256"] == genotype_digest(g)
+    assert {s["genotype_sha256"] for s in [*t["fig2a_samples"], *t["table1"]["samples"]]} == {t["genotype_sha256"]}
     with pytest.raises(ConfigError, match="unknown packaged champion 'nope' \\(packaged: paper, best, table1\\)"):
         load_genotype("packaged:nope")
 
