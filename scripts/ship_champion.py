@@ -18,12 +18,14 @@ that ``retest_genotypes.py`` or ``export_genotype.py`` wrote), to
 Fig. 2a sample (--evaluation, repeated) and every Table 1 / Fig. 2b sample
 (--behaviour, repeated) it was re-tested on, pooled per test; each must be a
 result of that genotype (matched by the digest of its genes, older results by
-the path of the file), in the world it was evolved in:
+the path of the file), in the world it was evolved in. The shipped file
+states the digest of its genes and each sample's record of it
+(``genotype_sha256``); loading it checks its genes against it:
 
-    S=results/RUN/behaviour-screen-1745-2630
-    python scripts/ship_champion.py --genotype $S/genotype-r1-g2215.json \\
-        --evaluation $S/r1-g2215-evaluation --evaluation $S/r1-g2215-evaluation-seed1 \\
-        --behaviour $S/r1-g2215-seed1 --behaviour $S/r1-g2215-seed2
+    S=results/RUN/behaviour-screen-2630-3000
+    python scripts/ship_champion.py --genotype $S/genotype-r1-g2950.json \\
+        --evaluation $S/r1-g2950-evaluation --evaluation $S/r1-g2950-evaluation-seed1 \\
+        --behaviour $S/r1-g2950-seed1 --behaviour $S/r1-g2950-seed2
 """
 
 from __future__ import annotations
