@@ -22,10 +22,10 @@ the path of the file), in the world it was evolved in. The shipped file
 states the digest of its genes and each sample's record of it
 (``genotype_sha256``); loading it checks its genes against it:
 
-    S=results/RUN/behaviour-screen-2630-3000
-    python scripts/ship_champion.py --genotype $S/genotype-r1-g2950.json \\
-        --evaluation $S/r1-g2950-evaluation --evaluation $S/r1-g2950-evaluation-seed1 \\
-        --behaviour $S/r1-g2950-seed1 --behaviour $S/r1-g2950-seed2
+    S=results/RUN/behaviour-screen-0-205
+    python scripts/ship_champion.py --genotype $S/genotype-r1-g130.json \\
+        --evaluation $S/r1-g130-evaluation --evaluation $S/r1-g130-evaluation-seed1 \\
+        --behaviour $S/r1-g130-seed1 --behaviour $S/r1-g130-seed2
 """
 
 from __future__ import annotations
