@@ -737,7 +737,8 @@ def _controller_args(p, name: str, printed: str, progress: bool = True) -> None:
     p.add_argument("source", nargs="?", default=None,
                    help="run directory, genotype .npy, or .json with a 'genotype' list; packaged:best for the "
                    "packaged champion evolved with deviations, packaged:table1 for the packaged genotype with "
-                   "the paper's Table 1 (default: packaged:paper, the champion of the paper's protocol shipped "
+                   "the paper's Table 1, packaged:target for the one that meets Fig. 2a, Fig. 2b and Table 1 "
+                   "together (default: packaged:paper, the champion of the paper's protocol shipped "
                    "with the package)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--disable-sensor", action="append", choices=list(SENSOR_SLICES), default=None,

@@ -48,9 +48,16 @@ _DATA = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data")
 #: "table1" is not a champion: the re-tested genotype with the paper's
 #: Table 1 on fresh single-robot trials that transports best (RESULTS.md,
 #: "Shipping a Table 1 genotype"; ``scripts/ship_champion.py --genotype``).
+#: "target" is not a champion either: the re-tested genotype that meets the
+#: reproduction's whole target on its own samples (both Table 1 halves on
+#: 100 pooled single-robot trials, Fig. 2b's order, and 12 of 16 Fig. 2a
+#: conditions at >= 80 % in each of two 1600-trial samples), the one with
+#: the most grid successes where several do (RESULTS.md, "What stage G gave
+#: at 500").
 PACKAGED_CHAMPIONS = {"paper": os.path.join(_DATA, "champion.json"),
                       "best": os.path.join(_DATA, "champion-best.json"),
-                      "table1": os.path.join(_DATA, "champion-table1.json")}
+                      "table1": os.path.join(_DATA, "champion-table1.json"),
+                      "target": os.path.join(_DATA, "champion-target.json")}
 PACKAGED_CHAMPION = PACKAGED_CHAMPIONS["paper"]
 
 

@@ -51,7 +51,7 @@ def main(argv=None) -> int:
     p.add_argument("--note", default="", help="with --genotype: why it is shipped (kept in the file)")
     p.add_argument("--name", choices=sorted(PACKAGED_CHAMPIONS), default=None,
                    help="which packaged file to replace: paper (the default SOURCE), best (packaged:best) or "
-                        "table1 (packaged:table1); default paper, with --genotype table1")
+                        "table1 (packaged:table1) or target (packaged:target); default paper, with --genotype table1")
     p.add_argument("--out", default=None, help="where to write (default: the package's file --name)")
     a = p.parse_args(argv)
     if (a.run_dir is None) == (a.genotype is None):

@@ -586,7 +586,21 @@ def test_packaged_champion_is_a_committed_runs_best_genotype():
     # its stated digest is its genes' and every sample's (shipped with 0.8.24 or later)
     assert t["genotype_sha256"] == genotype_digest(g)
     assert {s["genotype_sha256"] for s in [*t["fig2a_samples"], *t["table1"]["samples"]]} == {t["genotype_sha256"]}
-    with pytest.raises(ConfigError, match="unknown packaged champion 'nope' \\(packaged: paper, best, table1\\)"):
+    # the genotype that meets the whole target on its own samples: Table 1 (both halves on 100 pooled
+    # trials), Fig. 2b's order (H above L and R on the first long face) and 12 of 16 in each of two grids
+    a = packaged_champion("target")
+    g, desc, sensors, world = load_controller("packaged:target")
+    assert "from the packaged genotype 'target'" in desc and a["genotype_sha256"] == genotype_digest(g)
+    best, _ = load_run_history(os.path.join(root, a["provenance"]["run_dir"]))
+    assert np.array_equal(best[a["run"], a["generation"]], g) and world == a["provenance"]["evolution"]["world"]
+    pooled = a["table1"]["pooled"]
+    first = {k: v["first_long_side_mean"] for k, v in pooled.items()}
+    assert pooled["static"]["trials"] >= 100 and first["static"] >= 1 and first["non-static"] <= 0.2
+    assert first["H"] > max(first["L"], first["R"])
+    assert len({f["seed"] for f in a["fig2a_samples"]}) >= 2 and all(f["of"] == 1600 for f in a["fig2a_samples"])
+    assert all(sum(r >= 0.8 for r in f["conditions"].values()) >= 12 for f in a["fig2a_samples"])
+    assert {s["genotype_sha256"] for s in [*a["fig2a_samples"], *a["table1"]["samples"]]} == {a["genotype_sha256"]}
+    with pytest.raises(ConfigError, match="unknown packaged champion 'nope' \\(packaged: paper, best, table1, target\\)"):
         load_genotype("packaged:nope")
 
 
