@@ -97,4 +97,4 @@ def release_compiled() -> None:
     gc.collect()
 
 
-__version__ = "0.8.26"
+__version__ = "0.9.0"

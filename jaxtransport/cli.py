@@ -75,7 +75,7 @@ _EVO_FLAGS = {
                     "runs) instead of random genes; DIR@G: those it kept at generation G (--keep-every); DIR#R: "
                     "its run R for every run; DIR1,DIR2,...: run r starts from run r of every directory pooled, "
                     "an equal share of each population (its elites first); FILE.npy or FILE.json: a genotype "
-                    "file (165 genes, or K x 165; e.g. scripts/export_genotype.py's): every run starts from "
+                    "file (165 genes, or K x 165; e.g. scripts/research/export_genotype.py's): every run starts from "
                     "those genotypes and mutants of them"),
     "--fitness-worst": ("fitness_worst", float, "a named deviation: fitness = mean over the worst FRACTION of "
                         "each genotype's trials (by trial fitness; e.g. 0.5: the worst 6 of 12), paying for the "
@@ -358,7 +358,16 @@ def _meta(a, source: str, desc: str, genes, **extra) -> dict:
 
 def _cmd_champion(a) -> int:
     from jaxtransport.analysis.champion import ChampionConfig, selection_trials
-    from jaxtransport.results import candidate_count, select_champion
+    from jaxtransport.results import PACKAGED_CHAMPIONS, candidate_count, controller_card, select_champion
+
+    if a.info is not None:
+        if a.run_dir:
+            raise ConfigError("--info NAME prints a shipped controller's card; it takes no RUN_DIR")
+        names = list(PACKAGED_CHAMPIONS) if a.info == "all" else [a.info]
+        print("\n\n".join(controller_card(n) for n in names))
+        return 0
+    if not a.run_dir:
+        raise ConfigError("name a RUN_DIR to select its champion (or --info NAME for a shipped controller's card)")
 
     first, last = a.generations
     cc = ChampionConfig(first=first, last=last, stride=a.stride, groups=a.groups, trials=a.trials, steps=a.steps,
@@ -735,11 +744,10 @@ def _controller_args(p, name: str, printed: str, progress: bool = True) -> None:
     source, seed, ablated sensors, a changed world, output directory,
     --overwrite, --json."""
     p.add_argument("source", nargs="?", default=None,
-                   help="run directory, genotype .npy, or .json with a 'genotype' list; packaged:best for the "
-                   "packaged champion evolved with deviations, packaged:table1 for the packaged genotype with "
-                   "the paper's Table 1, packaged:target for the one that meets Fig. 2a, Fig. 2b and Table 1 "
-                   "together (default: packaged:paper, the champion of the paper's protocol shipped "
-                   "with the package)")
+                   help="a shipped controller (packaged:paper, the default: the paper's protocol; packaged:best: "
+                   "Fig. 2a, Fig. 2b and Table 1 together, with named deviations; `jaxtransport champion --info "
+                   "NAME` prints its card), a run directory (its champion, else its best), RUN_DIR#R@G (run R's "
+                   "best genotype of generation G), a genotype .npy, or a .json with a 'genotype' list")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--disable-sensor", action="append", choices=list(SENSOR_SLICES), default=None,
                    help="zero these inputs too (those a run was evolved without are zeroed anyway)")
@@ -761,8 +769,11 @@ def _add_evaluation(sub) -> None:
                        "champion.json, champion.npy and champion_ranking.csv into the run directory. Several run "
                        "directories (e.g. other seeds) are pooled into one selection, as the paper pools its runs; "
                        "--out is then required.")
-    c.add_argument("run_dir", nargs="+", help="run directory (several: pooled); DIR:FIRST-LAST gives that "
+    c.add_argument("run_dir", nargs="*", help="run directory (several: pooled); DIR:FIRST-LAST gives that "
                    "directory its own generation range instead of --generations")
+    c.add_argument("--info", metavar="NAME", default=None,
+                   help="print the card of a shipped controller (paper, best; 'all' for every one) and exit: "
+                        "world, deviations, selection, Fig. 2a and Table 1, run directory and generation")
     c.add_argument("--generations", type=gen_range, default=(1000, 3000),
                    help="FIRST-LAST generations (0-based, LAST excluded; default 1000-3000; a shorter run: all)")
     c.add_argument("--stride", type=int, default=1, help="every K-th generation")
@@ -894,6 +905,15 @@ def _cmd_calibrate(a) -> int:
 def _cmd_bench(a) -> int:
     from jaxtransport.analysis.bench import run_bench, run_eval_bench
 
+    if a.markdown:
+        from jaxtransport.analysis.bench import performance_markdown
+        from jaxtransport.files import atomic_write
+
+        text, rows = performance_markdown(command=_COMMAND, log=None if a.json else print)
+        atomic_write(a.markdown, text.encode())
+        print(json.dumps({"markdown": a.markdown, "workloads": rows}))
+        return 0
+
     for name in ("runs", "robots", "genotypes", "trials", "steps"):
         if getattr(a, name) is not None and getattr(a, name) < 1:
             raise ConfigError(f"--{name} must be >= 1")
@@ -957,6 +977,15 @@ def build_parser() -> argparse.ArgumentParser:
                    "--world takes it; repeatable): which of the paper's facts still hold there")
     c.add_argument("--json", action="store_true", help="print one JSON object")
     c.set_defaults(func=_cmd_calibrate)
+    from jaxtransport import reproduce
+
+    rp = sub.add_parser("reproduce", help="the paper's post-evaluation of a run: champion, Fig. 2a, scalability, "
+                        "Fig. 2b / Table 1, paper_summary.md",
+                        description="Select the champion of RUN_DIR (unless it has one), evaluate it on the Fig. 2a "
+                        "grid, run the scalability study and the single-robot tests, and write paper_summary.md. "
+                        "Each stage is the command of the same name; a stage whose output exists is reused.")
+    reproduce.add_arguments(rp)
+    rp.set_defaults(func=reproduce.run)
     b = sub.add_parser("bench", help="time a workload after compilation (prints a JSON line)",
                        description="Default: one generation of the paper's experiment, 24,000 trials in one call. "
                        "--workload evaluate: one genotype on the Fig. 2a grid.")
@@ -970,6 +999,9 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--no-stages", action="store_true", help="skip the per-stage split (physics, sensors, ...)")
     b.add_argument("--stage-trials", type=int, default=3000, help="trials on one device for the per-stage split")
     b.add_argument("--json", action="store_true", help="print only the JSON line")
+    b.add_argument("--markdown", metavar="FILE", default=None,
+                   help="instead: run the standard workloads (4, 16 and 64 robots at the paper's batch, one run, "
+                        "the Fig. 2a grid) and write FILE (e.g. docs/performance.md), replaced, not appended")
     b.set_defaults(func=_cmd_bench)
     return p
 

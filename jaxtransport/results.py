@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import re
 
 import numpy as np
 
@@ -38,61 +39,140 @@ from jaxtransport.files import (
 from jaxtransport.sensors import SENSOR_SLICES, sensor_mask
 
 _DATA = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data")
-#: the champions shipped with the package (``jaxtransport/data/``), by the
-#: name a SOURCE gives as ``packaged:NAME``: genotype, provenance (run
-#: directory, run, generation, evolution config, package version) and its
-#: scores; ``scripts/ship_champion.py`` writes them. "paper" (the default
-#: SOURCE, also ``champion``) is the best of the paper's own protocol; "best"
-#: the most successful on the Fig. 2a grid, evolved with named deviations
-#: (its provenance says which; commands run it in the world it was evolved in).
-#: "table1" is not a champion: the re-tested genotype with the paper's
-#: Table 1 on fresh single-robot trials that transports best (RESULTS.md,
-#: "Shipping a Table 1 genotype"; ``scripts/ship_champion.py --genotype``).
-#: "target" is not a champion either: the re-tested genotype that meets the
-#: reproduction's whole target on its own samples (both Table 1 halves on
-#: 100 pooled single-robot trials, Fig. 2b's order, and 12 of 16 Fig. 2a
-#: conditions at >= 80 % in each of two 1600-trial samples), the one with
-#: the most grid successes where several do (RESULTS.md, "What stage G gave
-#: at 500").
-PACKAGED_CHAMPIONS = {"paper": os.path.join(_DATA, "champion.json"),
-                      "best": os.path.join(_DATA, "champion-best.json"),
-                      "table1": os.path.join(_DATA, "champion-table1.json"),
-                      "target": os.path.join(_DATA, "champion-target.json")}
+#: the controllers shipped with the package (``jaxtransport/data/NAME.json``),
+#: by the name a SOURCE gives as ``packaged:NAME``: genotype, provenance (run
+#: directory, run, generation, evolution config, package version), its
+#: scores and a card (``jaxtransport champion --info NAME``). A name never
+#: changes genes: a new controller gets a new name (CHANGELOG.md).
+#: "paper" (the default SOURCE) is the champion of the paper's own protocol
+#: in the model's world; "best" the genotype that meets Fig. 2a, Fig. 2b and
+#: Table 1 together, evolved with named deviations (commands run it in the
+#: world it was evolved in).
+PACKAGED_CHAMPIONS = {"paper": os.path.join(_DATA, "paper.json"),
+                      "best": os.path.join(_DATA, "best.json")}
 PACKAGED_CHAMPION = PACKAGED_CHAMPIONS["paper"]
+#: names of earlier versions: an alias of a shipped controller with the same
+#: genes, or None for a retired one (its message says where its genes are)
+RENAMED = {"target": "best"}
+RETIRED = {
+    "table1": "retired in 0.9.0 (it was stage G's run 1, generation 495); load it as "
+              "results/mixed46-mu035-worst75-t48-table1cap05w2gate-from-f1#1@495",
+}
 
 
 def _packaged_path(name: str) -> str:
+    name = RENAMED.get(name, name)
+    if name in RETIRED:
+        raise ConfigError(f"packaged:{name} is {RETIRED[name]}")
     if name not in PACKAGED_CHAMPIONS:
-        raise ConfigError(f"unknown packaged champion {name!r} (packaged: {', '.join(PACKAGED_CHAMPIONS)})")
+        raise ConfigError(f"unknown packaged controller {name!r} (packaged: {', '.join(PACKAGED_CHAMPIONS)})")
     return PACKAGED_CHAMPIONS[name]
 
 
 def packaged_name(source: str | None) -> str | None:
-    """The packaged champion a SOURCE names (``None``, ``champion`` where no
+    """The packaged controller a SOURCE names (``None``, ``champion`` where no
     such file exists, or ``packaged:NAME``), else ``None`` for a path."""
     if source is None or (source == "champion" and not os.path.exists(source)):
         return "paper"
     if source.startswith("packaged:"):
         name = source.split(":", 1)[1]
         _packaged_path(name)
-        return name
+        return RENAMED.get(name, name)
     return None
 
 
 def packaged_champion(name: str = "paper") -> dict:
-    """A shipped champion as a dict (``genotype``, ``provenance``, ``fig2a``, ...)."""
+    """A shipped controller as a dict (``genotype``, ``provenance``, ``fig2a``, ...)."""
     path = _packaged_path(name)
     if not os.path.exists(path):
-        raise ConfigError(f"this installation has no packaged champion {name!r} (jaxtransport/data/"
+        raise ConfigError(f"this installation has no packaged controller {name!r} (jaxtransport/data/"
                           f"{os.path.basename(path)})")
     d = read_json(path)
-    check_stated_digest(d, check_genotype(d.get("genotype")), f"the packaged champion {name!r}")
+    check_stated_digest(d, check_genotype(d.get("genotype")), f"the packaged controller {name!r}")
     return d
+
+
+#: EvoConfig fields that are named deviations from the paper's protocol when
+#: they differ from the paper preset (a controller's card lists them)
+_DEVIATION_FIELDS = ("trials", "trial_set", "group_sizes", "paper_trials", "paper_groups", "init_from", "world",
+                     "fitness_worst", "fitness_mean_share", "migrate_every", "table1_trials", "table1_weight",
+                     "table1_gate", "table1_cap", "disable_sensors", "algorithm")
+
+
+def evolution_deviations(evo: dict) -> list[str]:
+    """The named deviations of an evolution config (config.json's ``config``
+    or a provenance's ``evolution``) from the paper's protocol, one
+    ``NAME = VALUE`` line each (fields a run of that version did not record
+    are taken as the paper's)."""
+    import json
+
+    from jaxtransport.evolution.engine import PRESETS
+
+    ref = json.loads(json.dumps(dataclasses.asdict(PRESETS["paper"])))
+    ref["world"] = dict(ref["world"])
+    out = []
+    for k in _DEVIATION_FIELDS:
+        if k not in evo or evo[k] == ref[k] or (k == "world" and not evo[k]):
+            continue
+        if k.startswith("table1_") and k != "table1_trials" and not evo.get("table1_trials"):
+            continue
+        if k in ("group_sizes", "paper_trials", "paper_groups") and evo.get("trial_set", "paper") == "paper":
+            continue
+        v = world_text(evo[k]) if k == "world" else evo[k]
+        out.append(f"{k} = {v}")
+    return out
+
+
+def controller_card(name: str) -> str:
+    """The card of a shipped controller (``jaxtransport champion --info NAME``):
+    what it is for, the world and named deviations it was evolved with, how
+    it was selected, its Fig. 2a and Table 1 figures, and where it comes from."""
+    name = RENAMED.get(name, name)
+    d = packaged_champion(name)
+    prov = d.get("provenance") or {}
+    evo = prov.get("evolution") or {}
+    disabled, world = _evolved_in(d)
+    lines = [f"packaged:{name}", f"  purpose:    {d.get('purpose', '')}",
+             f"  source:     {prov.get('run_dir')}, run {d['run']}, generation {d['generation']} "
+             f"(of {prov.get('generations_run')} run; SOURCE {prov.get('run_dir')}#{d['run']}@{d['generation']})",
+             f"  world:      {world_text(world) if world else 'the calibrated model (docs/MODEL.md)'}"
+             + (f", without {'+'.join(disabled)}" if disabled else "")]
+    devs = evolution_deviations(evo)
+    lines.append("  deviations: " + ("; ".join(devs) if devs else "none (the paper's protocol)"))
+    if is_selected(d):
+        cc = d.get("config") or {}
+        how = (f"champion selection over generations {cc.get('first')}-{cc.get('last')} (every {cc.get('stride', 1)}"
+               f"), {d.get('candidates')} candidates, {cc.get('trials')} trials per group size")
+        if cc.get("finalists"):
+            how += f"; {cc['finalists']} finalists on {cc.get('finalist_trials')} new trials per group size"
+        if cc.get("grid_finalists"):
+            how += f"; {cc['grid_finalists']} on the Fig. 2a grid ({cc.get('grid_rank', 'conditions')})"
+    else:
+        how = "re-tested on fresh trials (not a champion selection): " + (d.get("note") or "")
+    lines.append(f"  selected:   {how}")
+    for f in d.get("fig2a_samples") or ([d["fig2a"]] if d.get("fig2a") else []):
+        met = sum(v >= 0.8 for v in f["conditions"].values())
+        n = f.get("successes", round(sum(f["conditions"].values()) * (f.get("trials") or 0)))
+        of = f.get("of", (f.get("trials") or 0) * len(f["conditions"]))
+        lines.append(f"  Fig. 2a:    {n}/{of} trials, {met} of {len(f['conditions'])} conditions at >= 80 % "
+                     f"({f.get('trials')} per condition, seed {f.get('seed')})")
+    t1 = (d.get("table1") or {}).get("pooled")
+    if t1:
+        n = t1["static"]["trials"]
+        lines.append(f"  Table 1:    first long face, repositioning events per trial: static "
+                     f"{t1['static']['first_long_side_mean']:.2f}, non-static {t1['non-static']['first_long_side_mean']:.2f} "
+                     f"({n} trials each)")
+        lines.append(f"  Fig. 2b:    first long face: H {t1['H']['first_long_side_mean']:.2f}, L "
+                     f"{t1['L']['first_long_side_mean']:.2f}, R {t1['R']['first_long_side_mean']:.2f}; all faces: H "
+                     f"{t1['H']['repositioning_mean']:.2f}, L {t1['L']['repositioning_mean']:.2f}, R "
+                     f"{t1['R']['repositioning_mean']:.2f}")
+    lines.append(f"  try:        jaxtransport evaluate packaged:{name} --trials 100")
+    return "\n".join(lines)
 
 
 def is_selected(d: dict) -> bool:
     """Whether a champion file is a selection's champion (``champion``,
-    ``paper_pipeline.py``: it has the selection score) rather than a
+    ``jaxtransport reproduce``: it has the selection score) rather than a
     re-tested genotype shipped by :func:`ship_genotype`."""
     return "score" in d
 
@@ -122,6 +202,10 @@ def _world_dict(world, where: str) -> dict:
     return dict(world or {})
 
 
+#: ``RUN_DIR#R@G``: the best genotype of run R in generation G of a run directory
+_RUN_GENERATION = re.compile(r"^(.+)#(\d+)@(\d+)$")
+
+
 def _read_source(source: str | None) -> tuple[np.ndarray, str, tuple[str, ...], dict]:
     """``(genotype, description, sensors it was evolved without, world it was
     evolved in)`` of any genotype source (see :func:`load_genotype`); each
@@ -129,9 +213,19 @@ def _read_source(source: str | None) -> tuple[np.ndarray, str, tuple[str, ...], 
     name = packaged_name(source)
     if name is not None:
         d = packaged_champion(name)
-        kind = "champion" if is_selected(d) else "genotype"  # table1: re-tested, not selected
+        kind = "champion" if is_selected(d) else "genotype"  # best: re-tested, not selected
         where = f"the packaged {kind}" + ("" if name == "paper" else f" {name!r}")
         return check_genotype(d["genotype"]), describe_champion(d, where), *_evolved_in(d)
+    m = _RUN_GENERATION.match(source)
+    if m and not os.path.exists(source):
+        run_dir, r, g = m.group(1), int(m.group(2)), int(m.group(3))
+        best, stats = load_run_history(run_dir)
+        if not (0 <= r < best.shape[0] and 0 <= g < best.shape[1]):
+            raise ConfigError(f"{source}: {run_dir} has runs 0-{best.shape[0] - 1} and generations "
+                              f"0-{best.shape[1] - 1}")
+        return check_genotype(best[r, g]), (f"best genotype of {run_dir} run {r}, generation {g} "
+                                            f"(fitness {stats[r, g, 0]:.3f})"), \
+            run_disabled_sensors(run_dir), run_world(run_dir)
     if os.path.isdir(source):
         champ = os.path.join(source, "champion.json")
         if os.path.exists(champ):
@@ -155,9 +249,10 @@ def load_genotype(source: str | None = None) -> tuple[np.ndarray, str]:
     """A genotype from a run directory (its champion if selected, else the best
     genotype of the last generation of the run with the best final fitness),
     a ``.npy`` file (165 genes), or a ``.json`` file with a ``genotype`` list
-    (e.g. champion.json). ``None`` or ``"champion"`` (when no such file
-    exists): the champion shipped with the package; ``"packaged:NAME"``
-    one of :data:`PACKAGED_CHAMPIONS`. Returns
+    (e.g. champion.json), or ``RUN_DIR#R@G`` (the best genotype of run R in
+    generation G). ``None`` or ``"champion"`` (when no such file exists):
+    the controller shipped as "paper"; ``"packaged:NAME"`` one of
+    :data:`PACKAGED_CHAMPIONS`. Returns
     ``(genotype, description)``."""
     genotype, desc, _, _ = _read_source(source)
     return genotype, desc
@@ -493,10 +588,26 @@ def select_champion(run_dir: str | list[str], cc: ChampionConfig, sim: SimConfig
     return champ
 
 
-def ship_champion(run_dir: str, evaluation_dir: str | None = None, path: str = PACKAGED_CHAMPION) -> dict:
+def _check_same_genes(path: str, genes) -> None:
+    """A controller's name never changes genes: refuse to write other genes
+    over an existing controller file (a new controller gets a new name)."""
+    if not os.path.exists(path):
+        return
+    try:
+        old = np.asarray(read_json(path).get("genotype"), np.float32)
+    except (OSError, ValueError, ConfigError):
+        return
+    if old.shape != np.shape(genes) or not np.array_equal(old, np.asarray(genes, np.float32)):
+        raise ConfigError(f"{path} already ships other genes: a new controller gets a new name "
+                          f"(retire the old one in CHANGELOG.md)")
+
+
+def ship_champion(run_dir: str, evaluation_dir: str | None = None, path: str = PACKAGED_CHAMPION,
+                  purpose: str = "") -> dict:
     """Write ``run_dir``'s champion.json, with the Fig. 2a result of
     ``evaluation_dir`` (rate per condition) when given, to ``path`` (by
-    default the package's own ``data/champion.json``)."""
+    default the package's own ``data/paper.json``), which must not hold
+    other genes already."""
     src = os.path.join(run_dir, "champion.json")
     if not os.path.exists(src):
         raise ConfigError(f"{run_dir} has no champion.json; run `jaxtransport champion {run_dir}` first")
@@ -506,6 +617,8 @@ def ship_champion(run_dir: str, evaluation_dir: str | None = None, path: str = P
         d["provenance"] = _provenance(run_dir, load_run_history(run_dir)[0].shape[1])
     if evaluation_dir is not None:
         d["fig2a"] = _fig2a_entry(evaluation_dir)[0]
+    _check_same_genes(path, d["genotype"])
+    d = {"name": os.path.splitext(os.path.basename(path))[0], "purpose": purpose, **d}
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     write_json(path, d)
     return d
@@ -522,7 +635,7 @@ def _fig2a_entry(evaluation_dir: str) -> tuple[dict, dict]:
 def _behaviour_entry(behaviour_dir: str) -> tuple[dict, dict]:
     path = os.path.join(behaviour_dir, "behaviour.json") if os.path.isdir(behaviour_dir) else behaviour_dir
     d = read_json(path)
-    try:  # from the per-trial lists, as paper_pipeline and retest_genotypes read it: older files' summaries differ
+    try:  # from the per-trial lists, as reproduce and retest_genotypes read it: older files' summaries differ
         tests = {t["test"]: {k: t[k] for k in ("trials", "repositioning_mean", "first_long_side_mean",
                                                "trials_none_on_first_long_side")}
                  for t in behaviour.summarize(d["tests"])}
@@ -547,12 +660,12 @@ def pooled_behaviour(samples: list[dict]) -> dict:
     return pooled
 
 
-def ship_genotype(genotype_file: str, evaluation_dirs=(), behaviour_dirs=(), path: str = PACKAGED_CHAMPIONS["table1"],
-                  note: str = "") -> dict:
+def ship_genotype(genotype_file: str, evaluation_dirs=(), behaviour_dirs=(), path: str | None = None,
+                  note: str = "", purpose: str = "") -> dict:
     """Ship a genotype file of one generation's best (``retest_genotypes.py``,
     ``behaviour_screen.py``, ``export_genotype.py``: genotype, run,
-    generation, provenance) to ``path`` (by default the package's
-    ``data/champion-table1.json``) with what it was re-tested on: each
+    generation, provenance) to ``path`` (a controller file that holds no
+    other genes yet) with what it was re-tested on: each
     evaluation as a Fig. 2a sample (``fig2a`` the first, ``fig2a_samples``
     all), each behaviour result as a Table 1 / Fig. 2b sample (``table1``,
     with the samples pooled per test). Every sample must be of this genotype
@@ -566,7 +679,7 @@ def ship_genotype(genotype_file: str, evaluation_dirs=(), behaviour_dirs=(), pat
     missing = [k for k in ("run", "generation", "provenance") if k not in d]
     if not genotype_file.endswith(".json") or missing:
         raise ConfigError(f"{genotype_file}: a genotype to ship needs a .json with run, generation and provenance "
-                          f"(missing: {', '.join(missing) or 'all'}); `python scripts/export_genotype.py` writes one")
+                          f"(missing: {', '.join(missing) or 'all'}); `python scripts/research/export_genotype.py` writes one")
     disabled, world = _evolved_in(d)
     me, digest = os.path.abspath(genotype_file), genotype_digest(genes)
 
@@ -595,7 +708,11 @@ def ship_genotype(genotype_file: str, evaluation_dirs=(), behaviour_dirs=(), pat
             entries.append({**entry, "genotype_sha256": meta.get("genotype_sha256")})
         return entries
 
-    out = {k: v for k, v in d.items() if k != "genotype"}
+    if path is None:
+        raise ConfigError("ship_genotype needs the path of the controller file to write")
+    _check_same_genes(path, np.asarray(genes, np.float32))
+    out = {"name": os.path.splitext(os.path.basename(path))[0], "purpose": purpose}
+    out.update({k: v for k, v in d.items() if k != "genotype"})
     out["genotype"] = [float(x) for x in np.asarray(genes, np.float32)]
     out["genotype_sha256"] = digest  # read_genotype_file checks the genes against it
     out["note"] = note

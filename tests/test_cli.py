@@ -177,3 +177,37 @@ def test_summary_of_a_run_without_fitness_components(tmp_path, capsys):
     assert main(["summary", run, "--blocks", "5", "--json"]) == 0
     b = json.loads(capsys.readouterr().out)["runs"][0]["blocks"][0]
     assert b["best"] == pytest.approx(4.38) and b["best_f2"] is None and b["mean_f2"] is None
+
+
+@pytest.mark.slow
+def test_bench_markdown_writes_one_replaced_page(tmp_path):
+    """`bench --markdown`'s page: the header facts, one row per workload and
+    the stage split; written again, it is replaced, not appended."""
+    from jaxtransport.analysis.bench import performance_markdown
+
+    tiny = (("tiny", dict(runs=1, robots=2, genotypes=2, trials=2, steps=3)),)
+    text, rows = performance_markdown(command="cmd", workloads=tiny, eval_trials=1, eval_groups=(3,), stage_trials=2)
+    assert text.startswith("# Performance") and "`cmd`" in text and "| jax / jaxtransport |" in text
+    assert "| tiny | 2 | 4 | 3 |" in text and len(rows) == 2 and rows[0]["env_steps"] == 12
+    assert "| physics |" in text and "hours at the first row's rate" in text
+
+
+def test_cli_reference_names_every_command_and_flag():
+    """docs/cli.md documents every command and every flag the parser has,
+    so the reference cannot fall behind the code."""
+    import os
+
+    from jaxtransport.cli import build_parser
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    doc = open(os.path.join(root, "docs", "cli.md")).read()
+    parser = build_parser()
+    sub = next(a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction")
+    assert len(sub.choices) >= 10
+    missing = []
+    for name, p in sub.choices.items():
+        if f"## `jaxtransport {name}`" not in doc:
+            missing.append(name)
+        for action in p._actions:
+            missing += [f"{name} {o}" for o in action.option_strings if o.startswith("--") and o not in doc]
+    assert not missing, f"not in docs/cli.md: {missing}"

@@ -68,12 +68,12 @@ def test_evaluation_commands_on_a_tiny_run(tmp_path, capsys, monkeypatch):
     # with no SOURCE: the champion shipped with the package
     assert main(["render", "--groups", "3", "--steps", "15", "--no-gif", "--json"]) == 0
     r = json.loads(_out(capsys))
-    assert "packaged champion" in r["genotype"] and r["out"] == os.path.join("renders", "champion")
+    assert "packaged champion" in r["genotype"] and r["out"] == os.path.join("renders", "paper")
     assert r["world"] == {}
-    # the packaged champion evolved with deviations: run in the world it was evolved in
+    # the shipped controller evolved with deviations: run in the world it was evolved in
     assert main(["render", "packaged:best", "--groups", "3", "--steps", "15", "--no-gif", "--json"]) == 0
     r = json.loads(_out(capsys))
-    assert "packaged champion 'best'" in r["genotype"] and r["out"] == os.path.join("renders", "champion-best")
+    assert "packaged genotype 'best'" in r["genotype"] and r["out"] == os.path.join("renders", "best")
     assert r["world"] == {"mu_contact": 0.35}
     # a changed world is announced and recorded
     assert main(["render", "--groups", "3", "--steps", "15", "--no-gif", "--world", "mu_contact=0.35",
@@ -83,15 +83,15 @@ def test_evaluation_commands_on_a_tiny_run(tmp_path, capsys, monkeypatch):
         assert json.load(f)["world"] == {"mu_contact": 0.35}
 
     # a run's champion shipped (to a file here, not into the package)
-    ship = script_main("ship_champion")
+    ship = script_main("ship_controller")
     assert ship(["run", "--evaluation", os.path.join("run", "evaluation"), "--out", "shipped.json"]) == 0
     d = json.load(open("shipped.json"))
     assert d["genotype"] == champ_genotype("run") and d["provenance"]["run_dir"] == "run"
     assert d["provenance"]["evolution"]["n_robots"] == 2 and d["fig2a"]["of"] == 16
     assert ship(["renders", "--out", "x.json"]) == 2 and not os.path.exists("x.json")
 
-    # the whole post-evaluation in one script: reuses run/champion.json and run/evaluation
-    pipeline = script_main("paper_pipeline")
+    # the whole post-evaluation in one command: reuses run/champion.json and run/evaluation
+    pipeline = lambda args: main(["reproduce", *args])  # noqa: E731
     assert pipeline(["run", "--scalability", "3,4", "--scalability-trials", "1", "--behaviour-trials", "1",
                      "--grid-trials", "0", "--steps", "20", "--no-progress"]) == 0
     summary = open(os.path.join("run", "paper_summary.md")).read()
@@ -162,7 +162,7 @@ def test_evaluation_commands_refuse_bad_input(tmp_path, capsys, monkeypatch):
         (["render", "ok.npy", "--groups", "2", "--world", "mu_contact=x"], "NAME=VALUE"),
         (["evaluate", "ok.npy", "--world", "ext_force=1"], "only scalar world parameters"),
         (["champion", "nowhere"], "not a directory"),
-        (["render", "packaged:nope"], "unknown packaged champion 'nope'"),
+        (["render", "packaged:nope"], "unknown packaged controller 'nope'"),
         (["champion", ".", "--generations", "5-5"], "empty generation range"),
     ]
     for argv, msg in cases:

@@ -551,48 +551,46 @@ def test_the_hand_pushes_only_while_the_robot_pushes():
         behaviour.single_robot_tests(PUSH, trials=1, policy=policies.CONSTANT, hand="hand")
 
 
-def test_packaged_champion_is_a_committed_runs_best_genotype():
-    """The shipped champion names its run directory, run and generation; that
-    run directory (committed under results/) holds the same genotype there."""
-    from jaxtransport.results import load_controller, load_genotype, load_run_history, packaged_champion
+def _check_shipped(name: str, root: str):
+    """A shipped controller: loaded under its name, its genes those of the
+    run directory, run and generation it names (committed under results/),
+    its stated digest its genes', run in the world it was evolved in."""
+    from jaxtransport.results import load_controller, load_run_history, packaged_champion
 
-    d = packaged_champion()
-    g, desc = load_genotype(None)
-    assert "packaged champion" in desc and np.array_equal(g, np.asarray(d["genotype"], np.float32))
-    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    best, stats = load_run_history(os.path.join(root, d["provenance"]["run_dir"]))
+    d = packaged_champion(name)
+    assert d["name"] == name and d["purpose"]
+    g, desc, sensors, world = load_controller(f"packaged:{name}")
+    assert np.array_equal(g, np.asarray(d["genotype"], np.float32)) and sensors == ()
+    best, _ = load_run_history(os.path.join(root, d["provenance"]["run_dir"]))
     assert np.array_equal(best[d["run"], d["generation"]], g)
+    assert world == (d["provenance"]["evolution"].get("world") or {})
+    if "genotype_sha256" in d:
+        assert d["genotype_sha256"] == genotype_digest(g)
+    # the same genes as the source RUN_DIR#R@G the card names
+    run_gen = os.path.join(root, d["provenance"]["run_dir"]) + f"#{d['run']}@{d['generation']}"
+    g2, _, _, world2 = load_controller(run_gen)
+    assert np.array_equal(g, g2) and world2 == world
+    return d, g, desc
+
+
+def test_shipped_controllers_are_committed_runs_best_genotypes():
+    """`paper` (the default SOURCE) and `best`, each with its card; `best`
+    meets the whole target on its own samples; old names are aliases or
+    retired with a message saying where the genes are."""
+    from jaxtransport.results import PACKAGED_CHAMPIONS, controller_card, load_genotype
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    assert sorted(PACKAGED_CHAMPIONS) == ["best", "paper"]
+    d, g, desc = _check_shipped("paper", root)
+    assert "packaged champion" in desc and np.array_equal(load_genotype(None)[0], g)
     assert d["provenance"]["evolution"]["n_robots"] == 4 and 0 < d["score"] <= 1
-    # the most successful one, evolved in a changed world: SOURCE packaged:best, run in that world
-    b = packaged_champion("best")
-    g, desc, sensors, world = load_controller("packaged:best")
-    assert "packaged champion 'best'" in desc and np.array_equal(g, np.asarray(b["genotype"], np.float32))
-    assert world == b["world"] == {"mu_contact": 0.35} and sensors == ()
-    best, _ = load_run_history(os.path.join(root, b["provenance"]["run_dir"]))
-    assert np.array_equal(best[b["run"], b["generation"]], g)
-    assert b["fig2a"]["successes"] > d["fig2a"]["successes"]  # what makes it "best"
-    # the Table 1 genotype: re-tested, not selected; shipped by the rule RESULTS.md fixed before it
-    t = packaged_champion("table1")
-    g, desc, sensors, world = load_controller("packaged:table1")
-    assert desc.startswith("genotype of ") and "from the packaged genotype 'table1'" in desc
-    assert np.array_equal(g, np.asarray(t["genotype"], np.float32)) and world == t["provenance"]["evolution"]["world"]
-    best, _ = load_run_history(os.path.join(root, t["provenance"]["run_dir"]))
-    assert np.array_equal(best[t["run"], t["generation"]], g)
-    pooled = t["table1"]["pooled"]
-    assert pooled["static"]["trials"] >= 100 and len(t["table1"]["samples"]) >= 2
-    assert pooled["static"]["first_long_side_mean"] >= 1 and pooled["non-static"]["first_long_side_mean"] <= 0.2
-    assert len(t["fig2a_samples"]) >= 2 and all(f["successes"] >= 1000 and f["of"] == 1600 for f in t["fig2a_samples"])
-    assert {f["seed"] for f in t["fig2a_samples"]} >= {0, 1} and "not as a champion" in t["note"]
-    # its stated digest is its genes' and every sample's (shipped with 0.8.24 or later)
-    assert t["genotype_sha256"] == genotype_digest(g)
-    assert {s["genotype_sha256"] for s in [*t["fig2a_samples"], *t["table1"]["samples"]]} == {t["genotype_sha256"]}
-    # the genotype that meets the whole target on its own samples: Table 1 (both halves on 100 pooled
-    # trials), Fig. 2b's order (H above L and R on the first long face) and 12 of 16 in each of two grids
-    a = packaged_champion("target")
-    g, desc, sensors, world = load_controller("packaged:target")
-    assert "from the packaged genotype 'target'" in desc and a["genotype_sha256"] == genotype_digest(g)
-    best, _ = load_run_history(os.path.join(root, a["provenance"]["run_dir"]))
-    assert np.array_equal(best[a["run"], a["generation"]], g) and world == a["provenance"]["evolution"]["world"]
+    assert d["config"]["first"] == 1000 and d["config"]["last"] == 3000  # the paper's range
+    card = controller_card("paper")
+    assert "deviations: none" in card and "751/1600 trials, 4 of 16" in card
+    # best: re-tested, not selected; Table 1 (both halves on 100 pooled trials), Fig. 2b's order on the
+    # first long face, and 12 of 16 conditions at >= 80 % in each of its Fig. 2a samples
+    a, g, desc = _check_shipped("best", root)
+    assert "from the packaged genotype 'best'" in desc
     pooled = a["table1"]["pooled"]
     first = {k: v["first_long_side_mean"] for k, v in pooled.items()}
     assert pooled["static"]["trials"] >= 100 and first["static"] >= 1 and first["non-static"] <= 0.2
@@ -600,8 +598,30 @@ def test_packaged_champion_is_a_committed_runs_best_genotype():
     assert len({f["seed"] for f in a["fig2a_samples"]}) >= 2 and all(f["of"] == 1600 for f in a["fig2a_samples"])
     assert all(sum(r >= 0.8 for r in f["conditions"].values()) >= 12 for f in a["fig2a_samples"])
     assert {s["genotype_sha256"] for s in [*a["fig2a_samples"], *a["table1"]["samples"]]} == {a["genotype_sha256"]}
-    with pytest.raises(ConfigError, match="unknown packaged champion 'nope' \\(packaged: paper, best, table1, target\\)"):
+    card = controller_card("best")
+    for words in ("mu_contact = 0.35", "fitness_worst = 0.75", "table1_trials = 8", "trials = 48",
+                  "12 of 16 conditions", "static 1.42, non-static 0.12", "#1@315"):
+        assert words in card
+    # old names: target is best's genes under its old name; table1 is retired, its genes in its run directory
+    assert np.array_equal(load_genotype("packaged:target")[0], g)
+    with pytest.raises(ConfigError, match="packaged:table1 is retired in 0.9.0.*#1@495"):
+        load_genotype("packaged:table1")
+    with pytest.raises(ConfigError, match="unknown packaged controller 'nope' \\(packaged: paper, best\\)"):
         load_genotype("packaged:nope")
+
+
+def test_run_generation_source_names_one_best_genotype(tmp_path):
+    """RUN_DIR#R@G: run R's best genotype of generation G, in the run's world;
+    a run or generation outside the run is refused."""
+    from jaxtransport.results import load_controller, load_run_history
+
+    run = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "run-mu035")
+    best, _ = load_run_history(run)
+    g, desc, sensors, world = load_controller(f"{run}#1@37")
+    assert np.array_equal(g, best[1, 37]) and "run 1, generation 37" in desc and world == {"mu_contact": 0.35}
+    for bad in ("#2@0", "#0@120"):
+        with pytest.raises(ConfigError, match="has runs 0-1 and generations 0-119"):
+            load_controller(run + bad)
 
 
 def test_group_sizes_are_balanced_over_the_devices():

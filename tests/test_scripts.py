@@ -10,6 +10,7 @@ import shutil
 import numpy as np
 import pytest
 
+from jaxtransport import reproduce
 from tests._scripts import ROOT, script, script_main
 
 
@@ -141,13 +142,13 @@ def test_contact_profile_by_hand(tmp_path, capsys):
 
 
 def test_paper_summary_names_the_world_and_sensors_of_the_evolution():
-    evolved_in = script("paper_pipeline")["evolved_in"]
+    evolved_in = reproduce.evolved_in
     assert evolved_in({"disable_sensors": [], "world": {}}) == []
     assert evolved_in({}) == []  # a champion.json from before 0.8.3
     lines = evolved_in({"disable_sensors": ["optic_flow"], "world": {"flow_noise": 0.1, "mu_contact": 0.35}})
     assert lines == ["Evolved without optic_flow: those inputs are zeroed in every stage.",
                      "Evolved in a changed world (flow_noise = 0.1, mu_contact = 0.35): every stage runs in it.", ""]
-    text = script("paper_pipeline")["grid_round_text"]
+    text = reproduce.grid_round_text
     assert text({"successes": 3}) == ""  # no third round
     gr = {"trials_per_condition": 40, "seed": 3, "conditions_met": 11, "conditions": 16, "threshold": 0.8}
     assert text({"grid_round": gr}) == " on the Fig. 2a grid, 40 per condition, seed 3: 11 of 16 conditions at >= 80 %"
@@ -158,7 +159,7 @@ def test_paper_summary_behaviour_table_reads_files_of_older_versions(tmp_path):
     """The single-robot table is recomputed from the per-trial lists: a
     behaviour.json saved before the summary's field was renamed (0.8.11)
     gives the same table, counted by hand."""
-    table = script("paper_pipeline")["behaviour_table"]
+    table = reproduce.behaviour_table
     test = {"length": 0.3, "mass": 0.6, "counter_push": False, "dt": 0.13, "repositioning": [0, 2, 1],
             "first_long_side": [0, 1, 0], "other_side_step": [-1, 10, -1], "contact_s": [50.0, 40.0, 30.0],
             "displacement": [0.1, 0.2, 0.3]}
@@ -178,7 +179,7 @@ def test_paper_summary_behaviour_table_reads_files_of_older_versions(tmp_path):
 
 
 def test_lineage_attributes_genotypes_to_the_pooled_sources(tmp_path, capsys):
-    """scripts/lineage.py: by hand, the distance to each lineage's nearest
+    """scripts/research/lineage.py: by hand, the distance to each lineage's nearest
     start row and the 'mixed' rule; on a pooled run, the first best genotype
     is one of the start rows (distance 0 to its own lineage)."""
     from jaxtransport.cli import main as cli
@@ -248,7 +249,7 @@ def test_ranking_blocks_by_hand(tmp_path, capsys):
 
 
 def test_behaviour_screen_tests_each_generations_best_in_its_world(tmp_path, capsys):
-    """scripts/behaviour_screen.py: the flags by hand; on a committed run, the
+    """scripts/research/behaviour_screen.py: the flags by hand; on a committed run, the
     row of one generation equals the single-robot tests of that generation's
     best genotype in the run's world (mu_contact 0.35); a finished screen is
     kept and a range outside the run is refused."""
@@ -261,7 +262,7 @@ def test_behaviour_screen_tests_each_generations_best_in_its_world(tmp_path, cap
            "non-static_first_long": 0.2}
     assert mod["flags"](row, 0.5, 0.2) == (True, True)
     assert mod["flags"]({**row, "L_first_long": 1.1, "non-static_first_long": 0.3}, 0.5, 0.2) == (False, False)
-    run = os.path.join(ROOT, "results", "mixed46-mu035-worst75-t48-from-t24")
+    run = os.path.join(ROOT, "tests", "data", "run-mu035")
     out = str(tmp_path / "screen")
     args = [run, "--generations", "116-116", "--runs", "0", "--trials", "1", "--out", out, "--no-progress"]
     assert mod["main"](args) == 0
@@ -298,12 +299,12 @@ def test_behaviour_screen_tests_each_generations_best_in_its_world(tmp_path, cap
 
 
 def test_behaviour_screen_resumes_an_interrupted_screen(tmp_path, capsys):
-    """scripts/behaviour_screen.py: rows already in screen-partial.json are
+    """scripts/research/behaviour_screen.py: rows already in screen-partial.json are
     kept (not recomputed), the rest are computed as in one go, the file goes
     once screen.json is written; a partial screen with other settings is
     refused and left as it was."""
     mod = script("behaviour_screen")
-    run = os.path.join(ROOT, "results", "mixed46-mu035-worst75-t48-from-t24")
+    run = os.path.join(ROOT, "tests", "data", "run-mu035")
     args = [run, "--generations", "116-117", "--stride", "1", "--runs", "0", "--trials", "1", "--no-progress"]
     whole = str(tmp_path / "whole")
     assert mod["main"](args + ["--out", whole]) == 0
@@ -337,7 +338,7 @@ def test_behaviour_screen_resumes_an_interrupted_screen(tmp_path, capsys):
 
 
 def test_retest_genotypes_reruns_the_tests_with_and_without_the_backward_flow(tmp_path, capsys, monkeypatch):
-    """scripts/retest_genotypes.py: each stage is the genotype's own test in
+    """scripts/research/retest_genotypes.py: each stage is the genotype's own test in
     the run's world (the table's numbers equal the library's), a second call
     reuses every stage, and other settings or an unknown run are refused."""
     from jaxtransport.analysis import behaviour
@@ -354,7 +355,7 @@ def test_retest_genotypes_reruns_the_tests_with_and_without_the_backward_flow(tm
             assert "--genotypes" in str(e)
         else:
             raise AssertionError(bad)
-    run = os.path.join(ROOT, "results", "mixed46-mu035-worst75-t48-from-t24")
+    run = os.path.join(ROOT, "tests", "data", "run-mu035")
     out = str(tmp_path / "retest")
     args = [run, "--genotypes", "0:116", "--trials", "1", "--grid-trials", "1", "--grid-groups", "3", "--steps", "20",
             "--out", out, "--no-progress"]
@@ -386,12 +387,12 @@ def test_retest_genotypes_reruns_the_tests_with_and_without_the_backward_flow(tm
     assert "no run 9" in capsys.readouterr().err and not os.path.exists(str(tmp_path / "bad"))
     assert open(os.path.join(out, "retest.json")).read() == before
 
-    # the re-tested genotype shipped with its samples (scripts/ship_champion.py --genotype)
+    # the re-tested genotype shipped with its samples (scripts/research/ship_controller.py --genotype)
     from jaxtransport.config import ConfigError
     from jaxtransport.files import genotype_digest
     from jaxtransport.results import load_controller
 
-    ship = script_main("ship_champion")
+    ship = script_main("ship_controller")
     g, base = os.path.join(out, "genotype-r0-g116.json"), os.path.join(out, "r0-g116")
     shipped = str(tmp_path / "table1.json")
     assert ship(["--genotype", g, "--evaluation", base + "-evaluation", "--behaviour", base + "-seed1",
@@ -416,11 +417,17 @@ def test_retest_genotypes_reruns_the_tests_with_and_without_the_backward_flow(tm
     with monkeypatch.context() as m:  # the same check when it is the installation's packaged file
         from jaxtransport import results
 
-        m.setitem(results.PACKAGED_CHAMPIONS, "table1", edited)
-        with pytest.raises(ConfigError, match="packaged champion 'table1': its genes do not match"):
-            load_controller("packaged:table1")
-        m.setitem(results.PACKAGED_CHAMPIONS, "table1", shipped)
-        assert np.array_equal(load_controller("packaged:table1")[0], best[0, 116])
+        m.setitem(results.PACKAGED_CHAMPIONS, "mine", edited)
+        with pytest.raises(ConfigError, match="packaged controller 'mine': its genes do not match"):
+            load_controller("packaged:mine")
+        m.setitem(results.PACKAGED_CHAMPIONS, "mine", shipped)
+        assert np.array_equal(load_controller("packaged:mine")[0], best[0, 116])
+    # a name never changes genes: other genes over an existing controller file are refused, the file kept
+    other = os.path.join(out, "genotype-r0-g116-other.json")
+    json.dump({**json.load(open(g)), "genotype": [0.5] * 165}, open(other, "w"))
+    before = open(shipped).read()
+    assert ship(["--genotype", other, "--out", shipped]) == 2
+    assert "already ships other genes" in capsys.readouterr().err and open(shipped).read() == before
     # refused, nothing written: an ablation's result, another file's result, a run's champion with --behaviour
     bad = str(tmp_path / "bad.json")
     assert ship(["--genotype", g, "--behaviour", base + "-seed1-no-backward-flow", "--out", bad]) == 2
@@ -463,7 +470,7 @@ def test_pooled_behaviour_weights_by_trials():
 
 
 def test_trade_front_flags_the_bar_by_hand(tmp_path, capsys):
-    """scripts/trade_front.py: the two halves of the bar per genotype (by
+    """scripts/research/trade_front.py: the two halves of the bar per genotype (by
     hand: one has both, one Table 1 only, one transport only), found under a
     directory; a finished result is kept, bad input exits 2."""
     mod = script("trade_front")

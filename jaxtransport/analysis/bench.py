@@ -214,3 +214,80 @@ def stage_profile(robots: int = 4, trials: int = 3000, steps: int = 20, sim: Sim
     jax.block_until_ready(pop)
     out["ga_ns_per_genotype"] = (time.perf_counter() - t0) / (20 * 100) * 1e9
     return {k: (round(v, 1) if isinstance(v, float) else v) for k, v in out.items()}
+
+
+#: the workloads of ``jaxtransport bench --markdown`` (docs/performance.md):
+#: (name, run_bench arguments); steps are cut to 100 per trial, which the
+#: per-step rate does not depend on (the step is the same at every step)
+PERFORMANCE_WORKLOADS = (
+    ("paper batch, 4 robots (one generation of 20 runs x 100 genotypes x 12 trials)",
+     dict(runs=20, robots=4, genotypes=100, trials=12, steps=100)),
+    ("one run, 4 robots (100 genotypes x 12 trials: the quick preset's generation)",
+     dict(runs=1, robots=4, genotypes=100, trials=12, steps=100)),
+    ("paper batch, 16 robots (20 runs x 100 genotypes x 12 trials)",
+     dict(runs=20, robots=16, genotypes=100, trials=12, steps=20)),
+)
+
+
+def performance_markdown(command: str = "jaxtransport bench --markdown docs/performance.md", log=None,
+                         workloads=PERFORMANCE_WORKLOADS, eval_trials: int = 10, eval_groups=(3, 4, 5, 6),
+                         stage_trials: int = 3000) -> tuple[str, list[dict]]:
+    """docs/performance.md: each workload of :data:`PERFORMANCE_WORKLOADS`
+    timed by :func:`run_bench`, the Fig. 2a grid by :func:`run_eval_bench`,
+    and the per-stage split of the 4-robot step (:func:`stage_profile`), as
+    one markdown page with the date, CPU model, device count and versions.
+    Returns ``(text, rows)``; ``log`` gets a line per finished workload."""
+    import datetime
+
+    from jaxtransport import __version__
+
+    rows = []
+    for name, kw in workloads:
+        r = run_bench(**kw)
+        rows.append({"workload": name, **r})
+        if log:
+            log(f"{name}: {r['env_steps_per_second']:,.0f} env-steps/s")
+    ev = run_eval_bench(trials=eval_trials, groups=eval_groups)
+    rows.append({"workload": f"the Fig. 2a grid, one genotype ({ev['conditions']} conditions x {eval_trials} trials "
+                             f"of {ev['steps']} steps, events recorded)", **ev})
+    if log:
+        log(f"Fig. 2a grid: {ev['env_steps_per_second']:,.0f} env-steps/s")
+    st = stage_profile(robots=4, trials=stage_trials)
+    dev = jax.devices()[0]
+    lines = [
+        "# Performance",
+        "",
+        f"Measured by `{command}` on {datetime.date.today().isoformat()}: the page is replaced, "
+        "not appended, each time it is measured. One env-step is one 0.13 s control step of one whole trial "
+        "(all its robots' sensors, controllers and physics substeps); every figure is after compilation.",
+        "",
+        f"| | |",
+        "|---|---|",
+        f"| CPU | {parallel.cpu_model()} |",
+        f"| JAX devices | {len(jax.devices())} x {getattr(dev, 'device_kind', str(dev))} ({jax.default_backend()}) |",
+        f"| jax / jaxtransport | {jax.__version__} / {__version__} |",
+        "",
+        "| workload | robots | trials per call | steps per trial | env-steps/s | seconds per call | compile (s) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        trials = r.get("trials_per_call") or r["conditions"] * r["trials_per_condition"]
+        robots = r.get("robots") or "-".join(str(g) for g in (r["groups"][0], r["groups"][-1]))
+        secs = r.get("seconds_per_generation", r.get("seconds"))
+        lines.append(f"| {r['workload']} | {robots} | {trials:,} | {r['steps']} | {r['env_steps_per_second']:,.0f} | "
+                     f"{secs:.2f} | {r['compile_seconds']:.1f} |")
+    lines += [
+        "",
+        f"Where the time of one 4-robot env-step goes (each stage timed alone on one device, "
+        f"{st['stage_trials']:,} trials, ns per env-step; `jaxtransport bench` prints the same split):",
+        "",
+        "| stage | ns per env-step |",
+        "|---|---|",
+        *[f"| {k} | {st[k]:,.0f} |" for k in ("physics", "sensors", "random", "ctrnn", "rollout_total")],
+        f"| GA breeding (per genotype and generation) | {st['ga_ns_per_genotype']:,.0f} |",
+        "",
+        "The paper's whole experiment is 20 runs x 3000 generations x 100 genotypes x 12 trials x 900 steps "
+        f"= 6.5e10 env-steps: {6.48e10 / rows[0]['env_steps_per_second'] / 3600:.1f} hours at the first row's rate.",
+        "",
+    ]
+    return "\n".join(lines), rows

@@ -27,7 +27,7 @@ unchanged (their keys too), so ``stats.csv``'s best and mean fitness minus
 contrast.
 
 Why a deviation at all: in 2590 generations of the lineage that had the
-mechanism (RESULTS.md, "The middle-world arm") selection for transport alone
+mechanism (research log, "The middle-world arm") selection for transport alone
 kept transport and lost the contrast; this option asks whether the two are
 compatible in this model when the contrast is paid for, and reports it as
 such, never as the paper's emergent result.

@@ -148,7 +148,7 @@ class EvoConfig:
     #: of the paper's mean in the fitness: (1 - W) x the worst-trials mean +
     #: W x the mean over all trials. The worst-trials mean alone holds no
     #: displacement signal once a genotype's worst trials all fail (a run
-    #: that mostly does not transport then loses transport: RESULTS.md,
+    #: that mostly does not transport then loses transport: the research log,
     #: "From the peak"); a small W keeps that signal while the worst trials
     #: still weigh most. 0: the worst-trials mean alone.
     fitness_mean_share: float = 0.0
@@ -158,7 +158,7 @@ class EvoConfig:
     #: (``ga.migrate``; run r receives from run r - 1). The paper's runs are
     #: independent (0). Lineages that each solve other conditions then meet
     #: by crossover without one population pooling them all at once (where
-    #: one lineage takes all, RESULTS.md "Pooled lineages").
+    #: one lineage takes all, research log "Pooled lineages").
     migrate_every: int = 0
     migrants: int = 1
     #: (C, a named deviation when > 0) selection for Table 1's contrast
@@ -176,7 +176,7 @@ class EvoConfig:
     #: fitness (over the trials the fitness weighs), so that a genotype that
     #: moves nothing earns no bonus. Ungated (0), the bonus paid "stay at the
     #: object, reposition, push nothing" as much as transport, and both
-    #: weights tried traded transport for it (RESULTS.md, "Paying for the
+    #: weights tried traded transport for it (research log, "Paying for the
     #: contrast"). 0: no gate.
     table1_gate: float = 0.0
     #: (C, with ``table1_trials``) a cap c on that contrast: the bonus is
@@ -185,7 +185,7 @@ class EvoConfig:
     #: transport is selected. It is the bonus written as a constraint, the
     #: penalty W x max(0, c - contrast) less a constant that selection by
     #: rank ignores. Uncapped, the lineage with the contrast kept trading
-    #: transport for more of it (RESULTS.md, "A floor under the contrast").
+    #: transport for more of it (research log, "A floor under the contrast").
     #: 0: no cap.
     table1_cap: float = 0.0
 

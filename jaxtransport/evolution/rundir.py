@@ -209,7 +209,7 @@ def pool_shares(population: int, k: int) -> list[int]:
 
 #: what ends a genotype file's name for ``init_from`` (the genotype sources
 #: of ``results.load_genotype``: 165 genes, or K x 165, as .npy; a .json with
-#: a "genotype" list, e.g. a champion.json or scripts/export_genotype.py's)
+#: a "genotype" list, e.g. a champion.json or scripts/research/export_genotype.py's)
 GENOTYPE_FILES = (".npy", ".json")
 
 
