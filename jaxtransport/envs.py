@@ -15,12 +15,15 @@ is one trial. It is registered with brax as ``"jaxtransport"``, so
   episode's return is ``F_e - f1(0)``: the trial fitness less the constant
   closeness of the start poses (``N / 2`` for the evolution start on the
   0.5 m circle);
-* done: the object moved ``success_distance`` (the trial ends, as in
-  evolution) or ``episode_steps`` control steps have run.
+* done: the object moved ``success_distance`` (the trial ends and is frozen,
+  as in evolution) or ``episode_steps`` control steps have run.
 
-Control step ``t`` reads the same counter-based noise as
-``rollout.simulate``: a CTRNN stepped through the environment gives the
-trial the rest of the project gives (``tests/test_envs.py``).
+:meth:`TransportEnv.step` is :func:`jaxtransport.env.step`, the step
+``rollout.simulate`` scans, with the same counter-based noise; the
+non-static test's hand is the same option (``counter_push``). A CTRNN
+stepped through the environment gives the trial the rest of the project
+gives (``tests/test_envs.py``); :meth:`TransportEnv.reset_to` starts from a
+given scene (a Fig. 2a or single-robot start).
 
 Keys: ``reset`` takes a typed ``jax.random.key`` or an old-style
 ``jax.random.PRNGKey`` (what brax's wrappers split and pass).
@@ -46,13 +49,12 @@ with contextlib.redirect_stdout(sys.stderr):  # some brax releases print "Failed
     from brax.envs import register_environment
     from brax.envs.base import Env, State
 
-from jaxtransport import fitness, noise, scenarios
+from jaxtransport import env, fitness, noise, scenarios
 from jaxtransport.config import MASS_PER_ROBOT, ConfigError, SimConfig, default_params, validate_params
-from jaxtransport.sensors import N_INPUTS, N_NOISE, observe, sensor_mask
+from jaxtransport.env import EnvState
+from jaxtransport.sensors import N_INPUTS, sensor_mask
 from jaxtransport.struct import pytree_dataclass
-from jaxtransport.world.bodies import World, to_world
-from jaxtransport.world.fastmath import sincos
-from jaxtransport.world.step import control_step
+from jaxtransport.world.bodies import Bodies, World, to_world
 
 STARTS = ("evolution", "long", "short")
 
@@ -78,13 +80,15 @@ class TransportState:
     """The environment's ``pipeline_state``: one trial, batch-minor with a
     trailing batch of one (robots (N, 1), object (1,))."""
 
-    world: World
-    fx: jnp.ndarray  # (N, 1) last step's displacement in the robot frame (optic flow)
-    fy: jnp.ndarray
+    env: EnvState  # the shared step's state (world, optic flow, start, steps used, done)
     seeds: jnp.ndarray  # (2, 1) uint32 noise stream of the trial
     obj_start: jnp.ndarray  # (2,)
-    t: jnp.ndarray  # () int32 control steps run
+    t: jnp.ndarray  # () int32 control steps run (the noise counter)
     fitness: jnp.ndarray  # () F(t)
+
+    @property
+    def world(self) -> World:
+        return self.env.world
 
 
 class TransportEnv(Env):
@@ -99,15 +103,18 @@ class TransportEnv(Env):
     def __init__(self, n_robots: int = 4, obj_length: float = 0.30, obj_mass: float | None = None,
                  success_distance: float = 2.0, episode_steps: int = 900, start: str = "evolution",
                  walls: bool = False, disable_sensors: tuple[str, ...] = (), substeps: int = SimConfig.substeps,
-                 iterations: int = SimConfig.iterations, ground: str = SimConfig.ground):
+                 iterations: int = SimConfig.iterations, ground: str = SimConfig.ground, params=None,
+                 counter_push: bool = False, counter_rule: str = SimConfig.counter_rule):
         if start not in STARTS:
             raise ConfigError(f"unknown start {start!r}; choose from {', '.join(STARTS)}")
         if episode_steps < 1:
             raise ConfigError(f"episode_steps must be >= 1, got {episode_steps}")
         self.cfg = SimConfig(n_robots=n_robots, walls=walls, substeps=substeps, iterations=iterations,
-                             ground=ground).validate()
+                             ground=ground, counter_push=counter_push, counter_rule=counter_rule).validate()
         mass = n_robots * MASS_PER_ROBOT[0] if obj_mass is None else obj_mass
-        self.params = default_params(obj_length=obj_length, obj_mass=mass, success_distance=success_distance)
+        # ``params``: a whole SimParams instead (e.g. the non-static test's hand force, a changed world)
+        self.params = params if params is not None else default_params(obj_length=obj_length, obj_mass=mass,
+                                                                       success_distance=success_distance)
         validate_params(self.params)
         self.mask = sensor_mask(tuple(disable_sensors)) if disable_sensors else None
         self.episode_steps = int(episode_steps)
@@ -135,9 +142,14 @@ class TransportEnv(Env):
             bodies = scenarios.evolution_start(k_pose, self.params, self.cfg)
         else:
             bodies = scenarios.side_start(k_pose, self.params, self.cfg, self.start)
+        return self.reset_to(bodies, k_noise)
+
+    def reset_to(self, bodies: Bodies, noise_key: jax.Array) -> State:
+        """The state at step 0 of the scene ``bodies`` (one trial, no batch
+        axis), its noise drawn from ``noise_key``: the trial ``run_trial(noise_key,
+        bodies, ...)`` runs."""
         world = to_world(jax.tree_util.tree_map(lambda x: x[None], bodies), self.cfg)
-        zeros = jnp.zeros((self.cfg.n_robots, 1), jnp.float32)
-        ps = TransportState(world=world, fx=zeros, fy=zeros, seeds=noise.trial_seeds(k_noise[None]),
+        ps = TransportState(env=env.reset(world), seeds=noise.trial_seeds(noise_key[None]),
                             obj_start=bodies.obj_pos, t=jnp.zeros((), jnp.int32), fitness=jnp.zeros(()))
         f = self._components(ps)
         ps = ps.replace(fitness=f[0] + f[1] - f[2])
@@ -147,18 +159,12 @@ class TransportEnv(Env):
 
     def step(self, state: State, action: jax.Array) -> State:
         ps: TransportState = state.pipeline_state
-        n, p = self.cfg.n_robots, self.params
-        u = self._noise(ps)
-        cmd = jnp.clip(action.reshape(n, 2).T[..., None], -1.0, 1.0)  # (2, N, 1)
-        speed = cmd * (1.0 + p.motor_noise * u[N_NOISE:N_NOISE + 2]) * p.v_max
-        w = ps.world
-        nw = control_step(w, speed[0], speed[1], p, self.cfg)
-        s, c = sincos(w.rth)
-        dx, dy = nw.rx - w.rx, nw.ry - w.ry
-        ps = ps.replace(world=nw, fx=c * dx + s * dy, fy=-s * dx + c * dy, t=ps.t + 1)
+        n = self.cfg.n_robots
+        cmd = action.reshape(n, 2).T[..., None]  # (2, N, 1), clipped by the step
+        ps = ps.replace(env=env.step(ps.env, cmd, self._noise(ps), self.params, self.cfg), t=ps.t + 1)
         f = self._components(ps)
         fit = f[0] + f[1] - f[2]
-        success = (f[1] >= p.success_distance).astype(jnp.float32)
+        success = ps.env.done[0].astype(jnp.float32)
         done = jnp.maximum(success, (ps.t >= self.episode_steps).astype(jnp.float32))
         reward = fit - ps.fitness
         ps = ps.replace(fitness=fit)
@@ -169,17 +175,19 @@ class TransportEnv(Env):
 
     def _noise(self, ps: TransportState) -> jnp.ndarray:
         """The uniform numbers of control step ``ps.t`` (those ``rollout.simulate`` draws)."""
-        return noise.uniform(ps.seeds, ps.t, (N_NOISE + 2, self.cfg.n_robots))
+        return env.noise_at(ps.seeds, ps.t, self.cfg.n_robots)
 
     def _observe(self, ps: TransportState) -> jnp.ndarray:
-        x = observe(ps.world, ps.fx, ps.fy, self._noise(ps)[:N_NOISE], self.params, self.cfg, self.mask)
+        x = env.observe(ps.env, self._noise(ps), self.params, self.cfg, self.mask)
         return x[..., 0].T.reshape(-1)  # (15, N, 1) -> robot-major (15 N,)
 
     def _components(self, ps: TransportState) -> jnp.ndarray:
-        """(f1, f2, f3) of the trial so far (:func:`jaxtransport.fitness.components`)."""
-        w = ps.world
+        """(f1, f2, f3) of the trial so far (:func:`jaxtransport.fitness.components`): f3
+        counts the steps until success, as the rollout's fitness does."""
+        w = ps.env.world
         robots = jnp.stack([w.rx[:, 0], w.ry[:, 0]], -1)  # (N, 2)
-        return fitness.components(robots, jnp.stack([w.ox[0], w.oy[0]]), ps.obj_start, ps.t, self.episode_steps)
+        return fitness.components(robots, jnp.stack([w.ox[0], w.oy[0]]), ps.obj_start, ps.env.used[0],
+                                  self.episode_steps)
 
 
 register_environment("jaxtransport", TransportEnv)

@@ -1,10 +1,11 @@
 """Trials: batches of trials run as one ``lax`` loop over control steps.
 
 Each control step: read the 15 inputs from the current state (optic flow is
-the displacement over the previous step), run the policy, add motor noise,
-advance the physics ``substeps`` times, update the optic flow. A trial whose
-object has moved ``success_distance`` from its start is frozen from then on
-(its state, step count and trace stop changing).
+the displacement over the previous step), run the policy, then
+:func:`jaxtransport.env.step` (motor noise, physics, optic flow, the success
+test; the same step the brax environment runs). A trial whose object has
+moved ``success_distance`` from its start is frozen from then on (its state,
+step count and trace stop changing).
 
 The loop runs on the batch-minor :class:`~jaxtransport.world.bodies.World`
 (trials as the last axis of every array: sensors, controller, noise and
@@ -24,17 +25,15 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxtransport import noise, parallel
-from jaxtransport.config import PUSH_CONE_DEG, SimConfig, SimParams
+from jaxtransport import env, noise, parallel
+from jaxtransport.config import SimConfig, SimParams
+from jaxtransport.env import CONTACT_DISTANCE, contacts  # noqa: F401  (CONTACT_DISTANCE: re-exported)
 from jaxtransport.policies import Policy
-from jaxtransport.sensors import N_NOISE, observe
+from jaxtransport.sensors import N_NOISE
 from jaxtransport.struct import pytree_dataclass
 from jaxtransport.world.bodies import Bodies, World, from_world, to_world
-from jaxtransport.world.contacts import robot_object_contact, robot_robot_distance
-from jaxtransport.world.fastmath import fold, lead_sum, sincos
-from jaxtransport.world.step import control_step, penetration
+from jaxtransport.world.step import penetration
 
-CONTACT_DISTANCE = 0.005  # m (C): a robot "touches" a body within 5 mm of it
 #: Host-side chunks (:func:`chunk_size`, :func:`chunked`): at most this many
 #: trials per compiled call (C) ...
 MAX_CHUNK = 2048
@@ -75,52 +74,6 @@ class Trace:
 RECORD_MODES = (False, True, "events")
 
 
-def contacts(w: World, params: SimParams, cfg: SimConfig):
-    """(touch_object (N, *B), touch_robot (N, N, *B)) within CONTACT_DISTANCE."""
-    so, co = sincos(w.oth)
-    _, _, pen = robot_object_contact(w.rx, w.ry, w.ox, w.oy, co, so, params)
-    touch_obj = pen > -CONTACT_DISTANCE
-    n = cfg.n_robots
-    _, _, dist = robot_robot_distance(w.rx, w.ry)
-    eye = jnp.eye(n, dtype=bool).reshape((n, n) + (1,) * (w.rx.ndim - 1))
-    touch_rr = (dist - 2 * params.robot_radius < CONTACT_DISTANCE) & ~eye
-    return touch_obj, touch_rr
-
-
-def _counter_push(w: World, speed, params: SimParams, cfg: SimConfig) -> SimParams:
-    """The non-static test (Table 1): while robots push the object, a hand
-    pushes the object against their mean heading with ``counter_force`` N, as
-    long as the object moves slower than ``counter_speed`` m/s that way.
-
-    A robot pushes when it touches the object, heads within ``PUSH_CONE_DEG``
-    of the contact normal (into the object) and its wheel speeds ``speed``
-    (2, N, *B) sum to a forward drive (``cfg.counter_rule == "pushing"``), or
-    whenever it touches the object (``"touching"``, before 0.8.13)."""
-    if not cfg.counter_push:
-        return params
-    hs, hc = sincos(w.rth)
-    if cfg.counter_rule == "pushing":
-        so, co = sincos(w.oth)
-        nx, ny, pen = robot_object_contact(w.rx, w.ry, w.ox, w.oy, co, so, params)
-        into = -(hc * nx + hs * ny)  # cos of heading vs the normal into the object
-        touch = (pen > -CONTACT_DISTANCE) & (into >= np.cos(np.radians(PUSH_CONE_DEG))) & (speed[0] + speed[1] > 0)
-    else:  # "touching": the graph of 0.8.12, so that its results regenerate to the bit
-        touch, _ = contacts(w, params, cfg)
-    dx = -lead_sum(jnp.where(touch, hc, 0.0))
-    dy = -lead_sum(jnp.where(touch, hs, 0.0))
-    norm = jnp.sqrt(dx * dx + dy * dy + 1e-12)
-    dx, dy = dx / norm, dy / norm
-    active = fold(touch, jnp.logical_or) & (norm > 1e-3) & (w.ovx * dx + w.ovy * dy < params.counter_speed)
-    f = jnp.where(active, params.counter_force, 0.0)
-    ext = params.ext_force.reshape(params.ext_force.shape + (1,) * (dx.ndim + 1 - params.ext_force.ndim))
-    return params.replace(ext_force=ext + jnp.stack([f * dx, f * dy]))
-
-
-def _freeze(done, new, old):
-    """Keep ``old`` where a trial was already done (``done`` (*B,), leaves (..., *B))."""
-    return jax.tree_util.tree_map(lambda a, o: jnp.where(done, o, a), new, old)
-
-
 def simulate(seeds, world: World, th, params: SimParams, cfg: SimConfig, policy: Policy, steps: int,
              record: bool | str = False, mask=None):
     """Run a batch of trials for ``steps`` control steps, batch-minor.
@@ -132,29 +85,16 @@ def simulate(seeds, world: World, th, params: SimParams, cfg: SimConfig, policy:
     if record not in RECORD_MODES:
         raise ValueError(f"record must be one of {RECORD_MODES}, got {record!r}")
     n = cfg.n_robots
-    bshape = world.ox.shape
-    k_noise = N_NOISE + 2 + policy.n_random
-    sx, sy = world.ox, world.oy
-    zeros = jnp.zeros((n,) + bshape, jnp.float32)
-    carry0 = (world, zeros, zeros, jnp.zeros(bshape, jnp.int32), jnp.zeros(bshape, bool),
-              policy.init(th, n, bshape))
+    carry0 = (env.reset(world), policy.init(th, n, world.ox.shape))
 
     def step(t, carry):
-        w, fx, fy, used, done, ps = carry
-        u = noise.uniform(seeds, t, (k_noise, n))
-        x = observe(w, fx, fy, u[:N_NOISE], params, cfg, mask)
+        s, ps = carry
+        u = env.noise_at(seeds, t, n, policy.n_random)
+        x = env.observe(s, u, params, cfg, mask)
         rand = u[N_NOISE + 2:] if policy.n_random else None
         ps_new, cmd = policy.act(th, ps, x, rand, params.dt)
         cmd = jnp.clip(cmd, -1.0, 1.0)
-        speed = cmd * (1.0 + params.motor_noise * u[N_NOISE:N_NOISE + 2]) * params.v_max
-        nw = control_step(w, speed[0], speed[1], _counter_push(w, speed, params, cfg), cfg)
-        s, c = sincos(w.rth)
-        dx, dy = nw.rx - w.rx, nw.ry - w.ry
-        nfx, nfy = c * dx + s * dy, -s * dx + c * dy
-        ex, ey = nw.ox - sx, nw.oy - sy
-        new_done = ex * ex + ey * ey >= params.success_distance**2
-        new = (nw, nfx, nfy, used + 1, new_done, ps_new)
-        new = _freeze(done, new, carry)
+        new = (env.step(s, cmd, u, params, cfg), env.freeze(s.done, ps_new, ps))
         return new, (x, cmd)
 
     if not record:
@@ -163,7 +103,7 @@ def simulate(seeds, world: World, th, params: SimParams, cfg: SimConfig, policy:
     else:
         def body(carry, t):
             new, (x, cmd) = step(t, carry)
-            w, done = new[0], new[4]
+            w, done = new[0].world, new[0].done
             to, tr = contacts(w, params, cfg)
             rec = dict(ox=w.ox, oy=w.oy, oth=w.oth, rx=w.rx, ry=w.ry, rth=w.rth, touch_object=to,
                        touch_robot=tr, done=done)
@@ -172,8 +112,8 @@ def simulate(seeds, world: World, th, params: SimParams, cfg: SimConfig, policy:
             return new, rec
 
         final, trace = jax.lax.scan(body, carry0, jnp.arange(steps))
-    w, fx, fy, used, done, _ = final
-    return w, (fx, fy), used, done, trace
+    s, _ = final
+    return s.world, (s.fx, s.fy), s.used, s.done, trace
 
 
 def _trace_to_major(tr: dict | None) -> Trace | None:

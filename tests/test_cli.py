@@ -37,6 +37,7 @@ def test_group_lists():
     assert int_list("3-6,8") == (3, 4, 5, 6, 8)
 
 
+@pytest.mark.slow
 def test_bench_prints_a_json_line(capsys):
     assert main(["bench", "--runs", "1", "--genotypes", "2", "--trials", "2", "--steps", "3", "--json",
                  "--stage-trials", "8"]) == 0

@@ -15,6 +15,7 @@ def _out(capsys):
     return capsys.readouterr().out.strip().splitlines()[-1]
 
 
+@pytest.mark.slow
 def test_evaluation_commands_on_a_tiny_run(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     args = ["--runs", "1", "--generations", "2", "--population", "8", "--elite", "2", "--parents", "6",
@@ -173,6 +174,7 @@ def test_evaluation_commands_refuse_bad_input(tmp_path, capsys, monkeypatch):
         os.path.exists(os.path.join(d, "evaluation.json")) for d in os.listdir("evaluations"))
 
 
+@pytest.mark.slow
 def test_an_ablated_run_is_evaluated_without_the_sensor(tmp_path, capsys, monkeypatch):
     """A run evolved with --disable-sensor optic_flow: its champion, Fig. 2a and
     renders zero the same inputs (else the controller reads inputs it never saw)."""
@@ -204,6 +206,7 @@ def test_an_ablated_run_is_evaluated_without_the_sensor(tmp_path, capsys, monkey
     assert "without camera+optic_flow" in json.loads(_out(capsys))["genotype"]
 
 
+@pytest.mark.slow
 def test_a_run_evolved_in_a_changed_world_is_evaluated_in_it(tmp_path, capsys, monkeypatch):
     """evolve --world: recorded in config.json; champion selection, evaluate,
     behaviour and render run the run's genotypes in that world (their own

@@ -124,6 +124,7 @@ def test_scores_match_recorded_trials(genotypes):
     assert np.all(force[:4] == 0) and np.all(force[4:] > 0)  # the hand pushes in the non-static trials only
 
 
+@pytest.mark.slow
 def test_generation_fitness_gains_the_weighted_contrast(genotypes):
     base = E.EvoConfig(population=2, n_elite=1, n_parents=2, trials=2, steps=20)
     cfg = base.replace(table1_trials=2, table1_weight=0.4).validate()
@@ -186,6 +187,7 @@ def test_cap_pays_up_to_the_cap_only():
     np.testing.assert_allclose(np.asarray(E.table1_bonus(c, comp, capped)) - 1.0, penalty, atol=1e-7)
 
 
+@pytest.mark.slow
 def test_generation_fitness_with_the_gate(genotypes):
     """The gated generation: fitness = f1 + f2 - f3 + W x contrast x min(1, f2 / D)
     per genotype, with the same contrast and group trials as ungated."""
@@ -320,6 +322,7 @@ def test_summary_blocks_undo_the_gate_per_generation(tmp_path, capsys):
     assert "| 0.00 m | n/a | 0 % |" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_es_generation_gains_the_contrast_too():
     """--algorithm openai-es: the ES's sampled population is scored the same
     way (group fitness + W x contrast), and the ES mean moves on that fitness."""

@@ -63,12 +63,71 @@ def test_done_at_the_step_limit_and_at_success():
     st = near.reset(jax.random.key(1))
     st = near.step(st, jnp.zeros(8))
     assert float(st.done) == 0
-    w = st.pipeline_state.world  # the object carried 2 cm away: the trial is a success
-    st = st.replace(pipeline_state=st.pipeline_state.replace(world=w.replace(ox=w.ox + 0.02)))
+    ps = st.pipeline_state  # the object carried 2 cm away: the trial is a success
+    st = st.replace(pipeline_state=ps.replace(env=ps.env.replace(world=ps.world.replace(ox=ps.world.ox + 0.02))))
     st = near.step(st, jnp.zeros(8))
     assert float(st.done) == 1 and float(st.metrics["success"]) == 1 and float(st.metrics["f2"]) >= 0.01
     with pytest.raises(ConfigError):
         TransportEnv(start="middle")
+
+
+def _env_trial(env, genotype, bodies, k_noise, steps):
+    """A CTRNN stepped through ``env`` from the scene ``bodies``: the final
+    state and every step's observation."""
+    th = policies.CTRNN.prepare(jnp.asarray(genotype), False)
+    n = env.cfg.n_robots
+
+    def body(carry, _):
+        state, y = carry
+        x = state.obs.reshape(n, 15).T[..., None]
+        y, cmd = policies.CTRNN.act(th, y, x, None, env.params.dt)
+        state = env.step(state, cmd[..., 0].T.reshape(-1))
+        return (state, y), state.obs
+
+    s0 = env.reset_to(bodies, k_noise)
+    (s, _), obs = jax.lax.scan(body, (s0, policies.CTRNN.init(th, n, (1,))), None, steps)
+    return s, obs
+
+
+def test_env_and_rollout_share_one_step():
+    """The brax environment runs the rollout's step (jaxtransport.env.step):
+    the same trial agrees to float rounding for its first 20 steps (two
+    compiled programs of one function round differently by an ulp, and
+    contacts grow that into another trajectory later); a trial that reaches
+    success is frozen from then on in both; the non-static Table 1 trial's
+    hand moves the object in both, and without the hand it stays."""
+    from jaxtransport.analysis.behaviour import COUNTER_FACTOR
+    from jaxtransport.config import SimConfig, default_params
+    from jaxtransport.results import load_genotype
+
+    g, _ = load_genotype("packaged:paper")
+    k = jax.random.key(0)
+    env = TransportEnv(n_robots=4, success_distance=0.05, episode_steps=400)
+    bodies = scenarios.evolution_start(k, env.params, env.cfg)
+    s, obs = jax.jit(lambda b, k: _env_trial(env, g, b, k, 400))(bodies, k)
+    final, trace = run_trial(k, bodies, g, env.params, env.cfg, policies.CTRNN, 400, record=True)
+    np.testing.assert_allclose(np.asarray(obs[:20]).reshape(20, 4, 15), trace.inputs[1:21], atol=1e-4)
+    assert bool(final.done) and int(final.steps) < 400  # the rollout's trial reached success and stopped
+    ps = s.pipeline_state
+    assert bool(ps.env.done[0]) and int(ps.env.used[0]) < 400  # so did the environment's
+    assert float(s.metrics["success"]) == 1 and float(s.metrics["f2"]) >= 0.05
+    # frozen: one more step changes nothing of the trial, and earns nothing
+    s2 = env.step(s, jnp.ones(8))
+    assert np.array_equal(s2.pipeline_state.world.ox, ps.world.ox) and float(s2.reward) == 0.0
+    # Table 1's non-static trial: one robot, the hand pushing the object back while the robot pushes
+    p = default_params(success_distance=100.0)
+    hand_force = COUNTER_FACTOR * float(p.push_force + p.mu_object * p.obj_mass * p.gravity)
+    one = scenarios.single_start(p, SimConfig(n_robots=1))
+    moved = {}
+    for f in (0.0, hand_force):
+        pf = p.replace(counter_force=jnp.float32(f))
+        e = TransportEnv(n_robots=1, params=pf, counter_push=f > 0, episode_steps=462)
+        s, _ = jax.jit(lambda b, k: _env_trial(e, g, b, k, 300))(one, k)
+        final, _ = run_trial(k, one, g, pf, e.cfg, policies.CTRNN, 300)
+        moved[f] = [float(np.linalg.norm(np.asarray(x) - np.asarray(one.obj_pos)))
+                    for x in (s.pipeline_state.env.world.ox[0:1].tolist() + s.pipeline_state.env.world.oy[0:1].tolist(),
+                              final.bodies.obj_pos)]
+    assert max(moved[0.0]) < 0.005 and min(moved[hand_force]) > 0.02, moved
 
 
 def test_brax_registry_and_training_wrappers():

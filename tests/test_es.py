@@ -6,6 +6,7 @@ import os
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
 from jaxtransport.cli import main
 from jaxtransport.evolution import es
@@ -45,6 +46,7 @@ def test_es_climbs_a_quadratic():
     assert jnp.all((st.mean >= 0) & (st.mean <= 1))
 
 
+@pytest.mark.slow
 def test_es_run_directory_resumes_bit_exactly(tmp_path):
     cfg = EvoConfig(algorithm="openai-es", generations=4, population=8, trials=2, steps=12, n_robots=2,
                     checkpoint_every=2, es_sigma=0.1)
@@ -62,6 +64,7 @@ def test_es_run_directory_resumes_bit_exactly(tmp_path):
     assert not np.array_equal(st.state.mean, np.load(tmp_path / "a" / "best_genotypes.npy")[:, 0])
 
 
+@pytest.mark.slow
 def test_es_cli_and_refusals(tmp_path, capsys, monkeypatch):
     monkeypatch.chdir(tmp_path)
     base = ["evolve", "--generations", "1", "--population", "4", "--trials", "1", "--steps", "5", "--robots", "2",

@@ -59,6 +59,7 @@ def _grid(**kw):
     return grid.evaluate_grid(PUSH, policy=policies.CONSTANT, **kw)
 
 
+@pytest.mark.slow
 def test_grid_counts_successes_of_scripted_pushers():
     """3 pushers, 2 on one side and 1 on the other: from the long sides the
     pair usually wins against a 10 g object from the long sides, but never
@@ -79,6 +80,7 @@ def test_grid_counts_successes_of_scripted_pushers():
     assert heavy[0].mean_displacement < 0.05
 
 
+@pytest.mark.slow
 def test_grid_is_reproducible_and_chunks_are_the_same_trials(monkeypatch):
     a = _grid(groups=(3,), trials=5, steps=60, mass_per_robot=(0.01,))
     b = _grid(groups=(3,), trials=5, steps=60, mass_per_robot=(0.01,))
@@ -106,6 +108,7 @@ def test_grid_is_reproducible_and_chunks_are_the_same_trials(monkeypatch):
         np.testing.assert_array_equal(got.bodies.robot_pos[idx], np.asarray(want.bodies.robot_pos))
 
 
+@pytest.mark.slow
 def test_blind_pushers_end_in_stalemates():
     """Scripted pushers started half on each side drive into opposite faces
     and push against each other: the grid counts those failed trials as
@@ -146,6 +149,7 @@ def test_a_curving_pusher_pushes_the_object_round(tmp_path):
                               record_events=False)[0].circling is None
 
 
+@pytest.mark.slow
 def test_world_overrides_change_the_world_of_every_trial():
     """``world``: one scripted robot pushing the centre of a 30 cm / 150 g
     object moves it (calibration check L); with half the traction force
@@ -226,6 +230,7 @@ def _fake_run(path, runs=2, gens=3):
     return best
 
 
+@pytest.mark.slow
 def test_champion_selection_writes_and_refuses_to_overwrite(tmp_path):
     run = str(tmp_path / "run")
     best = _fake_run(run)

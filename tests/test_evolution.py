@@ -22,6 +22,7 @@ SMALL = E.EvoConfig(
 )
 
 
+@pytest.mark.slow
 def test_scan_equals_python_loop():
     cfg = SMALL
     params = E.program_inputs(cfg)
@@ -119,6 +120,7 @@ def test_two_devices_match_one(tmp_path):
     np.testing.assert_allclose(s1, s2, rtol=1e-5, atol=1e-5)
 
 
+@pytest.mark.slow
 def test_another_seed_rate_object_or_length_reuses_the_compiled_program(tmp_path):
     cfg = E.EvoConfig(runs=1, generations=2, population=4, n_elite=1, n_parents=3, trials=1, steps=6, n_robots=2,
                       checkpoint_every=2, seed=0)
@@ -144,6 +146,7 @@ def test_another_seed_rate_object_or_length_reuses_the_compiled_program(tmp_path
     assert len(E._PROGRAMS) == n + 1
 
 
+@pytest.mark.slow
 def test_every_generation_reports_to_the_host_and_the_bits_stay():
     """The progress bar's per-generation tick (a host callback on the loop
     counter) fires once per generation and leaves the results bit-identical."""

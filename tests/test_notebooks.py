@@ -9,7 +9,11 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 NOTEBOOKS = sorted(f for f in os.listdir(os.path.join(ROOT, "notebooks")) if f.endswith(".py"))
 
 
-@pytest.mark.parametrize("name", NOTEBOOKS)
+#: the longer notebook (an evolution, a grid, a render) is a slow check
+SLOW = {"transport_study.py"}
+
+
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in SLOW else n for n in NOTEBOOKS])
 def test_notebook_runs(name, tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("NB_STEPS", "40")
     monkeypatch.setenv("NB_SMALL", "1")

@@ -5,6 +5,7 @@ import math
 import jax
 import jax.numpy as jnp
 import numpy as np
+import pytest
 
 from jaxtransport import ctrnn, policies, rollout, scenarios
 from jaxtransport.config import SimConfig, default_params
@@ -30,6 +31,7 @@ def test_same_key_same_bits_and_different_key_differs():
     assert not np.array_equal(np.asarray(a.bodies.robot_pos), np.asarray(d.bodies.robot_pos))
 
 
+@pytest.mark.slow
 def test_a_trial_does_not_depend_on_its_batch():
     """The same 4 trials alone and inside a larger batch agree to float32
     rounding (different batch sizes are different compiled programs, so

@@ -178,6 +178,7 @@ def test_paper_summary_behaviour_table_reads_files_of_older_versions(tmp_path):
     assert lines[-1] == "Command: `jaxtransport behaviour g.npy`"
 
 
+@pytest.mark.slow
 def test_lineage_attributes_genotypes_to_the_pooled_sources(tmp_path, capsys):
     """scripts/research/lineage.py: by hand, the distance to each lineage's nearest
     start row and the 'mixed' rule; on a pooled run, the first best genotype
@@ -248,6 +249,7 @@ def test_ranking_blocks_by_hand(tmp_path, capsys):
         assert msg in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_behaviour_screen_tests_each_generations_best_in_its_world(tmp_path, capsys):
     """scripts/research/behaviour_screen.py: the flags by hand; on a committed run, the
     row of one generation equals the single-robot tests of that generation's
@@ -337,6 +339,7 @@ def test_behaviour_screen_resumes_an_interrupted_screen(tmp_path, capsys):
         assert json.loads((other / mod["PARTIAL"]).read_text()) == bad
 
 
+@pytest.mark.slow
 def test_retest_genotypes_reruns_the_tests_with_and_without_the_backward_flow(tmp_path, capsys, monkeypatch):
     """scripts/research/retest_genotypes.py: each stage is the genotype's own test in
     the run's world (the table's numbers equal the library's), a second call

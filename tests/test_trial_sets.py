@@ -61,6 +61,7 @@ def _one_generation(cfg):
     return params, key, pop, np.asarray(E.evaluate_generation(key, pop, params, cfg))
 
 
+@pytest.mark.slow
 def test_fig2a_f1_is_scaled_to_the_reference_group():
     """After one control step every robot is still ~its start distance d from
     the object: f1 = (4 / N) * sum(1 - d) per trial, whatever N (unscaled, the
@@ -128,6 +129,7 @@ def test_fitness_worst_averages_the_worst_trials():
         FIG2A.replace(fitness_mean_share=0.2).validate()
 
 
+@pytest.mark.slow
 def test_mixed_scores_paper_and_grid_trials_together():
     """"mixed" = the mean over its 3 paper trials (4 robots on a 0.5 m circle
     around the configured 40 cm / 500 g object) and its 4 grid trials (2 per
@@ -246,6 +248,7 @@ def test_default_fig2a_groups_and_json_round_trip():
     assert E.EvoConfig.from_json(old) == FIG2A
 
 
+@pytest.mark.slow
 def test_init_from_starts_from_the_saved_populations(tmp_path, capsys):
     src, dst, again = (str(tmp_path / x) for x in ("src", "dst", "again"))
     R.evolve(src, FIG2A.replace(runs=2), progress=False)
@@ -314,6 +317,7 @@ def test_init_from_pools_several_run_directories(tmp_path, capsys):
         assert not os.path.exists(os.path.join(out, "config.json"))
 
 
+@pytest.mark.slow
 def test_paper_groups_from_the_command_line(tmp_path, capsys):
     """``--paper-groups`` reaches the config (checked before anything is
     compiled or written): a bad combination is one line on stderr, exit
@@ -423,6 +427,7 @@ def test_init_islands_starts_each_run_from_its_own_source(tmp_path, capsys):
         assert not os.path.exists(os.path.join(out, "config.json"))
 
 
+@pytest.mark.slow
 def test_init_from_a_genotype_file_continues_one_genotype(tmp_path, capsys):
     """``--init-from FILE``: a genotype exported from a run's history (which
     kept no populations) starts every run as that genotype unchanged and P-1
