@@ -58,7 +58,7 @@ def test_two_processes_split_the_runs_and_process_0_writes(tmp_path):
     meta = json.load(open(os.path.join(run, "config.json")))
     assert meta["processes"] == 2 and meta["devices"] == 1
     with np.load(os.path.join(run, "checkpoint.npz")) as z:
-        stats, pops = z["stats"], z["pops"]
+        stats, pops = z["stats"], z["state_0"]
     assert stats.shape[:2] == (2, 2) and pops.shape == (2, 4, 165)
     # run 0 is the run one process with one device makes of a one-run config (the same program)
     single = str(tmp_path / "single")
@@ -67,7 +67,7 @@ def test_two_processes_split_the_runs_and_process_0_writes(tmp_path):
     assert r.returncode == 0, r.stderr[-2000:]
     with np.load(os.path.join(single, "checkpoint.npz")) as z:
         np.testing.assert_array_equal(stats[0], z["stats"][0])
-        np.testing.assert_array_equal(pops[0], z["pops"][0])
+        np.testing.assert_array_equal(pops[0], z["state_0"][0])
     assert not np.array_equal(stats[1], stats[0])  # run 1 is its own run
     # the distributed run resumes (every process reads the run directory)
     p0, p1 = _processes(["--resume", run, "--generations", "3", "--no-progress"])

@@ -1,11 +1,11 @@
 """The package's layers import only downwards (README, "Layout"):
 
 0. core: the pure model and algorithms (config, world, sensors, ctrnn,
-   policies, scenarios, rollout, fitness, evolution engine, GA, ES);
+   policies, scenarios, env, rollout, fitness, evolution engine, GA, ES);
 1. analysis over the core (``analysis/``) and the brax adapter (``envs``);
 2. output: files, run directories (``evolution/rundir``), result files
    (``results``), figures (``viz/``);
-3. the command line (``cli``).
+3. the command line (``cli``, ``reproduce``).
 
 Read from the source (every ``import`` statement, including those inside
 functions), so nothing is imported to check it.
@@ -30,6 +30,7 @@ LAYERS = {
     "jaxtransport.ctrnn": CORE,
     "jaxtransport.policies": CORE,
     "jaxtransport.scenarios": CORE,
+    "jaxtransport.env": CORE,
     "jaxtransport.rollout": CORE,
     "jaxtransport.fitness": CORE,
     "jaxtransport.evolution": CORE,
@@ -43,6 +44,7 @@ LAYERS = {
     "jaxtransport.evolution.rundir": OUTPUT,
     "jaxtransport.viz": OUTPUT,
     "jaxtransport.cli": CLI,
+    "jaxtransport.reproduce": CLI,
     "jaxtransport.__main__": CLI,
 }
 NAMES = {CORE: "core", ANALYSIS: "analysis", OUTPUT: "output", CLI: "cli"}

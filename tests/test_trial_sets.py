@@ -253,7 +253,7 @@ def test_init_from_starts_from_the_saved_populations(tmp_path, capsys):
     src, dst, again = (str(tmp_path / x) for x in ("src", "dst", "again"))
     R.evolve(src, FIG2A.replace(runs=2), progress=False)
     with np.load(os.path.join(src, "checkpoint.npz")) as z:
-        pops = z["pops"]
+        pops = z["state_0"]
     cfg = FIG2A.replace(init_from=src, seed=3)
     R.evolve(dst, cfg, progress=False)
     np.testing.assert_array_equal(np.load(os.path.join(dst, "init_populations.npy")), pops[:1])
@@ -294,7 +294,7 @@ def test_init_from_pools_several_run_directories(tmp_path, capsys):
     pops = []
     for d in (a, b):
         with np.load(os.path.join(d, "checkpoint.npz")) as z:
-            pops.append(z["pops"])
+            pops.append(z["state_0"])
     assert not np.array_equal(pops[0], pops[1])
     cfg = FIG2A.replace(runs=2, init_from=f"{a},{b}", seed=3)
     R.evolve(dst, cfg, progress=False)
@@ -360,11 +360,11 @@ def test_kept_populations_start_a_run_from_a_past_generation(tmp_path, capsys):
     R.evolve(short, cfg.replace(generations=2, keep_every=0), progress=False)
     assert R.kept_generations(short) == []
     with np.load(os.path.join(short, "checkpoint.npz")) as z:
-        at2 = z["pops"]
+        at2 = z["state_0"]
     kept2 = R.load_kept(src, cfg, 2)
     np.testing.assert_array_equal(kept2, at2)  # the population after generation 2, not after a chunk more or less
     with np.load(os.path.join(src, "checkpoint.npz")) as z:
-        last = z["pops"]
+        last = z["state_0"]
     np.testing.assert_array_equal(R.load_kept(src, cfg, 4), last)
     assert not np.array_equal(kept2, last)
     R.evolve(dst, FIG2A.replace(init_from=f"{src}/@2", seed=3), progress=False)

@@ -32,14 +32,15 @@ import jax.numpy as jnp
 from jaxtransport import ctrnn, parallel, policies, scenarios
 from jaxtransport.config import (MASS_PER_ROBOT, OBJECT_LENGTHS, ConfigError, SimConfig, SimParams, check_world,
                                  default_params)
-from jaxtransport.evolution import contrast, es
+from jaxtransport.evolution import contrast, strategy
 from jaxtransport.evolution.es import ESParams
-from jaxtransport.evolution.ga import GAParams, next_generation
+from jaxtransport.evolution.ga import GAParams
 from jaxtransport.fitness import fitness_components
 from jaxtransport.rollout import run_population
 from jaxtransport.sensors import SENSOR_SLICES, sensor_mask
 
-#: "ga": the paper's GA (evolution/ga.py); "openai-es": evolution/es.py
+#: The built-in algorithms (``evolution/strategy.py``: the paper's GA and
+#: OpenAI-ES); ``strategy.STRATEGIES`` holds every registered one.
 ALGORITHMS = ("ga", "openai-es")
 #: The trials a genotype is scored on (``EvoConfig.trial_set``): "paper" is
 #: MODEL.md section 4 (``n_robots`` robots on a circle around one object);
@@ -53,7 +54,7 @@ GRID_TRIAL_SETS = ("fig2a", "mixed")
 #: The Fig. 2a grid's group sizes (its lengths and masses per robot are
 #: ``config.OBJECT_LENGTHS`` and ``config.MASS_PER_ROBOT``).
 FIG2A_GROUPS = (3, 4, 5, 6)
-ES_FIELDS = ("es_sigma", "es_learning_rate", "es_weight_decay", "es_optimizer")
+ES_FIELDS = strategy.OPENAI_ES.own_fields
 
 
 @dataclasses.dataclass(frozen=True)
@@ -199,10 +200,6 @@ class EvoConfig:
             if k < 0 or k % self.checkpoint_every:
                 raise ConfigError(f"{name} must be 0 or a multiple of checkpoint_every ({self.checkpoint_every}), "
                                   f"got {k}")
-        if self.algorithm == "ga" and not 0 <= self.n_elite < self.population:
-            raise ConfigError(f"n_elite must be in [0, population), got {self.n_elite}")
-        if self.algorithm == "ga" and not 1 <= self.n_parents <= self.population:
-            raise ConfigError(f"n_parents must be in [1, population], got {self.n_parents}")
         for name in ("crossover", "mutation_rate"):
             if not 0.0 <= getattr(self, name) <= 1.0:
                 raise ConfigError(f"{name} must be in [0, 1], got {getattr(self, name)}")
@@ -213,20 +210,13 @@ class EvoConfig:
         for s in self.disable_sensors:
             if s not in SENSOR_SLICES:
                 raise ConfigError(f"unknown sensor {s!r}; choose from {', '.join(SENSOR_SLICES)}")
-        if self.algorithm not in ALGORITHMS:
-            raise ConfigError(f"unknown algorithm {self.algorithm!r}; choose from {', '.join(ALGORITHMS)}")
-        if self.algorithm == "ga":
-            changed = [f for f in ES_FIELDS if getattr(self, f) != getattr(EvoConfig, f)]
+        algo = strategy.get(self.algorithm)
+        algo.validate(self)
+        for other in strategy.STRATEGIES.values():
+            changed = [f for f in other.own_fields if f not in algo.own_fields
+                       and getattr(self, f) != getattr(EvoConfig, f)]
             if changed:
-                raise ConfigError(f"only the evolution strategy (algorithm openai-es) takes {', '.join(changed)}; "
-                                  f"the GA does not")
-        else:
-            if self.population % 2:
-                raise ConfigError(f"openai-es samples antithetic pairs: population must be even, got {self.population}")
-            if not self.es_sigma > 0 or not self.es_learning_rate > 0 or self.es_weight_decay < 0:
-                raise ConfigError("es_sigma and es_learning_rate must be > 0 and es_weight_decay >= 0")
-            if self.es_optimizer not in es.OPTIMIZERS:
-                raise ConfigError(f"unknown es_optimizer {self.es_optimizer!r}; choose from {', '.join(es.OPTIMIZERS)}")
+                raise ConfigError(f"only {other.name} takes {', '.join(changed)}; algorithm {self.algorithm} does not")
         if self.trial_set not in TRIAL_SETS:
             raise ConfigError(f"unknown trial_set {self.trial_set!r}; choose from {', '.join(TRIAL_SETS)}")
         if self.group_sizes and self.trial_set not in GRID_TRIAL_SETS:
@@ -264,7 +254,7 @@ class EvoConfig:
             raise ConfigError("fitness_mean_share mixes the mean into the worst-trials fitness: it needs "
                               "fitness_worst < 1")
         if self.migrate_every:
-            if self.algorithm != "ga" or self.runs < 2:
+            if not algo.has_population or self.runs < 2:
                 raise ConfigError("migrate_every moves genotypes between the populations of the GA's runs: it "
                                   "needs algorithm ga and runs >= 2")
             if not 1 <= self.migrants <= min(self.n_elite, self.population - self.n_elite):
@@ -287,8 +277,8 @@ class EvoConfig:
             raise ConfigError("table1_cap caps the Table 1 contrast: it needs table1_trials > 0")
         if self.init_islands and not self.init_from:
             raise ConfigError("init_islands starts each run from one source of init_from; give init_from")
-        if self.init_from and self.algorithm != "ga":
-            raise ConfigError("init_from starts the GA from saved populations; the ES has no population")
+        if self.init_from and not algo.has_population:
+            raise ConfigError(f"init_from starts the GA from saved populations; {self.algorithm} has no population")
         self.sim_config()
         self.sim_params()
         return self
@@ -403,8 +393,9 @@ STATS_COLUMNS = ("best", "mean", "std", "best_f1", "best_f2", "best_f3", "mean_f
 
 #: The config fields that are inputs of the compiled program rather than part
 #: of it (besides the seed, which enters through the run keys, and the object,
-#: which enters through the SimParams).
-RATE_FIELDS = ("crossover", "mutation_rate", "mutation_sigma", "es_sigma", "es_learning_rate", "es_weight_decay")
+#: which enters through the SimParams): the built-in strategies' rates
+#: (``strategy.rate_fields()`` adds those of strategies registered later).
+RATE_FIELDS = strategy.rate_fields()
 
 
 class ProgramInputs(NamedTuple):
@@ -420,16 +411,7 @@ def program_inputs(cfg: EvoConfig) -> ProgramInputs:
     ``params`` (SimParams) are passed in rather than built inside the
     program: as traced inputs they also keep XLA from constant-folding the
     whole simulator, which makes compilation minutes slower."""
-    return ProgramInputs(cfg.sim_params(), {f: jnp.float32(getattr(cfg, f)) for f in RATE_FIELDS})
-
-
-def _ga(cfg: EvoConfig, rates: dict) -> GAParams:
-    """The GA's parameters: the counts (they fix slice shapes) from ``cfg``, the rates traced."""
-    return GAParams(cfg.n_elite, cfg.n_parents, rates["crossover"], rates["mutation_rate"], rates["mutation_sigma"])
-
-
-def _es(cfg: EvoConfig, rates: dict) -> ESParams:
-    return ESParams(rates["es_sigma"], rates["es_learning_rate"], rates["es_weight_decay"], cfg.es_optimizer)
+    return ProgramInputs(cfg.sim_params(), {f: jnp.float32(getattr(cfg, f)) for f in strategy.rate_fields()})
 
 
 def evaluate_generation(key: jax.Array, pop: jnp.ndarray, params: SimParams, cfg: EvoConfig) -> jnp.ndarray:
@@ -540,23 +522,17 @@ def fig2a_trials(key: jax.Array, params: SimParams, cfg: EvoConfig) -> dict:
 
 
 def ask(key: jax.Array, state, cfg: EvoConfig, rates: dict | None = None) -> jnp.ndarray:
-    """The genotypes (P, 165) one run evaluates this generation: the GA's
-    state is its population; the ES samples around its mean. ``rates``:
-    :attr:`ProgramInputs.rates` (default: ``cfg``'s)."""
-    if cfg.algorithm == "ga":
-        return state
+    """The genotypes (P, 165) one run evaluates this generation (the
+    strategy's ``ask``: the GA's state is its population; the ES samples
+    around its mean). ``rates``: :attr:`ProgramInputs.rates` (default: ``cfg``'s)."""
     rates = program_inputs(cfg).rates if rates is None else rates
-    pop = es.ask(key, state, cfg.population, _es(cfg, rates))
-    # one run on several devices: split its genotypes as the GA's are
-    return pop if parallel.splits(cfg.runs) else parallel.constrain(pop, 0)
+    return strategy.get(cfg.algorithm).ask(key, state, cfg, rates)
 
 
 def tell(key: jax.Array, state, fitness: jnp.ndarray, cfg: EvoConfig, rates: dict | None = None):
     """The next state of one run from the fitness (P,) of ``ask(key, state)``."""
     rates = program_inputs(cfg).rates if rates is None else rates
-    if cfg.algorithm == "ga":
-        return next_generation(key, state, fitness, _ga(cfg, rates))
-    return es.tell(key, state, fitness, _es(cfg, rates))
+    return strategy.get(cfg.algorithm).tell(key, state, fitness, cfg, rates)
 
 
 def generation_step(state, gen: jnp.ndarray, rkey: jax.Array, inputs: ProgramInputs, cfg: EvoConfig):
@@ -639,7 +615,8 @@ def program_config(cfg: EvoConfig) -> EvoConfig:
     """``cfg`` with every field that does not fix the compiled program set to its default."""
     base = EvoConfig()
     fixed = ("seed", "generations", "checkpoint_every", "keep_every", "migrate_every", "migrants", "obj_length",
-             "obj_mass", "success_distance", "init_from", "init_islands", "init_generations", "world") + RATE_FIELDS
+             "obj_mass", "success_distance", "init_from", "init_islands", "init_generations", "world") + \
+        strategy.rate_fields()
     return cfg.replace(**{f: getattr(base, f) for f in fixed})
 
 
@@ -662,19 +639,21 @@ def initial_population(cfg: EvoConfig) -> jnp.ndarray:
 
 
 def initial_state(cfg: EvoConfig):
-    """Every run's starting state (leading axis R): the GA's random
-    populations; the ES's mean is the first genotype of that population."""
+    """Every run's starting state (leading axis R) from its random population
+    (the strategy's ``init``: the GA's state is that population; the ES's
+    mean is its first genotype)."""
     pops = initial_population(cfg)
-    if cfg.algorithm == "ga":
+    algo = strategy.get(cfg.algorithm)
+    if algo.has_population:
         return pops
-    return jax.vmap(lambda m: es.init(m, cfg.es()))(pops[:, 0])
+    return jax.vmap(lambda p: algo.init(cfg, p))(pops)
 
 
 def shard_state(state, cfg: EvoConfig):
     """Place the runs' states across the devices (:func:`shard_population`
-    for the GA; the ES's mean and optimiser state along the runs axis when
-    it divides, else as they are)."""
-    if cfg.algorithm == "ga":
+    for a population; another state along the runs axis when it divides,
+    else as it is)."""
+    if strategy.get(cfg.algorithm).has_population:
         return shard_population(state)
     return parallel.shard(state, 0)
 

@@ -34,7 +34,7 @@ import numpy as np
 
 from jaxtransport import ctrnn, parallel
 from jaxtransport.config import ConfigError
-from jaxtransport.evolution import contrast, engine, ga
+from jaxtransport.evolution import contrast, engine, ga, strategy
 from jaxtransport.evolution.engine import STATS_COLUMNS, EvoConfig
 from jaxtransport.files import atomic_write, npy_bytes, npz_bytes, read_genotype_file
 
@@ -81,18 +81,20 @@ class RunState:
 
 
 def _state_arrays(state, cfg: EvoConfig) -> dict:
-    """The checkpoint entries of an algorithm state: ``pops`` for the GA (as
-    ever), ``state_0``, ``state_1``, ... (its pytree leaves) for the ES."""
-    if cfg.algorithm == "ga":
-        return {"pops": np.asarray(state)}
+    """The checkpoint entries of an algorithm state, the same for every
+    strategy: its pytree leaves as ``state_0``, ``state_1``, ... (the GA's
+    one leaf is its populations)."""
     return {f"state_{i}": np.asarray(x) for i, x in enumerate(jax.tree_util.tree_leaves(state))}
 
 
 def _state_from(z, cfg: EvoConfig):
-    """The algorithm state of ``cfg`` from checkpoint entries, shapes checked."""
+    """The algorithm state of ``cfg`` from checkpoint entries, shapes checked.
+    A GA checkpoint written before 0.9 names its populations ``pops``."""
     template = jax.eval_shape(lambda: engine.initial_state(cfg))
     leaves, tree = jax.tree_util.tree_flatten(template)
-    names = ["pops"] if cfg.algorithm == "ga" else [f"state_{i}" for i in range(len(leaves))]
+    names = [f"state_{i}" for i in range(len(leaves))]
+    if "state_0" not in z and "pops" in z and len(leaves) == 1:
+        names = ["pops"]
     missing = [n for n in names if n not in z]
     if missing:
         raise ValueError(f"no {', '.join(missing)} (a checkpoint of another algorithm than {cfg.algorithm}?)")
@@ -301,7 +303,7 @@ def initial_populations(cfg: EvoConfig) -> tuple[np.ndarray, int]:
             src_cfg = load_config(src)
         except ConfigError as e:
             raise ConfigError(f"--init-from: {e}") from None
-        if src_cfg.algorithm != "ga":
+        if not strategy.get(src_cfg.algorithm).has_population:
             raise ConfigError(f"--init-from: {src} is a run of {src_cfg.algorithm}, not of the GA")
         if src_cfg.population != cfg.population:
             raise ConfigError(f"--init-from: {src} has {src_cfg.population} genotypes per run, this run "
