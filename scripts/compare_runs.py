@@ -9,6 +9,8 @@ over runs and per run, and the first env-step at which the best genotype moved
 the object 1 m on average (f2 >= 1).
 
     python scripts/compare_runs.py results/compare-ga-r2-g60 results/compare-es-r2-g60 --out results/compare
+
+(It reads files only: about 2 s.)
 """
 
 from __future__ import annotations

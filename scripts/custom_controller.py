@@ -19,7 +19,7 @@ trials). Agreeing on a direction from self-motion feedback alone is what
 evolution finds and a first hand design misses: a template to start from,
 not a baseline to beat.
 
-    python scripts/custom_controller.py --groups 3,4 --trials 10 --out custom
+    python scripts/custom_controller.py --groups 3,4 --trials 10 --out custom    # about 30 s on 2 CPU cores
 """
 
 from __future__ import annotations

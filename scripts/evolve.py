@@ -7,7 +7,7 @@ over chunks of generations that writes an atomic checkpoint after each, and a
 fitness plot. Interrupt it and run the same command again: it resumes from
 the checkpoint and gives the same bits as an uninterrupted run.
 
-    python scripts/evolve.py                                # 1 run x 10 generations, ~1-2 min on 2 cores
+    python scripts/evolve.py                                # 1 run x 10 generations, about 30 s on 2 cores
     python scripts/evolve.py --generations 40 --out my-run  # the quick preset's length
     python scripts/evolve.py --generations 60 --out my-run  # continue my-run to 60
 

@@ -9,6 +9,8 @@ robot, one line per group size and object length).
 
     python scripts/sweep_mass.py                        # the packaged champion
     python scripts/sweep_mass.py results/paper-r2-s0 --groups 3,4 --trials 20 --out sweep
+
+(`--groups 3,4 --trials 10`: about 20 s on 2 CPU cores.)
 """
 
 from __future__ import annotations

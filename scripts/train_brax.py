@@ -7,6 +7,7 @@ network over the whole group). Needs the brax extra:
 ``pip install -e ".[brax]"``.
 
     python scripts/train_brax.py --trainer es --timesteps 2000000
+    python scripts/train_brax.py --trainer es --timesteps 200000    # about 1 min on 2 CPU cores
     python scripts/train_brax.py --trainer ppo --robots 4 --episode-steps 300
 
 Writes OUT/config.json, OUT/progress.csv (env steps, evaluation return),

@@ -248,8 +248,8 @@ def performance_markdown(command: str = "jaxtransport bench --markdown docs/perf
         if log:
             log(f"{name}: {r['env_steps_per_second']:,.0f} env-steps/s")
     ev = run_eval_bench(trials=eval_trials, groups=eval_groups)
-    rows.append({"workload": f"the Fig. 2a grid, one genotype ({ev['conditions']} conditions x {eval_trials} trials "
-                             f"of {ev['steps']} steps, events recorded)", **ev})
+    rows.append({**ev, "workload": f"the Fig. 2a grid, one genotype ({ev['conditions']} conditions x {eval_trials} "
+                                   f"trials of {ev['steps']} steps, events recorded)"})
     if log:
         log(f"Fig. 2a grid: {ev['env_steps_per_second']:,.0f} env-steps/s")
     st = stage_profile(robots=4, trials=stage_trials)
@@ -261,7 +261,7 @@ def performance_markdown(command: str = "jaxtransport bench --markdown docs/perf
         "not appended, each time it is measured. One env-step is one 0.13 s control step of one whole trial "
         "(all its robots' sensors, controllers and physics substeps); every figure is after compilation.",
         "",
-        f"| | |",
+        "| | |",
         "|---|---|",
         f"| CPU | {parallel.cpu_model()} |",
         f"| JAX devices | {len(jax.devices())} x {getattr(dev, 'device_kind', str(dev))} ({jax.default_backend()}) |",
