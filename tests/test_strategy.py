@@ -65,12 +65,12 @@ def test_a_new_strategy_is_one_register_call(tmp_path, monkeypatch):
     evolve(parts, cfg, resume=True, progress=False, log=lambda m: None)
     a, b = load_stats(whole, components=True), load_stats(parts, components=True)
     assert a.shape == (2, 3, 9) and np.array_equal(a, b)  # resumed to the same bits
-    best = a[:, :, 0]
-    assert np.all(np.diff(best, axis=1) >= -1e-6)  # it keeps the best so far, so the best never falls
+    best = a[:, :, 0]  # each generation's best fitness (on that generation's trials)
     st = load_checkpoint(whole, cfg)  # the state's leaves, like every strategy's
     z = np.load(f"{whole}/checkpoint.npz")
     assert {"state_0", "state_1"} <= set(z.files) and "pops" not in z.files
     assert st.state["best"].shape == (2, 165)
+    # its state is what its tell kept: the highest generation best so far
     np.testing.assert_allclose(np.asarray(st.state["fitness"]), best.max(axis=1), rtol=1e-6)
 
 
