@@ -85,3 +85,26 @@ def test_old_ga_checkpoints_still_load(tmp_path):
     pops = z.pop("state_0")
     np.savez(f"{d}/checkpoint.npz", pops=pops, **z)
     assert np.array_equal(load_checkpoint(d, cfg).pops, pops)
+
+
+def test_every_config_field_has_one_tier():
+    """EvoConfig's fields are static, traced or host-only in one place: a
+    traced or host field leaves the compiled program's key as it is, a static
+    one changes it."""
+    import dataclasses
+
+    from jaxtransport.evolution import engine
+
+    tiers = {f.name: engine.field_tier(f.name) for f in dataclasses.fields(EvoConfig)}
+    assert tiers["seed"] == tiers["mutation_rate"] == tiers["es_sigma"] == tiers["world"] == "traced"
+    assert tiers["generations"] == tiers["init_from"] == "host"
+    assert tiers["population"] == tiers["trials"] == tiers["algorithm"] == tiers["table1_trials"] == "static"
+    base = EvoConfig()
+    changed = {"seed": 3, "mutation_rate": 0.2, "obj_mass": 0.7, "world": (("mu_contact", 0.35),),
+               "generations": 99, "checkpoint_every": 7, "init_from": "x"}
+    for name, value in changed.items():
+        assert engine.program_config(base.replace(**{name: value})) == engine.program_config(base), name
+    for name, value in {"population": 50, "trials": 6, "steps": 100, "n_robots": 5}.items():
+        assert engine.program_config(base.replace(**{name: value})) != engine.program_config(base), name
+    with pytest.raises(ConfigError, match="no field 'nope'"):
+        engine.field_tier("nope")

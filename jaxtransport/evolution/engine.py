@@ -611,13 +611,34 @@ def evolve_chunk(states, start: jnp.ndarray, rkeys: jax.Array, inputs: ProgramIn
 _PROGRAMS: dict = {}
 
 
+#: Where each EvoConfig field acts, in one place (as Jax2D marks its tiers).
+#: "traced": an input of the compiled generation program (the seed through the
+#: run keys; the object, the success distance and the world through the
+#: SimParams; the strategies' rates, ``strategy.rate_fields()``, are traced
+#: too). "host": acts outside the program, before the run or between its
+#: compiled chunks (how long, checkpoints, kept populations, migration, the
+#: start). Every other field is "static": it fixes shapes, loop lengths or
+#: branches, and another value compiles another program.
+TRACED_FIELDS = ("seed", "obj_length", "obj_mass", "success_distance", "world")
+HOST_FIELDS = ("generations", "checkpoint_every", "keep_every", "migrate_every", "migrants", "init_from",
+               "init_islands", "init_generations")
+
+
+def field_tier(name: str) -> str:
+    """"traced", "host" or "static" for an EvoConfig field (:data:`TRACED_FIELDS`)."""
+    if name not in {f.name for f in dataclasses.fields(EvoConfig)}:
+        raise ConfigError(f"EvoConfig has no field {name!r}")
+    if name in TRACED_FIELDS or name in strategy.rate_fields():
+        return "traced"
+    return "host" if name in HOST_FIELDS else "static"
+
+
 def program_config(cfg: EvoConfig) -> EvoConfig:
-    """``cfg`` with every field that does not fix the compiled program set to its default."""
+    """``cfg`` with every field that does not fix the compiled program (the
+    traced and host tiers) set to its default."""
     base = EvoConfig()
-    fixed = ("seed", "generations", "checkpoint_every", "keep_every", "migrate_every", "migrants", "obj_length",
-             "obj_mass", "success_distance", "init_from", "init_islands", "init_generations", "world") + \
-        strategy.rate_fields()
-    return cfg.replace(**{f: getattr(base, f) for f in fixed})
+    return cfg.replace(**{f.name: getattr(base, f.name) for f in dataclasses.fields(EvoConfig)
+                          if field_tier(f.name) != "static"})
 
 
 def compiled_chunk(states, rkeys, inputs: ProgramInputs, cfg: EvoConfig, length: int, tick: bool = False):
