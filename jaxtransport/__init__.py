@@ -84,7 +84,7 @@ def configure_cpu(devices: int | None = None) -> int:
 
 def release_compiled() -> None:
     """Drop every compiled program this process holds (the evolution's
-    :data:`jaxtransport.evolution.engine._PROGRAMS` and JAX's caches); the
+    generation programs, ``engine.release_programs``, and JAX's caches); the
     next call of each recompiles it. Results do not change."""
     import gc
 
@@ -92,7 +92,7 @@ def release_compiled() -> None:
 
     from jaxtransport.evolution import engine
 
-    engine._PROGRAMS.clear()
+    engine.release_programs()
     jax.clear_caches()
     gc.collect()
 

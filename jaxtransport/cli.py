@@ -202,7 +202,7 @@ class _StopAtCheckpoint:
 
 def _cmd_evolve(a) -> int:
     from jaxtransport.evolution.engine import PRESETS
-    from jaxtransport.evolution.rundir import evolve, is_genotype_file, load_config
+    from jaxtransport.io.rundir import evolve, is_genotype_file, load_config
     from jaxtransport.files import fresh_dir
 
     _initialize_distributed(a)
@@ -687,7 +687,7 @@ def _cmd_render(a) -> int:
 
 def _cmd_figures(a) -> int:
     from jaxtransport.analysis.grid import ConditionResult
-    from jaxtransport.evolution.rundir import load_stats
+    from jaxtransport.io.rundir import load_stats
     from jaxtransport.results import load_evaluation
     from jaxtransport.viz import plots
     from jaxtransport.files import read_json

@@ -24,7 +24,7 @@ from jaxtransport.analysis.grid import ConditionResult, fig2a_conditions
 from jaxtransport.config import ConfigError, SimConfig, default_params, world_text
 from jaxtransport.ctrnn import check_genotype
 from jaxtransport.evolution.engine import STATS_COLUMNS
-from jaxtransport.evolution.rundir import load_config, load_stats
+from jaxtransport.io.rundir import load_config, load_stats
 from jaxtransport.files import (
     atomic_write,
     check_stated_digest,

@@ -23,7 +23,7 @@ jaxtransport.configure_cpu()  # one JAX device per CPU core; before any JAX comp
 
 from jaxtransport.analysis import behaviour, champion, grid, recording
 from jaxtransport.evolution.engine import PRESETS
-from jaxtransport.evolution.rundir import evolve, load_stats
+from jaxtransport.io.rundir import evolve, load_stats
 from jaxtransport.results import packaged_champion, select_champion
 from jaxtransport.viz import plots, render
 

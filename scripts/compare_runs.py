@@ -23,7 +23,7 @@ import numpy as np
 
 from jaxtransport.viz import plots
 from jaxtransport.config import ConfigError, world_text
-from jaxtransport.evolution.rundir import load_config, load_stats
+from jaxtransport.io.rundir import load_config, load_stats
 from jaxtransport.files import atomic_write, write_csv
 
 

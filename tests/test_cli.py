@@ -86,7 +86,7 @@ def _stats_run(path, columns=9):
     import numpy as np
 
     from jaxtransport.evolution.engine import EvoConfig
-    from jaxtransport.evolution.rundir import RunState, prepare_run_dir, write_outputs
+    from jaxtransport.io.rundir import RunState, prepare_run_dir, write_outputs
 
     cfg = EvoConfig(runs=2, generations=8, population=4, trials=2, steps=10)
     prepare_run_dir(path, cfg)

@@ -213,7 +213,7 @@ def test_a_run_evolved_in_a_changed_world_is_evaluated_in_it(tmp_path, capsys, m
     --world changes it further); a resume cannot change it; bad worlds exit 2
     with nothing written."""
     from jaxtransport.analysis import behaviour, champion
-    from jaxtransport.evolution.rundir import load_config
+    from jaxtransport.io.rundir import load_config
 
     monkeypatch.chdir(tmp_path)
     args = ["--runs", "1", "--generations", "1", "--population", "4", "--trials", "1", "--steps", "5",

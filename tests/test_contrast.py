@@ -217,7 +217,7 @@ def _run_with_stats(tmp_path, stats, **table1):
     mean f1 f2 f3) under a config with 2 Table 1 trials and ``table1``'s
     weight / gate / cap: what `jaxtransport summary` reads the contrast from."""
     from jaxtransport.ctrnn import N_GENES
-    from jaxtransport.evolution.rundir import RunState, prepare_run_dir, write_outputs
+    from jaxtransport.io.rundir import RunState, prepare_run_dir, write_outputs
 
     runs, generations = stats.shape[:2]
     run = str(tmp_path / "run")

@@ -11,7 +11,7 @@ import pytest
 from jaxtransport.cli import main
 from jaxtransport.evolution import es
 from jaxtransport.evolution.engine import EvoConfig
-from jaxtransport.evolution.rundir import evolve, load_checkpoint, load_stats
+from jaxtransport.io.rundir import evolve, load_checkpoint, load_stats
 from tests._scripts import script_main
 
 

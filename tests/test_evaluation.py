@@ -13,7 +13,7 @@ from jaxtransport import ctrnn, policies, results, rollout
 from jaxtransport.analysis import behaviour, champion, grid, stats
 from jaxtransport.config import ConfigError, SimConfig
 from jaxtransport.evolution.engine import EvoConfig
-from jaxtransport.evolution.rundir import RunState, prepare_run_dir, write_outputs
+from jaxtransport.io.rundir import RunState, prepare_run_dir, write_outputs
 from jaxtransport.files import genotype_digest
 
 PUSH = jnp.ones(2)  # scripted pushers: both wheels at full speed

@@ -15,7 +15,7 @@ from jaxtransport.cli import main
 from jaxtransport.config import ConfigError
 from jaxtransport.evolution import engine as E
 from jaxtransport.evolution import ga as ga_ops
-from jaxtransport.evolution import rundir as R
+from jaxtransport.io import rundir as R
 
 SMALL = E.EvoConfig(
     runs=2, generations=4, population=8, n_elite=2, n_parents=6, trials=2, steps=20, n_robots=2, checkpoint_every=2
@@ -107,7 +107,7 @@ def test_short_evolution_raises_fitness(tmp_path):
 @pytest.mark.slow
 def test_two_devices_match_one(tmp_path):
     code = (
-        "import sys, jax; from jaxtransport.evolution import rundir as R; from tests.test_evolution import SMALL; "
+        "import sys, jax; from jaxtransport.io import rundir as R; from tests.test_evolution import SMALL; "
         "assert len(jax.devices()) == int(sys.argv[2]); R.evolve(sys.argv[1], SMALL.replace(generations=2), progress=False)"
     )
     env = dict(os.environ)

@@ -3,7 +3,7 @@
 0. core: the pure model and algorithms (config, world, sensors, ctrnn,
    policies, scenarios, env, rollout, fitness, evolution engine, GA, ES);
 1. analysis over the core (``analysis/``) and the brax adapter (``envs``);
-2. output: files, run directories (``evolution/rundir``), result files
+2. output: files, run directories (``io/rundir``), result files
    (``results``), figures (``viz/``);
 3. the command line (``cli``, ``reproduce``).
 
@@ -41,7 +41,7 @@ LAYERS = {
     "jaxtransport.envs": ANALYSIS,
     "jaxtransport.files": OUTPUT,
     "jaxtransport.results": OUTPUT,
-    "jaxtransport.evolution.rundir": OUTPUT,
+    "jaxtransport.io": OUTPUT,
     "jaxtransport.viz": OUTPUT,
     "jaxtransport.cli": CLI,
     "jaxtransport.reproduce": CLI,

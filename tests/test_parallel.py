@@ -28,7 +28,7 @@ def _python(code: str, **env_changes) -> subprocess.CompletedProcess:
 
 DEVICES = ("import jaxtransport, jax, json; k = jaxtransport.configure_cpu(); "
            "print(json.dumps([len(jax.devices()), jaxtransport._usable_cores(), k]))")
-IMPORT_ONLY = "import jaxtransport.cli, jaxtransport.evolution.rundir, jax, json; print(len(jax.devices()))"
+IMPORT_ONLY = "import jaxtransport.cli, jaxtransport.io.rundir, jax, json; print(len(jax.devices()))"
 LATE = "import jax, jaxtransport, json; n = len(jax.devices()); print(json.dumps([n, jaxtransport.configure_cpu(4)]))"
 
 

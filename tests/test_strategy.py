@@ -13,7 +13,7 @@ import pytest
 from jaxtransport.config import ConfigError
 from jaxtransport.evolution import strategy
 from jaxtransport.evolution.engine import EvoConfig
-from jaxtransport.evolution.rundir import evolve, load_checkpoint, load_stats
+from jaxtransport.io.rundir import evolve, load_checkpoint, load_stats
 
 
 def _rs_tell(key, state, fitness, cfg, rates):

@@ -13,7 +13,7 @@ from jaxtransport import scenarios
 from jaxtransport.cli import main
 from jaxtransport.config import MASS_PER_ROBOT, ConfigError
 from jaxtransport.evolution import engine as E
-from jaxtransport.evolution import rundir as R
+from jaxtransport.io import rundir as R
 from tests._scripts import script_main
 
 FIG2A = E.EvoConfig(runs=1, generations=2, population=4, n_elite=1, n_parents=3, trials=8, steps=1,

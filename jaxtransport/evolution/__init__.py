@@ -1,3 +1,5 @@
-"""Evolution (MODEL.md section 4): the paper's GA (``ga``), an optax
-evolution strategy (``es``), generations as compiled programs (``engine``,
-pure), and run directories with checkpoints and resume (``rundir``, files)."""
+"""Evolution (MODEL.md section 4), the pure core: the paper's GA (``ga``), an
+optax evolution strategy (``es``), both behind the ``Strategy`` protocol
+(``strategy``), and generations as compiled programs (``engine``). Run
+directories, checkpoints and resume are the output layer's
+(:mod:`jaxtransport.io.rundir`)."""

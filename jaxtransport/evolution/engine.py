@@ -15,7 +15,7 @@ settings. The seed, the object (length, mass, success distance) and the
 rates of the GA and the ES are inputs of the program
 (:func:`program_inputs`), so changing them reuses the compiled program
 (:func:`compiled_chunk` keeps one per process). Run directories (files,
-resume, the progress bar) are :mod:`jaxtransport.evolution.rundir`.
+resume, the progress bar) are :mod:`jaxtransport.io.rundir`.
 """
 
 from __future__ import annotations
@@ -609,6 +609,12 @@ def evolve_chunk(states, start: jnp.ndarray, rkeys: jax.Array, inputs: ProgramIn
 #: inputs. A second run with another seed, mutation rate, object mass or
 #: length, or world (they enter through the SimParams input) reuses the program.
 _PROGRAMS: dict = {}
+
+
+def release_programs() -> None:
+    """Forget this process's compiled generation programs (the next call of
+    each recompiles it; ``jaxtransport.release_compiled`` calls this)."""
+    _PROGRAMS.clear()
 
 
 #: Where each EvoConfig field acts, in one place (as Jax2D marks its tiers).

@@ -32,7 +32,7 @@ import sys
 import numpy as np
 
 from jaxtransport.config import ConfigError
-from jaxtransport.evolution.rundir import init_sources, load_checkpoint, load_config, pool_shares
+from jaxtransport.io.rundir import init_sources, load_checkpoint, load_config, pool_shares
 from jaxtransport.files import atomic_write, read_json, write_csv
 from jaxtransport.viz import plots
 
