@@ -27,7 +27,7 @@ import numpy as np
 
 from jaxtransport import env, noise, parallel
 from jaxtransport.config import SimConfig, SimParams
-from jaxtransport.env import CONTACT_DISTANCE, contacts  # noqa: F401  (CONTACT_DISTANCE: re-exported)
+from jaxtransport.env import contacts
 from jaxtransport.policies import Policy
 from jaxtransport.sensors import N_NOISE
 from jaxtransport.struct import pytree_dataclass

@@ -31,7 +31,7 @@ import sys
 import jax.numpy as jnp
 import numpy as np
 
-from jaxtransport.cli import int_list
+from jaxtransport.cli.args import int_list
 
 
 def _prepare(theta, batched):

@@ -21,7 +21,7 @@ import sys
 
 import numpy as np
 
-from jaxtransport.cli import int_list
+from jaxtransport.cli.args import int_list
 
 
 def main(argv=None) -> int:

@@ -5,7 +5,8 @@ import json
 import pytest
 
 from jaxtransport import parallel
-from jaxtransport.cli import int_list, main
+from jaxtransport.cli import main
+from jaxtransport.cli.args import int_list
 
 
 def test_help_lists_commands(capsys):

@@ -264,7 +264,7 @@ def test_cli_sigterm_stops_at_the_checkpoint(tmp_path, capsys):
     the next checkpoint), a second one aborts; the old handlers come back."""
     import signal
 
-    from jaxtransport.cli import _StopAtCheckpoint
+    from jaxtransport.cli.evolve import _StopAtCheckpoint
 
     before = signal.getsignal(signal.SIGTERM)
     with _StopAtCheckpoint("runs/x") as stop:

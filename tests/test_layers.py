@@ -5,7 +5,7 @@
 1. analysis over the core (``analysis/``) and the brax adapter (``envs``);
 2. output: files, run directories (``io/rundir``), result files
    (``results``), figures (``viz/``);
-3. the command line (``cli``, ``reproduce``).
+3. the command line (``cli``: one module per group of commands).
 
 Read from the source (every ``import`` statement, including those inside
 functions), so nothing is imported to check it.
@@ -44,7 +44,6 @@ LAYERS = {
     "jaxtransport.io": OUTPUT,
     "jaxtransport.viz": OUTPUT,
     "jaxtransport.cli": CLI,
-    "jaxtransport.reproduce": CLI,
     "jaxtransport.__main__": CLI,
 }
 NAMES = {CORE: "core", ANALYSIS: "analysis", OUTPUT: "output", CLI: "cli"}

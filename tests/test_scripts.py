@@ -10,7 +10,7 @@ import shutil
 import numpy as np
 import pytest
 
-from jaxtransport import reproduce
+from jaxtransport.cli import reproduce
 from tests._scripts import ROOT, script, script_main
 
 

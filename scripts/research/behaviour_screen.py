@@ -48,7 +48,7 @@ import sys
 
 import numpy as np
 
-from jaxtransport.cli import gen_range, int_list  # the parsers of `jaxtransport champion --generations`, `--groups`
+from jaxtransport.cli.args import gen_range, int_list  # the parsers of `jaxtransport champion --generations`, `--groups`
 from jaxtransport.config import COUNTER_RULES  # the choices of `jaxtransport behaviour --hand`
 
 TESTS = ("L", "H", "R", "static", "non-static")

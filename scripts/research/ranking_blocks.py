@@ -22,7 +22,7 @@ import json
 import os
 import sys
 
-from jaxtransport.cli import gen_range  # the FIRST-LAST parser of `jaxtransport champion --generations`
+from jaxtransport.cli.args import gen_range  # the FIRST-LAST parser of `jaxtransport champion --generations`
 
 
 class InputError(ValueError):

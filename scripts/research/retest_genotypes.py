@@ -94,7 +94,7 @@ def main(argv=None) -> int:
     jaxtransport.configure_cpu()
     from jaxtransport.analysis import behaviour
     from jaxtransport.analysis.grid import total
-    from jaxtransport.cli import int_list
+    from jaxtransport.cli.args import int_list
     from jaxtransport.cli import main as cli
     from jaxtransport.files import atomic_write, check_settings, read_json, write_json
     from jaxtransport.results import export_genotype, load_evaluation

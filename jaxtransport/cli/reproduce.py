@@ -18,7 +18,7 @@ Several run directories (evolutions with other seeds) are pooled into one
 champion selection, as the paper pools its 20 runs; ``--out`` is then
 required.
 
-The command-line layer: it runs the other commands (``jaxtransport.cli``).
+The command-line layer: it runs the other commands (:func:`jaxtransport.cli.main`).
 """
 
 from __future__ import annotations

@@ -1,0 +1,90 @@
+"""``jaxtransport calibrate`` and ``bench``: the calibration checks and the benchmark."""
+
+from __future__ import annotations
+
+import json
+
+from jaxtransport.config import ConfigError
+from jaxtransport.cli import args
+from jaxtransport.cli.args import world_args, world_line
+
+
+def _cmd_calibrate(a) -> int:
+    from jaxtransport.analysis import calibration
+
+    bad = [n for n in a.groups if not 2 <= n <= 16]
+    if bad:
+        raise ConfigError(f"--groups sizes must be in 2..16, got {bad}")
+    world = world_args(a.world)
+    checks = calibration.run_all(groups=a.groups, world=world)  # checks the world (ConfigError: exit 2)
+    world = dict(sorted(world.items()))
+    ok = all(c.passed for c in checks)
+    if a.json:
+        print(json.dumps({"checks": [c.as_dict() for c in checks], "all_pass": ok, "world": world}))
+    else:
+        if world:
+            print(world_line(world))
+        w = max(len(c.name) for c in checks)
+        print(f"{'check':<{w}}  {'measured':>10}  {'required':<14} pass")
+        for c in checks:
+            print(f"{c.name:<{w}}  {c.measured:>10.4g}  {c.required:<14} {'yes' if c.passed else 'NO'}")
+        print(f"{sum(c.passed for c in checks)}/{len(checks)} checks pass")
+    return 0 if ok else 1
+
+
+def _cmd_bench(a) -> int:
+    from jaxtransport.analysis.bench import run_bench, run_eval_bench
+
+    if a.markdown:
+        from jaxtransport.analysis.bench import performance_markdown
+        from jaxtransport.files import atomic_write
+
+        text, rows = performance_markdown(command=args.command(), log=None if a.json else print)
+        atomic_write(a.markdown, text.encode())
+        print(json.dumps({"markdown": a.markdown, "workloads": rows}))
+        return 0
+
+    for name in ("runs", "robots", "genotypes", "trials", "steps"):
+        if getattr(a, name) is not None and getattr(a, name) < 1:
+            raise ConfigError(f"--{name} must be >= 1")
+    if a.workload == "evaluate":
+        trials = a.trials or 10
+        from jaxtransport.analysis.grid import FIG2A_STEPS
+
+        r = run_eval_bench(trials=trials, groups=a.groups, steps=a.steps or FIG2A_STEPS)
+        if not a.json:
+            print(f"workload: one genotype on the Fig. 2a grid, {r['conditions']} conditions x {trials} trials of "
+                  f"{r['steps']} steps (detachment events recorded)")
+            print(f"seconds after compilation: {r['seconds']:.2f}")
+            print(f"env-steps/s:               {r['env_steps_per_second']:,.0f}")
+            print(f"compile seconds:           {r['compile_seconds']:.1f}")
+            print(f"backend / device:          {r['backend']} / {r['device']} (x{r['n_devices']})")
+        print(json.dumps(r))
+        return 0
+    trials, steps = a.trials or 12, a.steps or 900
+    if a.stage_trials < 1:
+        raise ConfigError("--stage-trials must be >= 1")
+    r = run_bench(runs=a.runs, robots=a.robots, genotypes=a.genotypes, trials=trials, steps=steps)
+    if not a.no_stages:
+        from jaxtransport.analysis.bench import stage_profile
+
+        r["stages_ns_per_env_step"] = stage_profile(robots=a.robots, trials=a.stage_trials)
+    if not a.json:
+        print(f"workload: {a.runs} runs x {a.genotypes} genotypes x {trials} trials = {r['trials_per_call']:,} "
+              f"trials of {steps} steps, {a.robots} robots")
+        print(f"env-steps/s:            {r['env_steps_per_second']:,.0f}")
+        print(f"seconds per generation: {r['seconds_per_generation']:.2f}")
+        print(f"compile seconds:        {r['compile_seconds']:.1f}")
+        print(f"backend / device:       {r['backend']} / {r['device']} (x{r['n_devices']}, "
+              f"{r['trials_per_device']:,} trials each in {r['chunks']} chunk(s), "
+              f"solver loop {'unrolled' if r['unrolled'] else 'rolled'})")
+        print(f"XLA flops per env-step: {r['xla_flops_per_env_step']}")
+        print(f"peak host RSS:          {r['peak_host_rss_bytes'] / 2**20:.0f} MiB")
+        st = r.get("stages_ns_per_env_step")
+        if st:
+            print(f"per stage, one device, {st['stage_trials']:,} trials (ns per env-step):")
+            for k in ("physics", "sensors", "random", "ctrnn", "rollout_total"):
+                print(f"  {k:<14} {st[k]:>9,.0f}")
+            print(f"  {'ga':<14} {st['ga_ns_per_genotype']:>9,.0f} per genotype and generation")
+    print(json.dumps(r))
+    return 0
