@@ -85,7 +85,7 @@ def test_es_cli_and_refusals(tmp_path, capsys, monkeypatch):
     assert compare(["missing", "--out", "cmp2"]) == 2
     capsys.readouterr()
     assert main([*base, "--es-sigma", "0.1", "--out", "x"]) == 2
-    assert "only the evolution strategy" in capsys.readouterr().err
+    assert "only openai-es takes es_sigma; algorithm ga does not" in capsys.readouterr().err
     assert main([*base, "--algorithm", "openai-es", "--elite", "2", "--out", "y"]) == 2
     assert "apply to the GA only" in capsys.readouterr().err
     assert main([*base, "--algorithm", "cma", "--out", "z"]) == 2

@@ -263,6 +263,7 @@ def test_champion_selection_writes_and_refuses_to_overwrite(tmp_path):
         champion.ChampionConfig(first=5, last=5).validate()
 
 
+@pytest.mark.slow
 def test_champion_pooled_over_run_directories(tmp_path, capsys):
     """Several run directories (other seeds) in one selection: every run of
     each is a candidate, and the champion names the directory it came from."""

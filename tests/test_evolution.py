@@ -277,6 +277,7 @@ def test_cli_sigterm_stops_at_the_checkpoint(tmp_path, capsys):
     assert signal.getsignal(signal.SIGTERM) is before
 
 
+@pytest.mark.slow
 def test_cli_sigterm_mid_run_stops_cleanly(tmp_path):
     """The real thing: SIGTERM to a running `jaxtransport evolve` ends it at a
     checkpoint with exit 0, a summary of what was done and the resume command."""

@@ -32,6 +32,7 @@ IMPORT_ONLY = "import jaxtransport.cli, jaxtransport.io.rundir, jax, json; print
 LATE = "import jax, jaxtransport, json; n = len(jax.devices()); print(json.dumps([n, jaxtransport.configure_cpu(4)]))"
 
 
+@pytest.mark.slow
 def test_configure_cpu_sets_one_device_per_core_unless_told():
     n, cores, k = json.loads(_python(DEVICES).stdout)
     assert n == k == min(cores, 16)

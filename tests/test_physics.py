@@ -106,6 +106,7 @@ def _reference_bodies(b, cfg):
 
 
 @pytest.mark.parametrize("ground", ["ellipse", "points"])
+@pytest.mark.slow
 def test_drive_and_contacts_agree_with_the_previous_step(ground):
     """Where the model did not change (wheels, robot-robot and robot-wall
     contacts; with the same ground model, robots pushing an object), the batch-minor
