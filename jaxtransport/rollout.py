@@ -93,9 +93,8 @@ def simulate(seeds, world: World, th, params: SimParams, cfg: SimConfig, policy:
         x = env.observe(s, u, params, cfg, mask)
         rand = u[N_NOISE + 2:] if policy.n_random else None
         ps_new, cmd = policy.act(th, ps, x, rand, params.dt)
-        cmd = jnp.clip(cmd, -1.0, 1.0)
-        new = (env.step(s, cmd, u, params, cfg), env.freeze(s.done, ps_new, ps))
-        return new, (x, cmd)
+        new = (env.step(s, cmd, u, params, cfg), env.freeze(s.done, ps_new, ps))  # env.step clips cmd
+        return new, (x, jnp.clip(cmd, -1.0, 1.0))  # the commands as the trace records them
 
     if not record:
         final = jax.lax.fori_loop(0, steps, lambda t, c: step(t, c)[0], carry0)

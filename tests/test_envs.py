@@ -18,7 +18,9 @@ from jaxtransport.fitness import fitness_components  # noqa: E402
 from jaxtransport.rollout import run_trial  # noqa: E402
 
 
-def _ctrnn_episode(env, genotype, key, steps):
+def _ctrnn_run(env, genotype, s0, steps):
+    """A CTRNN stepped through ``env`` from the state ``s0``: the final state
+    and every step's (observation, reward)."""
     th = policies.CTRNN.prepare(jnp.asarray(genotype), False)
     n = env.cfg.n_robots
 
@@ -27,12 +29,16 @@ def _ctrnn_episode(env, genotype, key, steps):
         x = state.obs.reshape(n, 15).T[..., None]
         y, cmd = policies.CTRNN.act(th, y, x, None, env.params.dt)
         state = env.step(state, cmd[..., 0].T.reshape(-1))
-        return (state, y), state.reward
+        return (state, y), (state.obs, state.reward)
 
+    (s, _), per_step = jax.lax.scan(body, (s0, policies.CTRNN.init(th, n, (1,))), None, steps)
+    return s, per_step
+
+
+def _ctrnn_episode(env, genotype, key, steps):
     s0 = env.reset(key)
-    (s, _), rewards = jax.lax.scan(body, (s0, policies.CTRNN.init(th, n, (1,))), None, steps)
+    s, (_, rewards) = _ctrnn_run(env, genotype, s0, steps)
     return s0, s, rewards
-
 
 def test_ctrnn_through_the_env_is_the_projects_trial():
     env = TransportEnv(n_robots=3, episode_steps=200)
@@ -74,20 +80,8 @@ def test_done_at_the_step_limit_and_at_success():
 def _env_trial(env, genotype, bodies, k_noise, steps):
     """A CTRNN stepped through ``env`` from the scene ``bodies``: the final
     state and every step's observation."""
-    th = policies.CTRNN.prepare(jnp.asarray(genotype), False)
-    n = env.cfg.n_robots
-
-    def body(carry, _):
-        state, y = carry
-        x = state.obs.reshape(n, 15).T[..., None]
-        y, cmd = policies.CTRNN.act(th, y, x, None, env.params.dt)
-        state = env.step(state, cmd[..., 0].T.reshape(-1))
-        return (state, y), state.obs
-
-    s0 = env.reset_to(bodies, k_noise)
-    (s, _), obs = jax.lax.scan(body, (s0, policies.CTRNN.init(th, n, (1,))), None, steps)
+    s, (obs, _) = _ctrnn_run(env, genotype, env.reset_to(bodies, k_noise), steps)
     return s, obs
-
 
 def test_env_and_rollout_share_one_step():
     """The brax environment runs the rollout's step (jaxtransport.env.step):

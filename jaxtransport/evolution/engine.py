@@ -39,9 +39,6 @@ from jaxtransport.fitness import fitness_components
 from jaxtransport.rollout import run_population
 from jaxtransport.sensors import SENSOR_SLICES, sensor_mask
 
-#: The built-in algorithms (``evolution/strategy.py``: the paper's GA and
-#: OpenAI-ES); ``strategy.STRATEGIES`` holds every registered one.
-ALGORITHMS = ("ga", "openai-es")
 #: The trials a genotype is scored on (``EvoConfig.trial_set``): "paper" is
 #: MODEL.md section 4 (``n_robots`` robots on a circle around one object);
 #: "fig2a" is a named deviation from the paper: every generation's trials are
@@ -54,7 +51,6 @@ GRID_TRIAL_SETS = ("fig2a", "mixed")
 #: The Fig. 2a grid's group sizes (its lengths and masses per robot are
 #: ``config.OBJECT_LENGTHS`` and ``config.MASS_PER_ROBOT``).
 FIG2A_GROUPS = (3, 4, 5, 6)
-ES_FIELDS = strategy.OPENAI_ES.own_fields
 
 
 @dataclasses.dataclass(frozen=True)
@@ -669,11 +665,8 @@ def initial_state(cfg: EvoConfig):
     """Every run's starting state (leading axis R) from its random population
     (the strategy's ``init``: the GA's state is that population; the ES's
     mean is its first genotype)."""
-    pops = initial_population(cfg)
     algo = strategy.get(cfg.algorithm)
-    if algo.has_population:
-        return pops
-    return jax.vmap(lambda p: algo.init(cfg, p))(pops)
+    return jax.vmap(lambda p: algo.init(cfg, p))(initial_population(cfg))
 
 
 def shard_state(state, cfg: EvoConfig):
