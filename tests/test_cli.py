@@ -60,6 +60,7 @@ def test_bench_prints_a_json_line(capsys):
     assert "stages_ns_per_env_step" not in json.loads(capsys.readouterr().out.strip().splitlines()[-1])
 
 
+@pytest.mark.slow
 def test_bench_evaluate_workload(capsys):
     assert main(["bench", "--workload", "evaluate", "--groups", "2", "--trials", "2", "--steps", "5", "--json"]) == 0
     r = json.loads(capsys.readouterr().out.strip().splitlines()[-1])

@@ -124,6 +124,7 @@ def test_blind_pushers_end_in_stalemates():
                               record_events=False)[0].stalemates is None
 
 
+@pytest.mark.slow
 def test_a_curving_pusher_pushes_the_object_round(tmp_path):
     """A scripted robot with one wheel at 90 % drives a circle; when it
     catches a light (20 g) object it pushes it round that circle, more than
@@ -183,6 +184,7 @@ def test_world_overrides_change_the_world_of_every_trial():
     np.testing.assert_allclose(np.asarray(p.mu_contact), 0.3)
 
 
+@pytest.mark.slow
 def test_results_load_back(tmp_path):
     res = _grid(groups=(3, 4), trials=2, steps=20, record_events=False)
     names = results.write_evaluation(str(tmp_path), res, {"seed": 0})

@@ -95,6 +95,7 @@ def test_bad_input_exits_2_and_keeps_files(tmp_path, capsys):
     assert main(["evolve", "--disable-sensor", "optic_flow", "--mutation-rate", "2", "--out", str(tmp_path / "x")]) == 2
 
 
+@pytest.mark.slow
 def test_short_evolution_raises_fitness(tmp_path):
     cfg = E.EvoConfig(runs=1, generations=8, population=24, n_elite=4, n_parents=12, trials=3, steps=120,
                       n_robots=4, checkpoint_every=8, seed=1)

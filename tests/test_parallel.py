@@ -111,6 +111,7 @@ def test_chunk_count_divides_the_population(monkeypatch):
     assert parallel.chunks(100, 12 * 20, robots=16) == 20  # 16 robots: chunks of at most 750 per device
 
 
+@pytest.mark.slow
 def test_chunked_population_gives_the_same_trials(monkeypatch):
     """Genotypes run chunk by chunk (interleaved) give the same final states,
     in the same order, as one batch (free driving: nothing chaotic)."""
