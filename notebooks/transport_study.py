@@ -23,8 +23,10 @@ jaxtransport.configure_cpu()  # one JAX device per CPU core; before any JAX comp
 
 from jaxtransport.analysis import behaviour, champion, grid, recording
 from jaxtransport.evolution.engine import PRESETS
-from jaxtransport.io.rundir import evolve, load_stats
-from jaxtransport.results import packaged_champion, select_champion
+from jaxtransport.io.driver import evolve
+from jaxtransport.io.rundir import load_stats
+from jaxtransport.io.champion import select_champion
+from jaxtransport.io.controllers import packaged_champion
 from jaxtransport.viz import plots, render
 
 SMALL = os.environ.get("NB_SMALL", "0") == "1"

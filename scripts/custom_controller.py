@@ -96,7 +96,7 @@ def main(argv=None) -> int:
     from jaxtransport.analysis.grid import FIG2A_STEPS, evaluate_grid, total
     from jaxtransport.config import ConfigError
     from jaxtransport.files import prepare_out, write_csv, write_json
-    from jaxtransport.results import load_genotype
+    from jaxtransport.io.sources import load_genotype
 
     try:
         groups = a.groups

@@ -45,7 +45,7 @@ def main(argv=None) -> int:
     from jaxtransport.analysis.grid import FIG2A_STEPS, evaluate_grid, total
     from jaxtransport.config import ConfigError
     from jaxtransport.files import prepare_out, write_csv, write_json
-    from jaxtransport.results import load_controller
+    from jaxtransport.io.sources import load_controller
     from jaxtransport.sensors import sensor_mask
     from jaxtransport.viz.plots import pyplot, save_figure
 

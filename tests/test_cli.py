@@ -103,7 +103,7 @@ def _stats_run(path, columns=9):
 
 
 def test_summary_reads_what_results_quote(tmp_path, capsys):
-    from jaxtransport.results import run_summary
+    from jaxtransport.io.summaries import run_summary
 
     run = str(tmp_path / "run")
     _stats_run(run)
@@ -141,7 +141,7 @@ def test_summary_reads_what_results_quote(tmp_path, capsys):
 def test_summary_blocks(tmp_path, capsys):
     """--blocks B --from G: per run the means over each B generations from G
     (the last block may be shorter); --from alone, B < 1, G outside: exit 2."""
-    from jaxtransport.results import run_blocks
+    from jaxtransport.io.summaries import run_blocks
 
     run = str(tmp_path / "run")
     _stats_run(run)

@@ -100,7 +100,7 @@ def test_faces_agree_with_numpy():
 @pytest.fixture(scope="module")
 def genotypes():
     """Two packaged genotypes that touch the object and reposition."""
-    from jaxtransport.results import packaged_champion
+    from jaxtransport.io.controllers import packaged_champion
 
     return jnp.stack([jnp.asarray(packaged_champion(n)["genotype"], jnp.float32) for n in ("best", "paper")])
 
@@ -108,12 +108,12 @@ def genotypes():
 def test_scores_match_recorded_trials(genotypes):
     """The score from the NumPy count on the same recorded trials (the
     population batch draws other bits than run_batch would)."""
-    cfg = E.EvoConfig(population=2, n_elite=1, n_parents=2, trials=2, steps=20, table1_trials=4).validate()
+    cfg = E.EvoConfig(population=2, n_elite=1, n_parents=2, trials=2, steps=20).replace(table1_trials=4).validate()
     params = cfg.sim_params()
     key = jax.random.key(5)
-    got = np.asarray(jax.jit(lambda k, p: contrast.scores(k, p, params, cfg))(key, genotypes))
+    got = np.asarray(jax.jit(lambda k, p: contrast.scores(k, p, params, cfg, 4))(key, genotypes))
     touch, face, along, dt = (np.asarray(x) for x in jax.jit(
-        lambda k, p: contrast.traces(k, p, params, cfg))(key, genotypes))
+        lambda k, p: contrast.traces(k, p, params, cfg, 4))(key, genotypes))
     assert touch.shape == (contrast.STEPS_60S, 2 * 8) and np.allclose(dt, DT)
     counts = np.array([_np_count(touch[:, i], face[:, i], along[:, i]) for i in range(16)]).reshape(2, 8)
     assert counts.sum() > 0 and touch.any(0).all()  # every trial touches the object; some reposition
@@ -135,7 +135,7 @@ def test_generation_fitness_gains_the_weighted_contrast(genotypes):
     _, (row0, _) = step(genotypes, jnp.int32(3), rkey, inputs, base.validate())
     row, row0 = np.asarray(row), np.asarray(row0)
     k_eval = jax.random.split(jax.random.fold_in(rkey, 3))[0]
-    c = np.asarray(contrast.scores(k_eval, genotypes, inputs.params, cfg))
+    c = np.asarray(contrast.scores(k_eval, genotypes, inputs.params, cfg, 2))
     comp = np.asarray(E.evaluate_generation(k_eval, genotypes, inputs.params, cfg))
     fit = comp[:, 0] + comp[:, 1] - comp[:, 2] + 0.4 * c
     b = int(np.argmax(fit))
@@ -143,7 +143,11 @@ def test_generation_fitness_gains_the_weighted_contrast(genotypes):
     assert row[1] == pytest.approx(fit.mean(), abs=1e-5)
     np.testing.assert_allclose(row[3:6], comp[b], atol=1e-6)  # f1, f2, f3 stay the group trials'
     # the group trials are the same as without the option (their keys unchanged)
-    np.testing.assert_allclose(row0[6:], row[6:], atol=1e-6)
+    assert len(row0) == 9 and len(row) == 11
+    np.testing.assert_allclose(row0[6:], row[6:9], atol=1e-6)
+    # stats.csv's best_table1 and mean_table1: the bonus term itself
+    assert E.stats_columns(cfg)[9:] == ("best_table1", "mean_table1")
+    np.testing.assert_allclose(row[9:], [0.4 * c[b], 0.4 * c.mean()], atol=1e-6)
 
 
 @pytest.mark.parametrize("changes,msg", [
@@ -158,7 +162,7 @@ def test_generation_fitness_gains_the_weighted_contrast(genotypes):
 ])
 def test_config_errors(changes, msg):
     with pytest.raises(ConfigError, match=msg):
-        E.EvoConfig(**changes).validate()
+        E.EvoConfig().replace(**changes).validate()
 
 
 def test_gate_scales_the_bonus_by_displacement():
@@ -166,10 +170,10 @@ def test_gate_scales_the_bonus_by_displacement():
     0.5 with f2 0.5 m a quarter, -1 with f2 2 m the whole (negative) bonus."""
     c = jnp.array([1.0, 0.5, -1.0, 1.0])
     comp = jnp.array([[4.0, 0.0, 1.0], [4.0, 0.5, 1.0], [4.0, 2.0, 0.5], [4.0, 1.0, 1.0]])
-    gated = E.EvoConfig(table1_trials=2, table1_weight=0.5, table1_gate=1.0).validate()
-    np.testing.assert_allclose(np.asarray(E.table1_bonus(c, comp, gated)), [0.0, 0.125, -0.5, 0.5], atol=1e-7)
+    gated = E.EvoConfig().replace(table1_trials=2, table1_weight=0.5, table1_gate=1.0).validate()
+    np.testing.assert_allclose(np.asarray(gated.objective.bonus("table1").bonus(c, comp)), [0.0, 0.125, -0.5, 0.5], atol=1e-7)
     plain = gated.replace(table1_gate=0.0)
-    np.testing.assert_allclose(np.asarray(E.table1_bonus(c, comp, plain)), [0.5, 0.25, -0.5, 0.5], atol=1e-7)
+    np.testing.assert_allclose(np.asarray(plain.objective.bonus("table1").bonus(c, comp)), [0.5, 0.25, -0.5, 0.5], atol=1e-7)
 
 
 def test_cap_pays_up_to_the_cap_only():
@@ -178,26 +182,26 @@ def test_cap_pays_up_to_the_cap_only():
     capped bonus is then scaled by min(1, f2 / D)."""
     c = jnp.array([1.0, 0.5, 0.25, -0.5])
     comp = jnp.array([[4.0, 2.0, 1.0], [4.0, 0.5, 1.0], [4.0, 1.0, 0.5], [4.0, 0.25, 1.0]])
-    capped = E.EvoConfig(table1_trials=2, table1_weight=2.0, table1_cap=0.5).validate()
-    np.testing.assert_allclose(np.asarray(E.table1_bonus(c, comp, capped)), [1.0, 1.0, 0.5, -1.0], atol=1e-7)
+    capped = E.EvoConfig().replace(table1_trials=2, table1_weight=2.0, table1_cap=0.5).validate()
+    np.testing.assert_allclose(np.asarray(capped.objective.bonus("table1").bonus(c, comp)), [1.0, 1.0, 0.5, -1.0], atol=1e-7)
     both = capped.replace(table1_gate=1.0)
-    np.testing.assert_allclose(np.asarray(E.table1_bonus(c, comp, both)), [1.0, 0.5, 0.5, -0.25], atol=1e-7)
+    np.testing.assert_allclose(np.asarray(both.objective.bonus("table1").bonus(c, comp)), [1.0, 0.5, 0.5, -0.25], atol=1e-7)
     # ranking: the cap is the penalty W x max(0, cap - contrast) less a constant
     penalty = -2.0 * np.maximum(0.0, 0.5 - np.asarray(c))
-    np.testing.assert_allclose(np.asarray(E.table1_bonus(c, comp, capped)) - 1.0, penalty, atol=1e-7)
+    np.testing.assert_allclose(np.asarray(capped.objective.bonus("table1").bonus(c, comp)) - 1.0, penalty, atol=1e-7)
 
 
 @pytest.mark.slow
 def test_generation_fitness_with_the_gate(genotypes):
     """The gated generation: fitness = f1 + f2 - f3 + W x contrast x min(1, f2 / D)
     per genotype, with the same contrast and group trials as ungated."""
-    base = E.EvoConfig(population=2, n_elite=1, n_parents=2, trials=2, steps=60, table1_trials=2, table1_weight=0.4)
+    base = E.EvoConfig(population=2, n_elite=1, n_parents=2, trials=2, steps=60).replace(table1_trials=2, table1_weight=0.4)
     cfg = base.replace(table1_gate=0.05).validate()
     inputs = E.program_inputs(cfg)
     rkey = E.run_key(0, 0)
     _, (row, _) = jax.jit(E.generation_step, static_argnames="cfg")(genotypes, jnp.int32(3), rkey, inputs, cfg)
     k_eval = jax.random.split(jax.random.fold_in(rkey, 3))[0]
-    c = np.asarray(contrast.scores(k_eval, genotypes, inputs.params, cfg))
+    c = np.asarray(contrast.scores(k_eval, genotypes, inputs.params, cfg, 2))
     comp = np.asarray(E.evaluate_generation(k_eval, genotypes, inputs.params, cfg))
     fit = comp[:, 0] + comp[:, 1] - comp[:, 2] + 0.4 * c * np.minimum(1.0, comp[:, 1] / 0.05)
     np.testing.assert_allclose(np.asarray(row)[[0, 1]], [fit.max(), fit.mean()], atol=1e-5)
@@ -205,7 +209,7 @@ def test_generation_fitness_with_the_gate(genotypes):
 
 def test_single_robot_trials_use_the_evolution_solver():
     """contrast.sim_config: the EvoConfig's solver and ground, one robot, the hand."""
-    cfg = E.EvoConfig(substeps=3, iterations=4, friction_nx=8, ground="points", table1_trials=1).validate()
+    cfg = E.EvoConfig(substeps=3, iterations=4, friction_nx=8, ground="points").replace(table1_trials=1).validate()
     sim = contrast.sim_config(cfg)
     assert (sim.n_robots, sim.substeps, sim.iterations, sim.friction_nx, sim.ground) == (1, 3, 4, 8, "points")
     assert sim.counter_push and sim.counter_rule == "pushing" and not sim.walls
@@ -221,8 +225,7 @@ def _run_with_stats(tmp_path, stats, **table1):
 
     runs, generations = stats.shape[:2]
     run = str(tmp_path / "run")
-    cfg = E.EvoConfig(runs=runs, generations=generations, population=4, n_elite=1, n_parents=2, trials=2,
-                      steps=10, table1_trials=2, **table1)
+    cfg = E.EvoConfig(runs=runs, generations=generations, population=4, n_elite=1, n_parents=2, trials=2, steps=10).replace(table1_trials=2, **table1)
     prepare_run_dir(run, cfg)
     state = RunState(np.zeros((runs, 4, N_GENES), np.float32), generations, stats,
                      np.zeros((runs, generations, N_GENES)))
@@ -234,7 +237,7 @@ def test_summary_reads_the_contrast_back(tmp_path, capsys):
     """`jaxtransport summary` recovers W x contrast = fitness - (f1 + f2 - f3)
     from stats.csv: +0.5 for the best genotype, -0.25 for the mean."""
     from jaxtransport.cli import main
-    from jaxtransport.results import run_summary
+    from jaxtransport.io.summaries import run_summary
 
     stats = np.zeros((1, 3, 9), np.float32)
     stats[0, :, 3:6] = [4.0, 1.0, 0.5]  # best genotype's f1, f2, f3: 4.5 ...
@@ -255,7 +258,7 @@ def test_summary_undoes_the_gate(tmp_path, capsys):
     dividing by W x min(1, f2 / D); a best genotype that moved nothing has
     none to recover (n/a)."""
     from jaxtransport.cli import main
-    from jaxtransport.results import run_summary
+    from jaxtransport.io.summaries import run_summary
 
     stats = np.zeros((2, 2, 9), np.float32)
     stats[0, :, 3:6] = [4.0, 0.5, 0.5]  # f2 0.5 of D = 2: a quarter of the bonus
@@ -278,7 +281,7 @@ def test_summary_says_the_contrast_is_capped(tmp_path, capsys):
     """With --table1-cap c stats.csv holds W x min(contrast, c): a best
     genotype at the cap is read as "at least" c, the mean as capped."""
     from jaxtransport.cli import main
-    from jaxtransport.results import run_summary
+    from jaxtransport.io.summaries import run_summary
 
     stats = np.zeros((1, 2, 9), np.float32)
     stats[0, :, 3:6] = [4.0, 1.0, 0.5]
@@ -302,7 +305,7 @@ def test_summary_blocks_undo_the_gate_per_generation(tmp_path, capsys):
     genotype moved nothing is left out (n/a when a whole block is); the
     share at the cap counts the generations with the capped contrast."""
     from jaxtransport.cli import main
-    from jaxtransport.results import run_blocks
+    from jaxtransport.io.summaries import run_blocks
 
     f2 = np.array([1.0, 0.5, 0.0, 2.0], np.float32)
     contrast = np.array([0.5, 0.2, 0.0, 0.1], np.float32)  # generation 0 at the cap
@@ -326,15 +329,14 @@ def test_summary_blocks_undo_the_gate_per_generation(tmp_path, capsys):
 def test_es_generation_gains_the_contrast_too():
     """--algorithm openai-es: the ES's sampled population is scored the same
     way (group fitness + W x contrast), and the ES mean moves on that fitness."""
-    cfg = E.EvoConfig(algorithm="openai-es", population=4, n_elite=0, n_parents=2, trials=2, steps=20,
-                      table1_trials=2, table1_weight=0.4).validate()
+    cfg = E.EvoConfig(algorithm="openai-es", population=4, n_elite=0, n_parents=2, trials=2, steps=20).replace(table1_trials=2, table1_weight=0.4).validate()
     inputs = E.program_inputs(cfg)
     state = jax.tree_util.tree_map(lambda x: x[0], E.initial_state(cfg.replace(runs=1)))
     rkey = E.run_key(0, 0)
     nxt, (row, best_g) = jax.jit(E.generation_step, static_argnames="cfg")(state, jnp.int32(2), rkey, inputs, cfg)
     k_eval, k_ga = jax.random.split(jax.random.fold_in(rkey, 2))
     pop = E.ask(k_ga, state, cfg, inputs.rates)
-    c = np.asarray(contrast.scores(k_eval, pop, inputs.params, cfg))
+    c = np.asarray(contrast.scores(k_eval, pop, inputs.params, cfg, 2))
     comp = np.asarray(E.evaluate_generation(k_eval, pop, inputs.params, cfg))
     fit = comp[:, 0] + comp[:, 1] - comp[:, 2] + 0.4 * c
     np.testing.assert_allclose(np.asarray(row)[[0, 1]], [fit.max(), fit.mean()], atol=1e-5)

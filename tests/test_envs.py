@@ -92,7 +92,7 @@ def test_env_and_rollout_share_one_step():
     hand moves the object in both, and without the hand it stays."""
     from jaxtransport.analysis.behaviour import COUNTER_FACTOR
     from jaxtransport.config import SimConfig, default_params
-    from jaxtransport.results import load_genotype
+    from jaxtransport.io.sources import load_genotype
 
     g, _ = load_genotype("packaged:paper")
     k = jax.random.key(0)

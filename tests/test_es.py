@@ -11,7 +11,8 @@ import pytest
 from jaxtransport.cli import main
 from jaxtransport.evolution import es
 from jaxtransport.evolution.engine import EvoConfig
-from jaxtransport.io.rundir import evolve, load_checkpoint, load_stats
+from jaxtransport.io.driver import evolve
+from jaxtransport.io.rundir import load_checkpoint, load_stats
 from tests._scripts import script_main
 
 

@@ -9,12 +9,15 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from jaxtransport import ctrnn, policies, results, rollout
+from jaxtransport import ctrnn, policies, rollout
+from jaxtransport.io import champion as io_champion
+from jaxtransport.io import evaluation, sources
 from jaxtransport.analysis import behaviour, champion, grid, stats
 from jaxtransport.config import ConfigError, SimConfig
 from jaxtransport.evolution.engine import EvoConfig
 from jaxtransport.io.rundir import RunState, prepare_run_dir, write_outputs
 from jaxtransport.files import genotype_digest
+from tests._scripts import script
 
 PUSH = jnp.ones(2)  # scripted pushers: both wheels at full speed
 
@@ -139,9 +142,9 @@ def test_a_curving_pusher_pushes_the_object_round(tmp_path):
                                   mass_per_robot=(0.02,), lengths=(0.3,))[0]
     assert straight.successes >= 1 and straight.circling <= straight.trials - straight.successes
     # with events recorded the evaluation also draws how the trials ended
-    names = results.write_evaluation(str(tmp_path), res + [straight], {"seed": 0})
+    names = evaluation.write_evaluation(str(tmp_path), res + [straight], {"seed": 0})
     assert "outcomes.png" in names and (tmp_path / "outcomes.png").stat().st_size > 1000
-    _, back = results.load_evaluation(str(tmp_path))
+    _, back = evaluation.load_evaluation(str(tmp_path))
     assert [b.circling for b in back] == [r.circling, straight.circling]
     old = r.as_dict()
     del old["circling"]
@@ -187,16 +190,16 @@ def test_world_overrides_change_the_world_of_every_trial():
 @pytest.mark.slow
 def test_results_load_back(tmp_path):
     res = _grid(groups=(3, 4), trials=2, steps=20, record_events=False)
-    names = results.write_evaluation(str(tmp_path), res, {"seed": 0})
+    names = evaluation.write_evaluation(str(tmp_path), res, {"seed": 0})
     assert set(names) == {"evaluation.json", "evaluation.csv", "fig2a.png", "scalability.png"}
-    meta, back = results.load_evaluation(str(tmp_path))
+    meta, back = evaluation.load_evaluation(str(tmp_path))
     assert meta["seed"] == 0
     assert [r.as_dict() for r in back] == [r.as_dict() for r in res]
     csv = (tmp_path / "evaluation.csv").read_text().splitlines()
     assert len(csv) == 1 + 8 and csv[0].startswith("n_robots,length,mass")
     (tmp_path / "evaluation.json").write_text("{not json")
     with pytest.raises(ConfigError, match="corrupt"):
-        results.load_evaluation(str(tmp_path))
+        evaluation.load_evaluation(str(tmp_path))
 
 
 def test_genotype_checks(tmp_path):
@@ -207,16 +210,16 @@ def test_genotype_checks(tmp_path):
     with pytest.raises(ConfigError, match=r"\[0, 1\]"):
         ctrnn.check_genotype(np.full(ctrnn.N_GENES, 2.0))
     np.save(tmp_path / "g.npy", g)
-    got, _ = results.load_genotype(str(tmp_path / "g.npy"))
+    got, _ = sources.load_genotype(str(tmp_path / "g.npy"))
     np.testing.assert_array_equal(got, g)
     (tmp_path / "bad.npy").write_bytes(b"garbage")
     with pytest.raises(ConfigError, match="corrupt"):
-        results.load_genotype(str(tmp_path / "bad.npy"))
+        sources.load_genotype(str(tmp_path / "bad.npy"))
     with pytest.raises(ConfigError, match="does not exist"):
-        results.load_genotype(str(tmp_path / "missing.npy"))
+        sources.load_genotype(str(tmp_path / "missing.npy"))
     (tmp_path / "x.txt").write_text("1")
     with pytest.raises(ConfigError, match="expected"):
-        results.load_genotype(str(tmp_path / "x.txt"))
+        sources.load_genotype(str(tmp_path / "x.txt"))
 
 
 def _fake_run(path, runs=2, gens=3):
@@ -236,12 +239,12 @@ def _fake_run(path, runs=2, gens=3):
 def test_champion_selection_writes_and_refuses_to_overwrite(tmp_path):
     run = str(tmp_path / "run")
     best = _fake_run(run)
-    got, desc = results.load_genotype(run)  # no champion yet: run 1, last generation
+    got, desc = sources.load_genotype(run)  # no champion yet: run 1, last generation
     np.testing.assert_array_equal(got, best[1, 2])
     assert "no champion" in desc
     cc = champion.ChampionConfig(first=1000, last=3000, groups=(3,), trials=2, steps=20)
     notes = []
-    champ = results.select_champion(run, cc, log=notes.append)
+    champ = io_champion.select_champion(run, cc, log=notes.append)
     assert notes and "none in 1000-3000" in notes[0]  # short run: every generation is a candidate
     assert champ["candidates"] == 6 and champ["trials"] == 2
     np.testing.assert_allclose(champ["genotype"], best[champ["run"], champ["generation"]], atol=1e-7)
@@ -249,18 +252,18 @@ def test_champion_selection_writes_and_refuses_to_overwrite(tmp_path):
     assert len(rows) == 7
     first = rows[1].split(",")
     assert (int(first[0]), int(first[1])) == (champ["run"], champ["generation"])
-    got, desc = results.load_genotype(run)
+    got, desc = sources.load_genotype(run)
     np.testing.assert_allclose(got, champ["genotype"])
     assert "champion" in desc
     with pytest.raises(ConfigError, match="already has a champion"):
-        results.select_champion(run, cc)
-    assert results.select_champion(run, cc, overwrite=True)["genotype"] == champ["genotype"]
+        io_champion.select_champion(run, cc)
+    assert io_champion.select_champion(run, cc, overwrite=True)["genotype"] == champ["genotype"]
     # a champion of the first 2 generations only, written elsewhere; the run's own is kept
     part = str(tmp_path / "first2")
-    early = results.select_champion(run, dataclasses.replace(cc, first=0, last=2), out_dir=part)
+    early = io_champion.select_champion(run, dataclasses.replace(cc, first=0, last=2), out_dir=part)
     assert early["candidates"] == 4 and early["generation"] < 2
-    assert results.load_genotype(part)[1].startswith("champion of")
-    assert results.load_genotype(run)[0].tolist() == champ["genotype"]
+    assert sources.load_genotype(part)[1].startswith("champion of")
+    assert sources.load_genotype(run)[0].tolist() == champ["genotype"]
     with pytest.raises(ConfigError):
         champion.ChampionConfig(first=5, last=5).validate()
 
@@ -276,7 +279,7 @@ def test_champion_pooled_over_run_directories(tmp_path, capsys):
     np.save(os.path.join(b, "best_genotypes.npy"), best_b)
     cc = champion.ChampionConfig(first=0, last=3, groups=(3,), trials=2, steps=20)
     out = str(tmp_path / "pooled")
-    champ = results.select_champion([a, b], cc, out_dir=out)
+    champ = io_champion.select_champion([a, b], cc, out_dir=out)
     assert champ["candidates"] == 2 * 3 + 1 * 2
     assert [p["runs"] for p in champ["pooled"]] == [2, 1]
     src = {os.path.normpath(a): best_a, os.path.normpath(b): best_b}[champ["run_dir"]]
@@ -288,21 +291,21 @@ def test_champion_pooled_over_run_directories(tmp_path, capsys):
     # scores of a genotype do not depend on which directory holds it
     by_key = {(r[0], r[1], r[2]): r[3:5] for r in rows[1:]}
     assert by_key[(os.path.normpath(a), "0", "0")] == by_key[(os.path.normpath(b), "0", "1")]
-    assert results.load_genotype(out)[0].tolist() == champ["genotype"]
+    assert sources.load_genotype(out)[0].tolist() == champ["genotype"]
     # a champion directory that is not itself a run directory ships too
-    shipped = results.ship_champion(out, path=str(tmp_path / "shipped.json"))
+    shipped = script("ship_controller")["ship_champion"](out, path=str(tmp_path / "shipped.json"))
     assert shipped["provenance"]["run_dir"] == champ["run_dir"] and shipped["genotype"] == champ["genotype"]
     with pytest.raises(ConfigError, match="needs an output directory"):
-        results.select_champion([a, b], cc)
+        io_champion.select_champion([a, b], cc)
     with pytest.raises(ConfigError, match="given twice"):
-        results.select_champion([a, a + "/"], cc, out_dir=str(tmp_path / "x"))
+        io_champion.select_champion([a, a + "/"], cc, out_dir=str(tmp_path / "x"))
     with pytest.raises(ConfigError, match="already has a champion"):
-        results.select_champion([a, b], cc, out_dir=out)
+        io_champion.select_champion([a, b], cc, out_dir=out)
     cfg = json.loads((tmp_path / "s1" / "config.json").read_text())
     cfg["config"]["disable_sensors"] = ["optic_flow"]
     (tmp_path / "s1" / "config.json").write_text(json.dumps(cfg))
     with pytest.raises(ConfigError, match="one sensor set"):
-        results.select_champion([a, b], cc, out_dir=str(tmp_path / "y"))
+        io_champion.select_champion([a, b], cc, out_dir=str(tmp_path / "y"))
     from jaxtransport.cli import main
     assert main(["champion", a, b, "--no-progress"]) == 2
     assert "needs --out" in capsys.readouterr().err
@@ -316,7 +319,7 @@ def test_champion_pooled_with_a_range_per_directory(tmp_path, capsys):
     _fake_run(b, runs=1, gens=4)
     cc = champion.ChampionConfig(first=1, last=3, groups=(3,), trials=2, steps=20)
     done = []
-    champ = results.select_champion([a, b], cc, out_dir=str(tmp_path / "p"), ranges=[None, (2, 4)],
+    champ = io_champion.select_champion([a, b], cc, out_dir=str(tmp_path / "p"), ranges=[None, (2, 4)],
                                     progress=done.append)
     assert champ["candidates"] == 2 * 2 + 1 * 2
     assert sum(done) == champion.selection_trials(6, cc) == 6 * 2  # the bar ends at its total
@@ -325,14 +328,14 @@ def test_champion_pooled_with_a_range_per_directory(tmp_path, capsys):
                                 grid_finalist_trials=10)
     assert champion.selection_trials(5, later) == 5 * 2 * 2 + 5 * 2 * 40 + 3 * 8 * 10
     # the candidates, whatever the group sizes (the bar's total multiplies them in)
-    assert results.candidate_count([a, b], cc, [None, (2, 4)]) == champ["candidates"] == 6
-    assert results.candidate_count([a, b], dataclasses.replace(cc, groups=(3, 4)), [None, None]) == 4 + 2
+    assert io_champion.candidate_count([a, b], cc, [None, (2, 4)]) == champ["candidates"] == 6
+    assert io_champion.candidate_count([a, b], dataclasses.replace(cc, groups=(3, 4)), [None, None]) == 4 + 2
     assert [p["generations"] for p in champ["pooled"]] == [[1, 3], [2, 4]]
     rows = [r.split(",") for r in (tmp_path / "p" / "champion_ranking.csv").read_text().splitlines()[1:]]
     gens = {(os.path.basename(r[0]), int(r[2])) for r in rows}
     assert gens == {("s0", 1), ("s0", 2), ("s1", 2), ("s1", 3)}
     with pytest.raises(ConfigError, match="1 generation ranges for 2"):
-        results.select_champion([a, b], cc, out_dir=str(tmp_path / "q"), ranges=[None])
+        io_champion.select_champion([a, b], cc, out_dir=str(tmp_path / "q"), ranges=[None])
     from jaxtransport.cli import main
     assert main(["champion", a, b + ":2-4", "--generations", "1-3", "--groups", "3", "--trials", "2",
                  "--steps", "20", "--no-progress", "--json", "--out", str(tmp_path / "c")]) == 0
@@ -358,7 +361,7 @@ def test_champion_finalists_decide_the_winner(tmp_path, monkeypatch):
 
     monkeypatch.setattr(champion, "rank_candidates", fake_rank)
     cc = champion.ChampionConfig(groups=(3,), trials=2, steps=20, finalists=3, finalist_trials=10)
-    champ = results.select_champion(run, cc)
+    champ = io_champion.select_champion(run, cc)
     assert calls == [(6, 2, 1), (3, 10, 2)]
     assert (champ["run"], champ["generation"]) == (0, 1) and champ["successes"] == 7 and champ["trials"] == 10
     assert champ["first_round"]["successes"] == 4
@@ -419,7 +422,7 @@ def test_champion_grid_round_decides_by_conditions_met(tmp_path, monkeypatch, ca
     monkeypatch.setattr(champion, "grid_round", fake_grid)
     cc = champion.ChampionConfig(groups=(3,), trials=2, steps=20, finalists=3, finalist_trials=10,
                                  grid_finalists=2, grid_finalist_trials=40)
-    champ = results.select_champion(run, cc)
+    champ = io_champion.select_champion(run, cc)
     assert (champ["run"], champ["generation"]) == (0, 1)  # candidate 1: 4 conditions met beats 130 successes
     assert champ["successes"] == 129 and champ["trials"] == 4 * 40 and champ["mean_displacement"] == 0.8
     assert champ["second_round"]["successes"] == 8 and champ["first_round"]["successes"] == 4
@@ -439,7 +442,7 @@ def test_champion_grid_round_decides_by_conditions_met(tmp_path, monkeypatch, ca
     assert json.loads((tmp_path / "run" / "champion.json").read_text())["grid_round"]["conditions_met"] == 4
     assert json.loads((tmp_path / "run" / "champion.json").read_text())["grid_round"]["ranked_by"] == "conditions"
     # ranked by successes, the same rounds give candidate 0 (130 successes, 3 met) the place
-    champ = results.select_champion(run, dataclasses.replace(cc, grid_rank="successes"), overwrite=True)
+    champ = io_champion.select_champion(run, dataclasses.replace(cc, grid_rank="successes"), overwrite=True)
     assert (champ["run"], champ["generation"]) == (0, 0) and champ["successes"] == 130
     assert champ["grid_round"]["conditions_met"] == 3 and champ["grid_round"]["ranked_by"] == "successes"
     assert json.loads((tmp_path / "run" / "champion.json").read_text())["config"]["grid_rank"] == "successes"
@@ -473,8 +476,8 @@ def test_champion_distinct_evaluates_each_genotype_once(tmp_path, monkeypatch):
 
     monkeypatch.setattr(champion, "rank_candidates", fake_rank)
     cc = champion.ChampionConfig(groups=(3,), trials=2, steps=20, finalists=2, finalist_trials=4, distinct=True)
-    assert results.candidate_count([run], cc, [None]) == 3  # distinct genotypes
-    champ = results.select_champion(run, cc)
+    assert io_champion.candidate_count([run], cc, [None]) == 3  # distinct genotypes
+    champ = io_champion.select_champion(run, cc)
     assert calls == [3, 2]  # 3 distinct genotypes; 2 finalists, both distinct (not generations 0 and 1)
     assert champ["generation"] == 2 and champ["successes"] == -8.0
     rows = [r.split(",") for r in (tmp_path / "run" / "champion_ranking.csv").read_text().splitlines()]
@@ -483,8 +486,8 @@ def test_champion_distinct_evaluates_each_genotype_once(tmp_path, monkeypatch):
                                                      ("1", "9", "0/0"), ("3", "1", "")]
     assert rows[2][-5] == ""  # a copy takes no part in the second round
     monkeypatch.setattr(champion, "rank_candidates", lambda g, cc, *a, **k: (np.zeros(len(g)), np.zeros(len(g))))
-    plain = results.select_champion(run, dataclasses.replace(cc, distinct=False), overwrite=True)
-    assert plain["candidates"] == 5 and results.candidate_count([run], dataclasses.replace(cc, distinct=False),
+    plain = io_champion.select_champion(run, dataclasses.replace(cc, distinct=False), overwrite=True)
+    assert plain["candidates"] == 5 and io_champion.candidate_count([run], dataclasses.replace(cc, distinct=False),
                                                                  [None]) == 5
 
 
@@ -563,7 +566,8 @@ def _check_shipped(name: str, root: str):
     """A shipped controller: loaded under its name, its genes those of the
     run directory, run and generation it names (committed under results/),
     its stated digest its genes', run in the world it was evolved in."""
-    from jaxtransport.results import load_controller, load_run_history, packaged_champion
+    from jaxtransport.io.controllers import packaged_champion
+    from jaxtransport.io.sources import load_controller, load_run_history
 
     d = packaged_champion(name)
     assert d["name"] == name and d["purpose"]
@@ -585,7 +589,8 @@ def test_shipped_controllers_are_committed_runs_best_genotypes():
     """`paper` (the default SOURCE) and `best`, each with its card; `best`
     meets the whole target on its own samples; old names are aliases or
     retired with a message saying where the genes are."""
-    from jaxtransport.results import PACKAGED_CHAMPIONS, controller_card, load_genotype
+    from jaxtransport.io.controllers import PACKAGED_CHAMPIONS, controller_card
+    from jaxtransport.io.sources import load_genotype
 
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
     assert sorted(PACKAGED_CHAMPIONS) == ["best", "paper"]
@@ -621,7 +626,7 @@ def test_shipped_controllers_are_committed_runs_best_genotypes():
 def test_run_generation_source_names_one_best_genotype(tmp_path):
     """RUN_DIR#R@G: run R's best genotype of generation G, in the run's world;
     a run or generation outside the run is refused."""
-    from jaxtransport.results import load_controller, load_run_history
+    from jaxtransport.io.sources import load_controller, load_run_history
 
     run = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "run-mu035")
     best, _ = load_run_history(run)

@@ -15,6 +15,7 @@ from jaxtransport.cli import main
 from jaxtransport.config import ConfigError
 from jaxtransport.evolution import engine as E
 from jaxtransport.evolution import ga as ga_ops
+from jaxtransport.io import driver
 from jaxtransport.io import rundir as R
 
 SMALL = E.EvoConfig(
@@ -40,15 +41,15 @@ def test_scan_equals_python_loop():
 
 def test_same_seed_same_bits_and_resume_equals_uninterrupted(tmp_path):
     a, b, c = (str(tmp_path / x) for x in "abc")
-    R.evolve(a, SMALL, progress=False)
-    R.evolve(b, SMALL, progress=False)
+    driver.evolve(a, SMALL, progress=False)
+    driver.evolve(b, SMALL, progress=False)
     sa, sb = R.load_stats(a), R.load_stats(b)
     np.testing.assert_array_equal(sa, sb)
     assert sa.shape == (2, 4, 3)
     # interrupted after 2 generations, then resumed to 4
-    R.evolve(c, SMALL.replace(generations=2), progress=False)
+    driver.evolve(c, SMALL.replace(generations=2), progress=False)
     first = json.load(open(os.path.join(c, "summary.json")))
-    resumed = R.evolve(c, SMALL, resume=True, progress=False)
+    resumed = driver.evolve(c, SMALL, resume=True, progress=False)
     assert resumed["total_env_steps"] == 2 * first["total_env_steps"] == 2 * first["env_steps"]
     assert resumed["total_wall_seconds"] > first["wall_seconds"]
     np.testing.assert_array_equal(R.load_stats(c), sa)
@@ -57,7 +58,7 @@ def test_same_seed_same_bits_and_resume_equals_uninterrupted(tmp_path):
     stale = {**resumed, "generations": 2, "best_fitness_per_run": [0.0, 0.0]}
     with open(os.path.join(c, "summary.json"), "w") as f:
         json.dump(stale, f)
-    again = R.evolve(c, SMALL, resume=True, progress=False)
+    again = driver.evolve(c, SMALL, resume=True, progress=False)
     assert again["generations"] == 4 and again["env_steps"] == 0
     assert again["best_fitness_per_run"] == resumed["best_fitness_per_run"]
     assert json.load(open(os.path.join(c, "summary.json")))["generations"] == 4
@@ -99,7 +100,7 @@ def test_bad_input_exits_2_and_keeps_files(tmp_path, capsys):
 def test_short_evolution_raises_fitness(tmp_path):
     cfg = E.EvoConfig(runs=1, generations=8, population=24, n_elite=4, n_parents=12, trials=3, steps=120,
                       n_robots=4, checkpoint_every=8, seed=1)
-    R.evolve(str(tmp_path / "r"), cfg, progress=False)
+    driver.evolve(str(tmp_path / "r"), cfg, progress=False)
     s = R.load_stats(str(tmp_path / "r"))[0]
     assert s[-2:, 0].mean() > s[:2, 0].mean() + 0.2, s[:, 0]
     assert s[-2:, 1].mean() > s[:2, 1].mean(), s[:, 1]
@@ -108,8 +109,8 @@ def test_short_evolution_raises_fitness(tmp_path):
 @pytest.mark.slow
 def test_two_devices_match_one(tmp_path):
     code = (
-        "import sys, jax; from jaxtransport.io import rundir as R; from tests.test_evolution import SMALL; "
-        "assert len(jax.devices()) == int(sys.argv[2]); R.evolve(sys.argv[1], SMALL.replace(generations=2), progress=False)"
+        "import sys, jax; from jaxtransport.io import driver; from tests.test_evolution import SMALL; "
+        "assert len(jax.devices()) == int(sys.argv[2]); driver.evolve(sys.argv[1], SMALL.replace(generations=2), progress=False)"
     )
     env = dict(os.environ)
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -125,25 +126,25 @@ def test_two_devices_match_one(tmp_path):
 def test_another_seed_rate_object_or_length_reuses_the_compiled_program(tmp_path):
     cfg = E.EvoConfig(runs=1, generations=2, population=4, n_elite=1, n_parents=3, trials=1, steps=6, n_robots=2,
                       checkpoint_every=2, seed=0)
-    a = R.evolve(str(tmp_path / "a"), cfg, progress=False)
+    a = driver.evolve(str(tmp_path / "a"), cfg, progress=False)
     n = len(E._PROGRAMS)
-    b = R.evolve(str(tmp_path / "b"), cfg.replace(seed=5, generations=4), progress=False)
+    b = driver.evolve(str(tmp_path / "b"), cfg.replace(seed=5, generations=4), progress=False)
     assert len(E._PROGRAMS) == n  # nothing new compiled
     assert a["first_best_per_run"] != b["first_best_per_run"]  # and the seed took effect
     # the GA's rates and the object are inputs of the program too
-    c = R.evolve(str(tmp_path / "c"), cfg.replace(mutation_rate=1.0, mutation_sigma=0.5, crossover=1.0), progress=False)
-    d = R.evolve(str(tmp_path / "d"), cfg.replace(obj_mass=0.9, obj_length=0.4, success_distance=1.0), progress=False)
+    c = driver.evolve(str(tmp_path / "c"), cfg.replace(mutation_rate=1.0, mutation_sigma=0.5, crossover=1.0), progress=False)
+    d = driver.evolve(str(tmp_path / "d"), cfg.replace(obj_mass=0.9, obj_length=0.4, success_distance=1.0), progress=False)
     assert len(E._PROGRAMS) == n
     pa, pc = (R.load_checkpoint(str(tmp_path / x), cfg).pops for x in "ac")
     assert not np.array_equal(pa[0, 1:], pc[0, 1:])  # the children differ: the rates took effect
     assert c["first_best_per_run"] == a["first_best_per_run"]  # generation 0 is bred by nobody
     assert d["first_best_per_run"] != a["first_best_per_run"]  # another object, another fitness
     # so is a changed world (EvoConfig.world): robots 100x slower score otherwise
-    w = R.evolve(str(tmp_path / "w"), cfg.replace(world=(("v_max", 0.00128),)), progress=False)
+    w = driver.evolve(str(tmp_path / "w"), cfg.replace(world=(("v_max", 0.00128),)), progress=False)
     assert len(E._PROGRAMS) == n
     assert w["first_best_per_run"] != a["first_best_per_run"]
     # what fixes shapes compiles anew
-    R.evolve(str(tmp_path / "e"), cfg.replace(population=6), progress=False)
+    driver.evolve(str(tmp_path / "e"), cfg.replace(population=6), progress=False)
     assert len(E._PROGRAMS) == n + 1
 
 
@@ -206,17 +207,17 @@ def test_islands_migrate_between_chunks_and_resume_bit_for_bit(tmp_path):
     migration is the uninterrupted run, bit for bit."""
     free, isl, res = (str(tmp_path / x) for x in ("free", "isl", "res"))
     islands = SMALL.replace(migrate_every=2, migrants=2)
-    R.evolve(free, SMALL.replace(generations=2), progress=False)
-    R.evolve(isl, islands.replace(generations=2), progress=False)
+    driver.evolve(free, SMALL.replace(generations=2), progress=False)
+    driver.evolve(isl, islands.replace(generations=2), progress=False)
     a = R.load_checkpoint(free, SMALL).pops
     b = R.load_checkpoint(isl, islands).pops
     np.testing.assert_array_equal(b[:, :6], a[:, :6])
     np.testing.assert_array_equal(b[1, 6:], a[0, :2])
     np.testing.assert_array_equal(b[0, 6:], a[1, :2])
     np.testing.assert_array_equal(R.load_stats(isl), R.load_stats(free))  # generations 0-1: no migration yet
-    R.evolve(free, SMALL, resume=True, progress=False)
-    R.evolve(isl, islands, resume=True, progress=False)
-    R.evolve(res, islands, progress=False)  # uninterrupted
+    driver.evolve(free, SMALL, resume=True, progress=False)
+    driver.evolve(isl, islands, resume=True, progress=False)
+    driver.evolve(res, islands, progress=False)  # uninterrupted
     assert not np.array_equal(R.load_stats(isl)[:, 2:], R.load_stats(free)[:, 2:])
     np.testing.assert_array_equal(R.load_stats(res), R.load_stats(isl))
     np.testing.assert_array_equal(R.load_checkpoint(res, islands).pops, R.load_checkpoint(isl, islands).pops)
@@ -227,36 +228,36 @@ def test_islands_migrate_between_chunks_and_resume_bit_for_bit(tmp_path):
         with pytest.raises(ConfigError, match=message):
             SMALL.replace(**changes).validate()
     with pytest.raises(ConfigError, match="migrate_every"):  # not silently changed on resume
-        R.evolve(isl, SMALL.replace(generations=6), resume=True, progress=False)
+        driver.evolve(isl, SMALL.replace(generations=6), resume=True, progress=False)
 
 
 def test_stop_at_checkpoint_writes_summary_and_resume_continues(tmp_path):
     full, cut = str(tmp_path / "full"), str(tmp_path / "cut")
     cfg = SMALL.replace(generations=6)
-    R.evolve(full, cfg, progress=False)
+    driver.evolve(full, cfg, progress=False)
     asked = []
 
     def stop():  # asked after every chunk; says stop after the first (generation 2)
         asked.append(1)
         return True
 
-    s = R.evolve(cut, cfg, progress=False, stop=stop)
+    s = driver.evolve(cut, cfg, progress=False, stop=stop)
     assert asked == [1] and s["stopped"] and s["generations"] == 2 and s["target_generations"] == 6
     assert json.load(open(os.path.join(cut, "summary.json")))["generations"] == 2
     assert json.load(open(os.path.join(cut, "config.json")))["config"]["generations"] == 6  # the target kept
     assert R.load_stats(cut).shape == (2, 2, 3)
     # a plain resume continues to the target, with the uninterrupted run's bits
-    resumed = R.evolve(cut, R.load_config(cut), resume=True, progress=False, stop=lambda: False)
+    resumed = driver.evolve(cut, R.load_config(cut), resume=True, progress=False, stop=lambda: False)
     assert not resumed["stopped"] and resumed["generations"] == 6
     np.testing.assert_array_equal(R.load_stats(cut), R.load_stats(full))
     # a resume to the generations a stopped run has: nothing to run, the summary finished
     cut2 = str(tmp_path / "cut2")
-    R.evolve(cut2, cfg, progress=False, stop=lambda: True)
-    fin = R.evolve(cut2, cfg.replace(generations=2), resume=True, progress=False)
+    driver.evolve(cut2, cfg, progress=False, stop=lambda: True)
+    fin = driver.evolve(cut2, cfg.replace(generations=2), resume=True, progress=False)
     assert fin["env_steps"] == 0 and not fin["stopped"] and fin["target_generations"] == 2
     assert not json.load(open(os.path.join(cut2, "summary.json")))["stopped"]
     # the last chunk is never "stopped" (nothing left to stop before)
-    done = R.evolve(str(tmp_path / "last"), cfg.replace(generations=2), progress=False, stop=lambda: True)
+    done = driver.evolve(str(tmp_path / "last"), cfg.replace(generations=2), progress=False, stop=lambda: True)
     assert done["generations"] == 2 and not done["stopped"]
 
 

@@ -3,8 +3,9 @@
 0. core: the pure model and algorithms (config, world, sensors, ctrnn,
    policies, scenarios, env, rollout, fitness, evolution engine, GA, ES);
 1. analysis over the core (``analysis/``) and the brax adapter (``envs``);
-2. output: files, run directories (``io/rundir``), result files
-   (``results``), figures (``viz/``);
+2. output: files, the ``io/`` package (run directories, the evolution
+   driver, genotype sources, shipped controllers, champion and evaluation
+   files, summaries), figures (``viz/``);
 3. the command line (``cli``: one module per group of commands).
 
 Read from the source (every ``import`` statement, including those inside
@@ -40,7 +41,6 @@ LAYERS = {
     "jaxtransport.analysis": ANALYSIS,
     "jaxtransport.envs": ANALYSIS,
     "jaxtransport.files": OUTPUT,
-    "jaxtransport.results": OUTPUT,
     "jaxtransport.io": OUTPUT,
     "jaxtransport.viz": OUTPUT,
     "jaxtransport.cli": CLI,

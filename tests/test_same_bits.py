@@ -29,7 +29,8 @@ def outputs(tmp: str) -> dict:
     from jaxtransport.analysis.grid import evaluate_grid
     from jaxtransport.config import SimConfig, default_params
     from jaxtransport.evolution.engine import EvoConfig
-    from jaxtransport.io.rundir import evolve, load_stats
+    from jaxtransport.io.driver import evolve
+    from jaxtransport.io.rundir import load_stats
     from jaxtransport.rollout import run_batch
 
     out = {}

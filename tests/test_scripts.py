@@ -257,7 +257,7 @@ def test_behaviour_screen_tests_each_generations_best_in_its_world(tmp_path, cap
     kept and a range outside the run is refused."""
     from jaxtransport.analysis import behaviour
     from jaxtransport.analysis.grid import evaluate_grid
-    from jaxtransport.results import load_run_history, run_world
+    from jaxtransport.io.sources import load_run_history, run_world
 
     mod = script("behaviour_screen")
     row = {"H_first_long": 1.5, "L_first_long": 1.0, "R_first_long": 0.2, "static_first_long": 1.0,
@@ -346,7 +346,7 @@ def test_retest_genotypes_reruns_the_tests_with_and_without_the_backward_flow(tm
     reuses every stage, and other settings or an unknown run are refused."""
     from jaxtransport.analysis import behaviour
     from jaxtransport.analysis.grid import evaluate_grid, total
-    from jaxtransport.results import load_run_history, run_world
+    from jaxtransport.io.sources import load_run_history, run_world
     from jaxtransport.sensors import sensor_mask
 
     mod = script("retest_genotypes")
@@ -393,7 +393,7 @@ def test_retest_genotypes_reruns_the_tests_with_and_without_the_backward_flow(tm
     # the re-tested genotype shipped with its samples (scripts/research/ship_controller.py --genotype)
     from jaxtransport.config import ConfigError
     from jaxtransport.files import genotype_digest
-    from jaxtransport.results import load_controller
+    from jaxtransport.io.sources import load_controller
 
     ship = script_main("ship_controller")
     g, base = os.path.join(out, "genotype-r0-g116.json"), os.path.join(out, "r0-g116")
@@ -418,12 +418,12 @@ def test_retest_genotypes_reruns_the_tests_with_and_without_the_backward_flow(tm
     with pytest.raises(ConfigError, match="do not match its genotype_sha256"):
         load_controller(edited)
     with monkeypatch.context() as m:  # the same check when it is the installation's packaged file
-        from jaxtransport import results
+        from jaxtransport.io import controllers
 
-        m.setitem(results.PACKAGED_CHAMPIONS, "mine", edited)
+        m.setitem(controllers.PACKAGED_CHAMPIONS, "mine", edited)
         with pytest.raises(ConfigError, match="packaged controller 'mine': its genes do not match"):
             load_controller("packaged:mine")
-        m.setitem(results.PACKAGED_CHAMPIONS, "mine", shipped)
+        m.setitem(controllers.PACKAGED_CHAMPIONS, "mine", shipped)
         assert np.array_equal(load_controller("packaged:mine")[0], best[0, 116])
     # a name never changes genes: other genes over an existing controller file are refused, the file kept
     other = os.path.join(out, "genotype-r0-g116-other.json")
@@ -460,7 +460,7 @@ def test_retest_genotypes_reruns_the_tests_with_and_without_the_backward_flow(tm
 
 def test_pooled_behaviour_weights_by_trials():
     """Two Table 1 samples of 50 and 150 trials pooled per test by hand."""
-    from jaxtransport.results import pooled_behaviour
+    pooled_behaviour = script("ship_controller")["pooled_behaviour"]
 
     a = {"tests": {"static": {"trials": 50, "repositioning_mean": 2.0, "first_long_side_mean": 1.0,
                               "trials_none_on_first_long_side": 4}}}

@@ -13,7 +13,8 @@ import pytest
 from jaxtransport.config import ConfigError
 from jaxtransport.evolution import strategy
 from jaxtransport.evolution.engine import EvoConfig
-from jaxtransport.io.rundir import evolve, load_checkpoint, load_stats
+from jaxtransport.io.driver import evolve
+from jaxtransport.io.rundir import load_checkpoint, load_stats
 
 
 def _rs_tell(key, state, fitness, cfg, rates):
@@ -97,14 +98,17 @@ def test_every_config_field_has_one_tier():
 
     tiers = {f.name: engine.field_tier(f.name) for f in dataclasses.fields(EvoConfig)}
     assert tiers["seed"] == tiers["mutation_rate"] == tiers["es_sigma"] == tiers["world"] == "traced"
-    assert tiers["generations"] == tiers["init_from"] == "host"
-    assert tiers["population"] == tiers["trials"] == tiers["algorithm"] == tiers["table1_trials"] == "static"
+    assert tiers["generations"] == tiers["hooks"] == "host"
+    assert tiers["population"] == tiers["trials"] == tiers["algorithm"] == tiers["objective"] == "static"
+    # no campaign-specific field outside the objective and the hooks
+    assert not set(tiers) & {"trial_set", "fitness_worst", "table1_trials", "init_from", "migrate_every", "keep_every"}
     base = EvoConfig()
     changed = {"seed": 3, "mutation_rate": 0.2, "obj_mass": 0.7, "world": (("mu_contact", 0.35),),
                "generations": 99, "checkpoint_every": 7, "init_from": "x"}
     for name, value in changed.items():
         assert engine.program_config(base.replace(**{name: value})) == engine.program_config(base), name
-    for name, value in {"population": 50, "trials": 6, "steps": 100, "n_robots": 5}.items():
+    for name, value in {"population": 50, "trials": 6, "steps": 100, "n_robots": 5, "table1_trials": 2,
+                        "fitness_worst": 0.5}.items():
         assert engine.program_config(base.replace(**{name: value})) != engine.program_config(base), name
     with pytest.raises(ConfigError, match="no field 'nope'"):
         engine.field_tier("nope")

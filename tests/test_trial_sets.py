@@ -13,17 +13,25 @@ from jaxtransport import scenarios
 from jaxtransport.cli import main
 from jaxtransport.config import MASS_PER_ROBOT, ConfigError
 from jaxtransport.evolution import engine as E
+from jaxtransport.evolution import objectives as O
+from jaxtransport.io import driver, sources
 from jaxtransport.io import rundir as R
 from tests._scripts import script_main
 
 FIG2A = E.EvoConfig(runs=1, generations=2, population=4, n_elite=1, n_parents=3, trials=8, steps=1,
-                    trial_set="fig2a", group_sizes=(3, 6), checkpoint_every=1)
+                    checkpoint_every=1).replace(trial_set="fig2a", group_sizes=(3, 6))
 MIXED = FIG2A.replace(trial_set="mixed", trials=7, paper_trials=3, obj_length=0.4, obj_mass=0.5)
+
+
+def fig2a_trials(key, params, cfg):
+    """The grid trials of ``cfg``'s trial set."""
+    t = cfg.objective.trials
+    return O.grid_trials(key, params, cfg, t.grid_trials(cfg), t.groups(cfg))
 
 
 def test_fig2a_trials_are_grid_conditions_and_valid_scenes():
     params = FIG2A.sim_params()
-    trials = E.fig2a_trials(jax.random.key(5), params, FIG2A.replace(trials=40))
+    trials = fig2a_trials(jax.random.key(5), params, FIG2A.replace(trials=40))
     assert sorted(trials) == [3, 6]
     seen_long = seen_short = 0
     for n, (keys, bodies, p) in trials.items():
@@ -69,7 +77,7 @@ def test_fig2a_f1_is_scaled_to_the_reference_group():
     cfg = FIG2A
     params, key, pop, comp = _one_generation(cfg)
     expect = []
-    for n, (_, bodies, _) in E.fig2a_trials(key, params, cfg).items():
+    for n, (_, bodies, _) in fig2a_trials(key, params, cfg).items():
         d = np.linalg.norm(np.asarray(bodies.robot_pos), axis=-1)  # object at the origin
         expect.append(4 / n * np.sum(1 - d, -1))
     f1 = np.mean(np.concatenate(expect))
@@ -85,10 +93,10 @@ def test_worst_trials_mean_by_hand():
     """The mean components over the worst k trials by F = f1 + f2 - f3
     (F = 1, 3, 2, 0.5 here: the worst two are trials 3 and 0)."""
     comps = np.array([[[1, 0, 0], [3, 0, 0], [2, 0, 0], [0, 1, 0.5]]], np.float32)
-    np.testing.assert_allclose(E.worst_trials_mean(comps, 2), [[0.5, 0.5, 0.25]])
-    np.testing.assert_allclose(E.worst_trials_mean(comps, 1), [[0, 1, 0.5]])
-    np.testing.assert_allclose(E.worst_trials_mean(comps, 4), comps.mean(1))
-    assert [FIG2A.replace(fitness_worst=q).worst_trials() for q in (1.0, 0.5, 0.3, 0.01)] == [8, 4, 3, 1]
+    np.testing.assert_allclose(O.worst_trials_mean(comps, 2), [[0.5, 0.5, 0.25]])
+    np.testing.assert_allclose(O.worst_trials_mean(comps, 1), [[0, 1, 0.5]])
+    np.testing.assert_allclose(O.worst_trials_mean(comps, 4), comps.mean(1))
+    assert [O.WorstTrials(q).count(FIG2A) for q in (1.0, 0.5, 0.3, 0.01)] == [8, 4, 3, 1]
 
 
 def test_fitness_worst_averages_the_worst_trials():
@@ -103,7 +111,7 @@ def test_fitness_worst_averages_the_worst_trials():
     cfg = FIG2A.replace(fitness_worst=0.25).validate()
     params, key, pop, comp = _one_generation(cfg)
     per_trial = []
-    for n, (keys, bodies, tp) in E.fig2a_trials(key, params, cfg).items():
+    for n, (keys, bodies, tp) in fig2a_trials(key, params, cfg).items():
         final = run_population(keys, bodies, pop, tp, cfg.sim_config().replace(n_robots=n), policies.CTRNN,
                                cfg.steps, None, share=cfg.runs, params_batched=True)
         per_trial.append(np.asarray(fitness_components(final, cfg.steps)) * np.array([4 / n, 1.0, 1.0]))
@@ -136,12 +144,12 @@ def test_mixed_scores_paper_and_grid_trials_together():
     group size, f1 scaled to 4 robots): after one step f1 is the hand-computed
     sum(1 - d) over the start distances, weighted 3 : 4."""
     cfg = MIXED.validate()
-    assert cfg.grid_trials() == 4 and cfg.trial_groups() == (3, 6)
+    assert cfg.objective.trials.grid_trials(cfg) == 4 and cfg.objective.trials.groups(cfg) == (3, 6)
     params = cfg.sim_params()
     key = jax.random.key(12)
     pop = jax.random.uniform(jax.random.key(1), (cfg.population, 165))
     comp = np.asarray(E.evaluate_generation(key, pop, params, cfg))
-    grid = E.fig2a_trials(key, params, cfg)
+    grid = fig2a_trials(key, params, cfg)
     assert {n: k.shape for n, (k, _, _) in grid.items()} == {3: (2,), 6: (2,)}
     expect = [4 / n * np.sum(1 - np.linalg.norm(np.asarray(b.robot_pos), axis=-1), -1) for n, (_, b, _) in grid.items()]
     sim = cfg.sim_config()
@@ -171,7 +179,8 @@ def test_paper_groups_scale_mass_and_f1_to_the_reference_group():
     three parts evaluated on their own (the 4-robot trials as a paper run
     with the 2 trials of key fold_in(fold_in(key, 0), 4)), weighted 4 : 2 : 2."""
     cfg = MIXED.replace(trials=8, paper_trials=4, paper_groups=(2, 4)).validate()
-    assert cfg.paper_trial_groups() == (2, 4) and MIXED.paper_trial_groups() == (4,)
+    assert cfg.objective.trials.paper_trial_groups(cfg) == (2, 4)
+    assert MIXED.objective.trials.paper_trial_groups(MIXED) == (4,)
     params = cfg.sim_params()
     key = jax.random.key(13)
     pop = jax.random.uniform(jax.random.key(2), (cfg.population, 165))
@@ -196,7 +205,7 @@ def test_paper_groups_scale_mass_and_f1_to_the_reference_group():
     same = np.asarray(E.evaluate_generation(key, pop, params, MIXED.replace(paper_groups=(4,)).validate()))
     np.testing.assert_array_equal(same, np.asarray(E.evaluate_generation(key, pop, params, MIXED)))
     back = E.EvoConfig.from_json(json.loads(json.dumps(cfg.to_json())))
-    assert back == cfg and back.paper_groups == (2, 4)
+    assert back == cfg and back.objective.trials.paper_groups == (2, 4)
 
 
 @pytest.mark.parametrize("changes, message", [
@@ -238,34 +247,34 @@ def test_bad_trial_set_configs_are_refused(changes, message):
 
 def test_default_fig2a_groups_and_json_round_trip():
     cfg = FIG2A.replace(group_sizes=(), trials=12)
-    assert cfg.validate().trial_groups() == (3, 4, 5, 6)
-    assert E.EvoConfig().trial_groups() == (4,)
+    assert cfg.validate().objective.trials.groups(cfg) == (3, 4, 5, 6)
+    assert E.EvoConfig().objective.trials.groups(E.EvoConfig()) == (4,)
     back = E.EvoConfig.from_json(json.loads(json.dumps(FIG2A.to_json())))
-    assert back == FIG2A and back.group_sizes == (3, 6)
+    assert back == FIG2A and back.objective.trials.group_sizes == (3, 6)
     assert E.EvoConfig.from_json(json.loads(json.dumps(MIXED.to_json()))) == MIXED
     # a config.json written before "mixed" existed reads back (paper_trials 0)
-    old = {k: v for k, v in FIG2A.to_json().items() if k != "paper_trials"}
+    old = {k: v for k, v in FIG2A.flat().items() if k != "paper_trials"}
     assert E.EvoConfig.from_json(old) == FIG2A
 
 
 @pytest.mark.slow
 def test_init_from_starts_from_the_saved_populations(tmp_path, capsys):
     src, dst, again = (str(tmp_path / x) for x in ("src", "dst", "again"))
-    R.evolve(src, FIG2A.replace(runs=2), progress=False)
+    driver.evolve(src, FIG2A.replace(runs=2), progress=False)
     with np.load(os.path.join(src, "checkpoint.npz")) as z:
         pops = z["state_0"]
     cfg = FIG2A.replace(init_from=src, seed=3)
-    R.evolve(dst, cfg, progress=False)
+    driver.evolve(dst, cfg, progress=False)
     np.testing.assert_array_equal(np.load(os.path.join(dst, "init_populations.npy")), pops[:1])
     saved = R.load_config(dst)
-    assert saved.init_from == src and saved.init_generations == 2
+    assert saved.hooks.init_from == src and saved.hooks.init_generations == 2
     # the elite of the first generation comes from the source population
     best0 = np.load(os.path.join(dst, "best_genotypes.npy"))[0, 0]
     assert np.any(np.all(pops[0] == best0, -1))
     # the same command, the same bits; and it resumes like any run
-    R.evolve(again, cfg, progress=False)
+    driver.evolve(again, cfg, progress=False)
     np.testing.assert_array_equal(R.load_stats(again), R.load_stats(dst))
-    R.evolve(dst, saved.replace(generations=3), resume=True, progress=False)
+    driver.evolve(dst, saved.replace(generations=3), resume=True, progress=False)
     assert R.load_stats(dst).shape[1] == 3
     capsys.readouterr()
     assert main(["evolve", "--resume", dst, "--generations", "4", "--no-progress"]) == 0
@@ -289,24 +298,24 @@ def test_init_from_pools_several_run_directories(tmp_path, capsys):
     each population in the order given (the elites first); a directory named
     twice is refused before anything is written."""
     a, b, dst = (str(tmp_path / x) for x in ("a", "b", "dst"))
-    R.evolve(a, FIG2A.replace(runs=2), progress=False)
-    R.evolve(b, FIG2A.replace(runs=2, seed=5, generations=3), progress=False)
+    driver.evolve(a, FIG2A.replace(runs=2), progress=False)
+    driver.evolve(b, FIG2A.replace(runs=2, seed=5, generations=3), progress=False)
     pops = []
     for d in (a, b):
         with np.load(os.path.join(d, "checkpoint.npz")) as z:
             pops.append(z["state_0"])
     assert not np.array_equal(pops[0], pops[1])
     cfg = FIG2A.replace(runs=2, init_from=f"{a},{b}", seed=3)
-    R.evolve(dst, cfg, progress=False)
+    driver.evolve(dst, cfg, progress=False)
     init = np.load(os.path.join(dst, "init_populations.npy"))
     assert init.shape == pops[0].shape
     for r in range(2):
         np.testing.assert_array_equal(init[r, :2], pops[0][r, :2])
         np.testing.assert_array_equal(init[r, 2:], pops[1][r, :2])
     # the most generations of the two sources
-    assert R.load_config(dst).init_generations == 3
+    assert R.load_config(dst).hooks.init_generations == 3
     # three into four genotypes: 2, 1, 1
-    init3, _ = R.initial_populations(cfg.replace(init_from=f"{b}, {a},{dst}"))
+    init3, _ = sources.initial_populations(cfg.replace(init_from=f"{b}, {a},{dst}"))
     np.testing.assert_array_equal(init3[:, :2], pops[1][:, :2])
     np.testing.assert_array_equal(init3[:, 2], pops[0][:, 0])
     out = str(tmp_path / "bad")
@@ -346,7 +355,7 @@ def test_paper_groups_from_the_command_line(tmp_path, capsys):
     assert rc == 0 and "worst 2 of its 4 trials, 0.1 of it the mean over all" in capsys.readouterr().out
     with open(os.path.join(out, "config.json")) as f:
         config = json.load(f)["config"]
-    assert (config["fitness_worst"], config["fitness_mean_share"]) == (0.5, 0.1)
+    assert config["objective"]["aggregate"] == {"name": "worst", "share": 0.5, "mean_share": 0.1}
 
 
 def test_kept_populations_start_a_run_from_a_past_generation(tmp_path, capsys):
@@ -355,9 +364,9 @@ def test_kept_populations_start_a_run_from_a_past_generation(tmp_path, capsys):
     starts a run from them, and a generation not kept is refused by name."""
     src, short, dst = (str(tmp_path / x) for x in ("src", "short", "dst"))
     cfg = FIG2A.replace(runs=2, generations=4, checkpoint_every=1, keep_every=2)
-    R.evolve(src, cfg, progress=False)
+    driver.evolve(src, cfg, progress=False)
     assert R.kept_generations(src) == [2, 4]
-    R.evolve(short, cfg.replace(generations=2, keep_every=0), progress=False)
+    driver.evolve(short, cfg.replace(generations=2, keep_every=0), progress=False)
     assert R.kept_generations(short) == []
     with np.load(os.path.join(short, "checkpoint.npz")) as z:
         at2 = z["state_0"]
@@ -367,17 +376,17 @@ def test_kept_populations_start_a_run_from_a_past_generation(tmp_path, capsys):
         last = z["state_0"]
     np.testing.assert_array_equal(R.load_kept(src, cfg, 4), last)
     assert not np.array_equal(kept2, last)
-    R.evolve(dst, FIG2A.replace(init_from=f"{src}/@2", seed=3), progress=False)
+    driver.evolve(dst, FIG2A.replace(init_from=f"{src}/@2", seed=3), progress=False)
     np.testing.assert_array_equal(np.load(os.path.join(dst, "init_populations.npy")), at2[:1])
     saved = R.load_config(dst)
-    assert R.init_sources(saved.init_from) == [f"{src}@2"] and saved.init_generations == 2
+    assert sources.init_sources(saved.hooks.init_from) == [f"{src}@2"] and saved.hooks.init_generations == 2
     # pooling two generations of one lineage
-    both, done = R.initial_populations(FIG2A.replace(init_from=f"{src}@2,{src}"))
+    both, done = sources.initial_populations(FIG2A.replace(init_from=f"{src}@2,{src}"))
     np.testing.assert_array_equal(both[0, :2], at2[0, :2])
     assert done == 4
     # a resume may turn keeping on; keep_every must fit the checkpoints
-    R.evolve(short, R.load_config(short).replace(generations=4, keep_every=4), resume=True, progress=False)
-    assert R.kept_generations(short) == [4] and R.load_config(short).keep_every == 4
+    driver.evolve(short, R.load_config(short).replace(generations=4, keep_every=4), resume=True, progress=False)
+    assert R.kept_generations(short) == [4] and R.load_config(short).hooks.keep_every == 4
     with pytest.raises(ConfigError, match="multiple of checkpoint_every"):
         cfg.replace(checkpoint_every=2, keep_every=3).validate()
     for arg, message in ((f"{src}@3", "kept no populations at generation 3 (kept: 2, 4)"),
@@ -389,7 +398,7 @@ def test_kept_populations_start_a_run_from_a_past_generation(tmp_path, capsys):
         assert rc == 2 and message in capsys.readouterr().err
         assert not os.path.exists(os.path.join(out, "config.json"))
     # an overwritten run keeps no populations of the run it replaced
-    R.evolve(src, cfg.replace(keep_every=0), overwrite=True, progress=False)
+    driver.evolve(src, cfg.replace(keep_every=0), overwrite=True, progress=False)
     assert R.kept_generations(src) == []
 
 
@@ -398,19 +407,19 @@ def test_init_islands_starts_each_run_from_its_own_source(tmp_path, capsys):
     starts from the whole population of the r-th source (one lineage per
     run), and pooled ``A#1,B`` gives every run A's run 1 beside B's run r."""
     a, b, dst = (str(tmp_path / x) for x in ("a", "b", "dst"))
-    R.evolve(a, FIG2A.replace(runs=2), progress=False)
-    R.evolve(b, FIG2A.replace(runs=2, seed=5), progress=False)
+    driver.evolve(a, FIG2A.replace(runs=2), progress=False)
+    driver.evolve(b, FIG2A.replace(runs=2, seed=5), progress=False)
     pa, pb = R.load_checkpoint(a, FIG2A.replace(runs=2)).pops, R.load_checkpoint(b, FIG2A.replace(runs=2)).pops
     cfg = FIG2A.replace(runs=2, init_from=f"{a}#1,{b}#0", init_islands=True, seed=3)
-    R.evolve(dst, cfg, progress=False)
+    driver.evolve(dst, cfg, progress=False)
     init = np.load(os.path.join(dst, "init_populations.npy"))
     np.testing.assert_array_equal(init[0], pa[1])
     np.testing.assert_array_equal(init[1], pb[0])
-    assert R.load_config(dst).init_islands and R.init_sources(f"{a}/#1@2") == [f"{a}#1@2"]
+    assert R.load_config(dst).hooks.init_islands and sources.init_sources(f"{a}/#1@2") == [f"{a}#1@2"]
     lineage = script_main("lineage")  # the pooled-lineage attribution does not apply to islands
     assert lineage([dst, "--out", str(tmp_path / "lin")]) == 2
     assert "not pooled" in capsys.readouterr().err
-    pooled, _ = R.initial_populations(FIG2A.replace(runs=2, init_from=f"{a}#1,{b}"))
+    pooled, _ = sources.initial_populations(FIG2A.replace(runs=2, init_from=f"{a}#1,{b}"))
     for r in range(2):
         np.testing.assert_array_equal(pooled[r, :2], pa[1, :2])
         np.testing.assert_array_equal(pooled[r, 2:], pb[r, :2])
@@ -435,7 +444,7 @@ def test_init_from_a_genotype_file_continues_one_genotype(tmp_path, capsys):
     seed; the generations done come from the file; bad files are one-line
     errors, exit code 2, and nothing is written or replaced."""
     src, dst, again = (str(tmp_path / x) for x in ("src", "dst", "again"))
-    R.evolve(src, FIG2A.replace(runs=2, generations=3), progress=False)
+    driver.evolve(src, FIG2A.replace(runs=2, generations=3), progress=False)
     export = script_main("export_genotype")
     gfile = str(tmp_path / "g.json")
     assert export([src, "--run", "1", "--generation", "1", "--out", gfile]) == 0
@@ -452,21 +461,21 @@ def test_init_from_a_genotype_file_continues_one_genotype(tmp_path, capsys):
     assert open(gfile).read() == before
 
     cfg = FIG2A.replace(runs=2, population=6, n_parents=4, init_from=gfile, seed=3, mutation_rate=0.5)
-    R.evolve(dst, cfg, progress=False)
+    driver.evolve(dst, cfg, progress=False)
     init = np.load(os.path.join(dst, "init_populations.npy"))
     assert init.shape == (2, 6, 165)
     np.testing.assert_array_equal(init[:, 0], np.stack([best[1, 1]] * 2))
     changed = np.any(init[:, 1:] != best[1, 1], -1)
     assert changed.all() and not np.array_equal(init[0, 1:], init[1, 1:])  # mutants, each run its own
     assert np.abs(init[:, 1:] - best[1, 1]).max() < 1  # near it, in [0, 1]
-    assert R.load_config(dst).init_generations == 2
-    R.evolve(again, cfg, progress=False)
+    assert R.load_config(dst).hooks.init_generations == 2
+    driver.evolve(again, cfg, progress=False)
     np.testing.assert_array_equal(np.load(os.path.join(again, "init_populations.npy")), init)
     np.testing.assert_array_equal(R.load_stats(again), R.load_stats(dst))
     # a .npy of K genotypes: the K first, then mutants of them in turn; no generations known
     two = str(tmp_path / "two.npy")
     np.save(two, best[:, 2])
-    pops, done = R.initial_populations(cfg.replace(init_from=two))
+    pops, done = sources.initial_populations(cfg.replace(init_from=two))
     np.testing.assert_array_equal(pops[:, :2], np.stack([best[:, 2]] * 2))
     assert done == 0 and np.abs(pops[:, 2::2] - best[0, 2]).max() <= np.abs(pops[:, 2::2] - best[1, 2]).max()
     # bad files

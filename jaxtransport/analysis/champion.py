@@ -4,7 +4,7 @@ re-evaluate the finalists on new trials, optionally evaluate the best of
 those on the Fig. 2a grid itself, pick the best.
 
 Pure analysis over genotype arrays; reading run directories and writing
-champion.json is :func:`jaxtransport.results.select_champion`.
+champion.json is :func:`jaxtransport.io.champion.select_champion`.
 """
 
 from __future__ import annotations

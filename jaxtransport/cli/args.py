@@ -56,7 +56,7 @@ def out_dir(a, source: str, name: str, marker: str) -> str:
     if a.out:
         prepare_out(a.out, marker, a.overwrite)
         return a.out
-    from jaxtransport.results import PACKAGED_CHAMPIONS, packaged_name
+    from jaxtransport.io.controllers import PACKAGED_CHAMPIONS, packaged_name
 
     packaged = packaged_name(source)
     if packaged is not None:  # a packaged champion: named after its file

@@ -1,5 +1,5 @@
 """``jaxtransport evolve``: the main job (the evolution driver is
-:func:`jaxtransport.io.rundir.evolve`)."""
+:func:`jaxtransport.io.driver.evolve`)."""
 
 from __future__ import annotations
 
@@ -80,7 +80,8 @@ _EVO_FLAGS = {
 }
 
 
-def _add_evolve(sub):
+def add(sub) -> None:
+    """The ``evolve`` command's parser."""
     from jaxtransport.evolution.engine import PRESETS
 
     p = sub.add_parser(
@@ -119,7 +120,7 @@ def _add_evolve(sub):
                    help="address of process 0 (default: detected from the cluster environment, e.g. SLURM)")
     d.add_argument("--num-processes", type=int, default=None, help="number of processes (default: detected)")
     d.add_argument("--process-id", type=int, default=None, help="this process's index, 0 .. N-1 (default: detected)")
-    p.set_defaults(func=_cmd_evolve)
+    p.set_defaults(func=run)
 
 
 def _initialize_distributed(a) -> None:
@@ -177,9 +178,11 @@ class _StopAtCheckpoint:
         return False
 
 
-def _cmd_evolve(a) -> int:
+def run(a) -> int:
     from jaxtransport.evolution.engine import PRESETS
-    from jaxtransport.io.rundir import evolve, is_genotype_file, load_config
+    from jaxtransport.io.driver import evolve
+    from jaxtransport.io.rundir import load_config
+    from jaxtransport.io.sources import is_genotype_file
     from jaxtransport.files import fresh_dir
 
     _initialize_distributed(a)
@@ -224,16 +227,7 @@ def _cmd_evolve(a) -> int:
         return 0
     if not a.json:
         print(f"run directory: {run_dir}")
-        if cfg.trial_set == "paper":
-            scene = f"{cfg.n_robots} robots, object {100 * cfg.obj_length:.0f} cm / {1000 * cfg.obj_mass:.0f} g"
-        else:
-            sizes = cfg.trial_groups()
-            scene = (f"trial set {cfg.trial_set} (a deviation from the paper): {cfg.grid_trials() // len(sizes)} "
-                     f"trials per group size {', '.join(map(str, sizes))}, Fig. 2a objects and start sides")
-            if cfg.paper_trials:
-                groups = ", ".join(f"{n} robots / {1000 * cfg.obj_mass * n / cfg.n_robots:.0f} g"
-                                   for n in cfg.paper_trial_groups())
-                scene += f"; {cfg.paper_trials} paper trials (object {100 * cfg.obj_length:.0f} cm; {groups})"
+        scene = cfg.objective.trials.describe(cfg)
         print(
             f"{cfg.runs} run(s) x {cfg.generations} generations x {cfg.population} genotypes x "
             f"{cfg.trials} trials x {cfg.steps} steps, {scene}"
@@ -241,27 +235,21 @@ def _cmd_evolve(a) -> int:
         )
         if cfg.world:
             print(world_line(dict(cfg.world)))
-        if cfg.init_from:
+        hooks = cfg.hooks
+        if hooks.init_from:
             # on --resume the populations come from the checkpoint; say where the run began
             began = "resumed; the run started" if a.resume else "starting"
-            if is_genotype_file(cfg.init_from):
-                print(f"{began} from the genotype(s) of {cfg.init_from} and mutants of them "
+            if is_genotype_file(hooks.init_from):
+                print(f"{began} from the genotype(s) of {hooks.init_from} and mutants of them "
                       f"(rate {cfg.mutation_rate}, sigma {cfg.mutation_sigma})")
             else:
-                print(f"{began} from the populations of {cfg.init_from}"
-                      + (" (one per run: islands)" if cfg.init_islands else ""))
-        if cfg.migrate_every:
-            print(f"islands: every {cfg.migrate_every} generations each run's {cfg.migrants} best replace "
-                  f"{cfg.migrants} children of the next run (a ring; a deviation from the paper's independent runs)")
-        if cfg.fitness_worst < 1.0:
-            mix = f", {cfg.fitness_mean_share:g} of it the mean over all" if cfg.fitness_mean_share else ""
-            print(f"fitness: mean over each genotype's worst {cfg.worst_trials()} of its {cfg.trials} trials{mix} "
-                  "(a deviation from the paper's mean over all)")
-        if cfg.table1_trials:
-            terms = (f", x min(1, f2 / {cfg.table1_gate:g} m)" if cfg.table1_gate else "") \
-                + (f", capped at {cfg.table1_cap:g}" if cfg.table1_cap else "")
-            print(f"fitness: + {cfg.table1_weight:g} x the Table 1 contrast over {cfg.table1_trials} static and "
-                  f"{cfg.table1_trials} non-static single-robot trials{terms} (a deviation from the paper)")
+                print(f"{began} from the populations of {hooks.init_from}"
+                      + (" (one per run: islands)" if hooks.init_islands else ""))
+        if hooks.migrate_every:
+            print(f"islands: every {hooks.migrate_every} generations each run's {hooks.migrants} best replace "
+                  f"{hooks.migrants} children of the next run (a ring; a deviation from the paper's independent runs)")
+        for line in cfg.objective.describe(cfg):
+            print(line)
     with _StopAtCheckpoint(run_dir) as stop:
         summary = evolve(run_dir, cfg, resume=bool(a.resume), progress=not a.no_progress, overwrite=a.overwrite,
                          stop=stop)
@@ -281,7 +269,7 @@ def _cmd_evolve(a) -> int:
         if stop.signal and summary.get("stopped"):
             print(f"stopped ({stop.signal}) at the checkpoint at generation {summary['generations']} of "
                   f"{summary['target_generations']}; continue with: jaxtransport evolve --resume {run_dir}")
-        kept = " populations/" if cfg.keep_every else ""
+        kept = " populations/" if cfg.hooks.keep_every else ""
         print(f"wrote {run_dir}/: config.json stats.csv best_genotypes.npy checkpoint.npz{kept} fitness.png "
               "summary.json")
     return 0

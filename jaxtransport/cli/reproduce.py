@@ -31,7 +31,7 @@ from jaxtransport.analysis.champion import GRID_RANKS
 from jaxtransport.analysis.grid import total
 from jaxtransport.config import ConfigError, world_text
 from jaxtransport.files import atomic_write, read_json
-from jaxtransport.results import load_evaluation
+from jaxtransport.io.evaluation import load_evaluation
 
 
 def _run(args: list[str]) -> None:
@@ -113,6 +113,17 @@ def grid_round_text(champ: dict) -> str:
     return (f" on the Fig. 2a grid, {gr['trials_per_condition']} per condition, seed {gr['seed']}: "
             f"{gr['conditions_met']} of {gr['conditions']} conditions at >= {100 * gr['threshold']:.0f} %"
             + (", ranked by successes" if gr.get("ranked_by") == "successes" else ""))
+
+
+def add(sub) -> None:
+    """The ``reproduce`` command's parser."""
+    rp = sub.add_parser("reproduce", help="the paper's post-evaluation of a run: champion, Fig. 2a, scalability, "
+                        "Fig. 2b / Table 1, paper_summary.md",
+                        description="Select the champion of RUN_DIR (unless it has one), evaluate it on the Fig. 2a "
+                        "grid, run the scalability study and the single-robot tests, and write paper_summary.md. "
+                        "Each stage is the command of the same name; a stage whose output exists is reused.")
+    add_arguments(rp)
+    rp.set_defaults(func=run)
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:

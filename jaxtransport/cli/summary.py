@@ -1,15 +1,39 @@
-"""``jaxtransport summary`` and ``figures``: tables and figures from saved results."""
+"""``jaxtransport summary``: tabulate run directories (best fitness, f2, when
+transport emerged), per run or per block of generations."""
 
 from __future__ import annotations
 
-import os
 
 from jaxtransport.config import ConfigError
 from jaxtransport.cli.args import json_lines, or_na
 
 
-def _cmd_summary(a) -> int:
-    from jaxtransport.results import run_summary
+def add(sub) -> None:
+    """The ``summary`` command's parser."""
+    m = sub.add_parser("summary", help="tabulate run directories: best fitness, f2, when transport emerged",
+                       description="Read each run directory's config.json and stats.csv and print, per run, the "
+                       "best fitness with its f1, f2, f3, the best genotype's largest f2, the first generation whose "
+                       "best genotype moved the object --moved m on average (with --sustain W: in W consecutive "
+                       "generations), and the population's mean f2 in the "
+                       "last generation: a markdown table (the one RESULTS.md quotes), or JSON lines.")
+    m.add_argument("run_dir", nargs="+")
+    m.add_argument("--at", type=int, default=None, help="summarise the first G generations only (default: all)")
+    m.add_argument("--moved", type=float, default=1.0, help="the distance (m) that counts as transport (default 1)")
+    m.add_argument("--sustain", type=int, default=1, metavar="W",
+                   help="count transport from the first of W consecutive generations at --moved (default 1: the "
+                   "first generation; a noisy run's best genotype can clear the bar once by luck)")
+    m.add_argument("--blocks", type=int, default=None, metavar="B",
+                   help="instead: per run, the means over each B generations of the best and the mean fitness, "
+                   "the best genotype's f2 (and Table 1 contrast, gate undone, with the share at the cap, for a "
+                   "run evolved with --table1-trials) and the population's mean f2")
+    m.add_argument("--from", dest="start", type=int, default=None, metavar="G",
+                   help="with --blocks: start the first block at generation G (default 0)")
+    m.add_argument("--json", action="store_true", help="one JSON line per run directory")
+    m.set_defaults(func=run)
+
+
+def run(a) -> int:
+    from jaxtransport.io.summaries import run_summary
 
     if a.at is not None and a.at < 1:
         raise ConfigError(f"--at must be >= 1, got {a.at}")
@@ -52,7 +76,7 @@ def _cmd_summary(a) -> int:
 
 
 def _print_blocks(a) -> int:
-    from jaxtransport.results import run_blocks
+    from jaxtransport.io.summaries import run_blocks
 
     if a.blocks < 1:
         raise ConfigError(f"--blocks must be >= 1 generation, got {a.blocks}")
@@ -86,50 +110,4 @@ def _print_blocks(a) -> int:
                         cells.append(f"{100 * b['best_at_cap']:.0f} %")
                 cells.append(f(b["mean_f2"]) + " m")
                 print("| " + " | ".join(cells) + " |")
-    return 0
-
-
-def _cmd_figures(a) -> int:
-    from jaxtransport.analysis.grid import ConditionResult
-    from jaxtransport.io.rundir import load_stats
-    from jaxtransport.results import load_evaluation
-    from jaxtransport.viz import plots
-    from jaxtransport.files import read_json
-
-    if not os.path.isdir(a.dir):
-        raise ConfigError(f"{a.dir} is not a directory")
-    written = []
-    for root, _, files in sorted(os.walk(a.dir)):
-        if "stats.csv" in files:
-            try:
-                stats = load_stats(root, components=True)
-            except ValueError as e:
-                raise ConfigError(f"{root}/stats.csv is corrupt: {e}") from None
-            plots.fitness_curves(stats, os.path.join(root, "fitness.png"))
-            written.append(os.path.join(root, "fitness.png"))
-        if "evaluation.json" in files:
-            meta, results = load_evaluation(root)
-            plots.fig2a(results, os.path.join(root, "fig2a.png"))
-            written.append(os.path.join(root, "fig2a.png"))
-            if plots.has_outcomes(results):
-                plots.outcomes(results, os.path.join(root, "outcomes.png"))
-                written.append(os.path.join(root, "outcomes.png"))
-            if len({r.condition.n_robots for r in results}) > 1:
-                plots.scalability(results, os.path.join(root, "scalability.png"))
-                written.append(os.path.join(root, "scalability.png"))
-        if "behaviour.json" in files:
-            d = read_json(os.path.join(root, "behaviour.json"))
-            try:
-                plots.fig2b(d["tests"], os.path.join(root, "fig2b.png"))
-                written.append(os.path.join(root, "fig2b.png"))
-                if d.get("detachments"):
-                    grid = [ConditionResult.from_dict(c) for c in d["detachments"]]
-                    plots.detachments(grid, os.path.join(root, "detachments.png"))
-                    written.append(os.path.join(root, "detachments.png"))
-            except (KeyError, TypeError, ValueError) as e:
-                raise ConfigError(f"{root}/behaviour.json is not a behaviour result: {e}") from None
-    if not written:
-        raise ConfigError(f"{a.dir} holds no stats.csv, evaluation.json or behaviour.json")
-    for w in written:
-        print(f"wrote {w}")
     return 0

@@ -2,4 +2,4 @@
 optax evolution strategy (``es``), both behind the ``Strategy`` protocol
 (``strategy``), and generations as compiled programs (``engine``). Run
 directories, checkpoints and resume are the output layer's
-(:mod:`jaxtransport.io.rundir`)."""
+(:mod:`jaxtransport.io.rundir`, the driver :mod:`jaxtransport.io.driver`)."""

@@ -3,7 +3,7 @@
 The paper's Table 1 says a single robot at the 30 cm / 600 g object
 repositions when the object stays where it is and hardly ever when a hand
 pushes it back; the paper's evolution never scores this, it emerges. Here
-(``EvoConfig.table1_trials`` K > 0) every generation also runs K "static"
+(the bonus term ``objectives.Table1Contrast`` with K trials) every generation also runs K "static"
 and K "non-static" single-robot trials, shared by all genotypes, exactly as
 ``jaxtransport behaviour`` does (one robot 0.2 m from the middle of a long
 face, facing it, 60 s, the unbounded plane, the non-static hand of
@@ -13,8 +13,7 @@ the force that just moves robot and object), and a genotype's fitness gains
     W x (share of static trials with >= 1 Table 1 event
          - share of non-static trials with >= 1 Table 1 event),
 
-W = ``EvoConfig.table1_weight``: a bonus in [-W, W] (with
-``EvoConfig.table1_gate`` D > 0, times min(1, f2 / D), the genotype's own
+W = its ``weight``: a bonus in [-W, W] (with its ``gate`` D > 0, times min(1, f2 / D), the genotype's own
 object displacement: no bonus for moving nothing). The Table 1 event count
 is :func:`jaxtransport.analysis.events.first_long_side_count` (repositioning
 events on the first long face touched, until the opposite long face is),
@@ -22,9 +21,8 @@ computed here in jax over the recorded trials (:func:`first_long_side_events`,
 tested against the NumPy one). Counting trials with an event rather than
 events keeps a robot that shuttles along a static face from earning more
 than one that repositions once. The group trials and their f1, f2, f3 are
-unchanged (their keys too), so ``stats.csv``'s best and mean fitness minus
-``f1 + f2 - f3`` is W times the contrast of the best genotype and the mean
-contrast.
+unchanged (their keys too); ``stats.csv`` records the bonus of the best
+genotype and the population's mean bonus (``best_table1``, ``mean_table1``).
 
 Why a deviation at all: in 2590 generations of the lineage that had the
 mechanism (research log, "The middle-world arm") selection for transport alone
@@ -128,13 +126,12 @@ def trials(key: jax.Array, params: SimParams, k: int, sim: SimConfig):
     return keys, bodies, per, sim
 
 
-def traces(key: jax.Array, pop: jnp.ndarray, params: SimParams, cfg, mask=None):
+def traces(key: jax.Array, pop: jnp.ndarray, params: SimParams, cfg, k: int, mask=None):
     """Every genotype of ``pop`` (P, 165) on the generation's :func:`trials`
-    (``cfg.table1_trials`` each; ``cfg`` the EvoConfig, for its solver
-    settings; ``mask``: ablated inputs), as one batch-minor batch (trial
-    ``g * 2K + e``). Returns ``(touch (T, P*2K) bool, face, along m, dt s
-    (P*2K,))`` per control step, the robot's contact with the object."""
-    k = cfg.table1_trials
+    (``k`` of each kind; ``cfg`` the EvoConfig, for its solver settings;
+    ``mask``: ablated inputs), as one batch-minor batch (trial ``g * 2K +
+    e``). Returns ``(touch (T, P*2K) bool, face, along m, dt s (P*2K,))`` per
+    control step, the robot's contact with the object."""
     keys, bodies, per, sim = trials(key, params, k, sim_config(cfg))
     sim = parallel.resolve_unroll(sim, pop.shape[0] * 2 * k * cfg.runs)  # the runs are vmapped copies of this call
     seeds, world, pm, th = population_inputs(keys, bodies, pop, per, sim, policies.CTRNN, params_batched=True)
@@ -143,11 +140,11 @@ def traces(key: jax.Array, pop: jnp.ndarray, params: SimParams, cfg, mask=None):
     return tr["touch_object"][:, 0], face, along, pm.dt
 
 
-def scores(key: jax.Array, pop: jnp.ndarray, params: SimParams, cfg, mask=None) -> jnp.ndarray:
+def scores(key: jax.Array, pop: jnp.ndarray, params: SimParams, cfg, k: int, mask=None) -> jnp.ndarray:
     """(P,) contrast of every genotype of ``pop`` (P, 165) on the
-    generation's :func:`trials` (:func:`traces`): the share of its static
-    trials with a Table 1 event minus the share of its non-static ones."""
-    k = cfg.table1_trials
-    count = first_long_side_events(*traces(key, pop, params, cfg, mask)).reshape(pop.shape[0], 2 * k)
+    generation's :func:`trials` (:func:`traces`, ``k`` of each kind): the
+    share of its static trials with a Table 1 event minus the share of its
+    non-static ones."""
+    count = first_long_side_events(*traces(key, pop, params, cfg, k, mask)).reshape(pop.shape[0], 2 * k)
     hit = (count >= 1).astype(jnp.float32)
     return jnp.mean(hit[:, :k], 1) - jnp.mean(hit[:, k:], 1)

@@ -1,2 +1,6 @@
-"""The output layer's run directories: format, checkpoints, resume, genotype
-sources for ``--init-from`` and the evolution driver (:mod:`jaxtransport.io.rundir`)."""
+"""The output layer's files: run directories (:mod:`.rundir`, their format),
+the evolution driver (:mod:`.driver`), where genotypes come from
+(:mod:`.sources`), the shipped controllers and their cards
+(:mod:`.controllers`), champion selection written to a run
+(:mod:`.champion`), evaluation results (:mod:`.evaluation`) and stats.csv
+summaries (:mod:`.summaries`)."""

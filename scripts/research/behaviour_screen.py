@@ -176,7 +176,7 @@ def main(argv=None) -> int:
     from jaxtransport.analysis.grid import evaluate_grid, total
     from jaxtransport.config import ConfigError
     from jaxtransport.files import check_settings, prepare_out, read_json, write_csv, write_json
-    from jaxtransport.results import load_run_history, run_disabled_sensors, run_world
+    from jaxtransport.io.sources import load_run_history, run_disabled_sensors, run_world
     from jaxtransport.sensors import sensor_mask
 
     try:

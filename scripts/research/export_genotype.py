@@ -18,7 +18,7 @@ import os
 import sys
 
 from jaxtransport.config import ConfigError
-from jaxtransport.results import export_genotype
+from jaxtransport.io.sources import export_genotype
 
 
 def main(argv=None) -> int:

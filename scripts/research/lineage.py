@@ -32,7 +32,8 @@ import sys
 import numpy as np
 
 from jaxtransport.config import ConfigError
-from jaxtransport.io.rundir import init_sources, load_checkpoint, load_config, pool_shares
+from jaxtransport.io.rundir import load_checkpoint, load_config
+from jaxtransport.io.sources import init_sources, pool_shares
 from jaxtransport.files import atomic_write, read_json, write_csv
 from jaxtransport.viz import plots
 
@@ -102,8 +103,8 @@ def main(argv=None) -> int:
         if a.margin < 1.0:
             raise ConfigError(f"--margin must be >= 1 (a ratio of distances), got {a.margin}")
         cfg = load_config(a.run_dir)
-        sources = init_sources(cfg.init_from)
-        if cfg.init_islands:
+        sources = init_sources(cfg.hooks.init_from)
+        if cfg.hooks.init_islands:
             raise ConfigError(f"{a.run_dir} started each run from one source (--init-islands), not pooled")
         if len(sources) < 2:
             raise ConfigError(f"{a.run_dir} did not start from pooled populations (--init-from A,B,...)")

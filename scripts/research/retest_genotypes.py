@@ -97,7 +97,8 @@ def main(argv=None) -> int:
     from jaxtransport.cli.args import int_list
     from jaxtransport.cli import main as cli
     from jaxtransport.files import atomic_write, check_settings, read_json, write_json
-    from jaxtransport.results import export_genotype, load_evaluation
+    from jaxtransport.io.evaluation import load_evaluation
+    from jaxtransport.io.sources import export_genotype
 
     def stage(args: list[str]) -> None:
         print("$ jaxtransport " + " ".join(args), flush=True)

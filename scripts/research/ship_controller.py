@@ -38,8 +38,154 @@ import argparse
 import os
 import sys
 
+import numpy as np
+
+from jaxtransport.analysis import behaviour, grid
 from jaxtransport.config import ConfigError
-from jaxtransport.results import PACKAGED_CHAMPION, PACKAGED_CHAMPIONS, is_selected, ship_champion, ship_genotype
+from jaxtransport.ctrnn import check_genotype
+from jaxtransport.files import genotype_digest, read_genotype_file, read_json, write_json
+from jaxtransport.io.controllers import PACKAGED_CHAMPION, PACKAGED_CHAMPIONS, _evolved_in, is_selected
+from jaxtransport.io.evaluation import load_evaluation
+from jaxtransport.io.sources import _provenance, load_run_history
+
+
+def _check_same_genes(path: str, genes) -> None:
+    """A controller's name never changes genes: refuse to write other genes
+    over an existing controller file (a new controller gets a new name)."""
+    if not os.path.exists(path):
+        return
+    try:
+        old = np.asarray(read_json(path).get("genotype"), np.float32)
+    except (OSError, ValueError, ConfigError):
+        return
+    if old.shape != np.shape(genes) or not np.array_equal(old, np.asarray(genes, np.float32)):
+        raise ConfigError(f"{path} already ships other genes: a new controller gets a new name "
+                          f"(retire the old one in CHANGELOG.md)")
+
+
+def ship_champion(run_dir: str, evaluation_dir: str | None = None, path: str = PACKAGED_CHAMPION,
+                  purpose: str = "") -> dict:
+    """Write ``run_dir``'s champion.json, with the Fig. 2a result of
+    ``evaluation_dir`` (rate per condition) when given, to ``path`` (by
+    default the package's own ``data/paper.json``), which must not hold
+    other genes already."""
+    src = os.path.join(run_dir, "champion.json")
+    if not os.path.exists(src):
+        raise ConfigError(f"{run_dir} has no champion.json; run `jaxtransport champion {run_dir}` first")
+    d = read_json(src)
+    check_genotype(d.get("genotype"))
+    if "provenance" not in d:  # a champion file from before provenance was recorded
+        d["provenance"] = _provenance(run_dir, load_run_history(run_dir)[0].shape[1])
+    if evaluation_dir is not None:
+        d["fig2a"] = _fig2a_entry(evaluation_dir)[0]
+    _check_same_genes(path, d["genotype"])
+    d = {"name": os.path.splitext(os.path.basename(path))[0], "purpose": purpose, **d}
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    write_json(path, d)
+    return d
+
+
+def _fig2a_entry(evaluation_dir: str) -> tuple[dict, dict]:
+    meta, results = load_evaluation(evaluation_dir)
+    overall = grid.total(results)
+    return {"source": os.path.normpath(evaluation_dir), "trials": meta.get("trials"), "steps": meta.get("steps"),
+            "seed": meta.get("seed"), "conditions": {r.condition.label: r.rate for r in results},
+            "successes": overall.successes, "of": overall.trials}, meta
+
+
+def _behaviour_entry(behaviour_dir: str) -> tuple[dict, dict]:
+    path = os.path.join(behaviour_dir, "behaviour.json") if os.path.isdir(behaviour_dir) else behaviour_dir
+    d = read_json(path)
+    try:  # from the per-trial lists, as reproduce and retest_genotypes read it: older files' summaries differ
+        tests = {t["test"]: {k: t[k] for k in ("trials", "repositioning_mean", "first_long_side_mean",
+                                               "trials_none_on_first_long_side")}
+                 for t in behaviour.summarize(d["tests"])}
+    except (KeyError, TypeError, ValueError) as e:
+        raise ConfigError(f"{path} is not a behaviour result: {e}") from None
+    return {"source": os.path.normpath(behaviour_dir), "seed": d.get("seed"), "hand": d.get("hand"),
+            "tests": tests}, d
+
+
+def pooled_behaviour(samples: list[dict]) -> dict:
+    """Per test, the trial-weighted means of several behaviour samples
+    (``ship_genotype``'s ``table1`` entries): what RESULTS.md reads Table 1
+    on ("pooled over 100 trials")."""
+    pooled = {}
+    for name in samples[0]["tests"]:
+        rows = [s["tests"][name] for s in samples if name in s["tests"]]
+        n = sum(r["trials"] for r in rows)
+        pooled[name] = {"trials": n,
+                        "repositioning_mean": sum(r["repositioning_mean"] * r["trials"] for r in rows) / n,
+                        "first_long_side_mean": sum(r["first_long_side_mean"] * r["trials"] for r in rows) / n,
+                        "trials_none_on_first_long_side": sum(r["trials_none_on_first_long_side"] for r in rows)}
+    return pooled
+
+
+def ship_genotype(genotype_file: str, evaluation_dirs=(), behaviour_dirs=(), path: str | None = None,
+                  note: str = "", purpose: str = "") -> dict:
+    """Ship a genotype file of one generation's best (``retest_genotypes.py``,
+    ``behaviour_screen.py``, ``export_genotype.py``: genotype, run,
+    generation, provenance) to ``path`` (a controller file that holds no
+    other genes yet) with what it was re-tested on: each
+    evaluation as a Fig. 2a sample (``fig2a`` the first, ``fig2a_samples``
+    all), each behaviour result as a Table 1 / Fig. 2b sample (``table1``,
+    with the samples pooled per test). Every sample must be of this genotype
+    (the digest of its genes, ``genotype_sha256``; for results written
+    before 0.8.23, the path of this file) and in the world the genotype was
+    evolved in, with its sensors (a check, so that a result of another
+    genotype, of the model's world or of an ablation is never shipped as
+    its own)."""
+    genes, d = read_genotype_file(genotype_file)
+    check_genotype(genes)
+    missing = [k for k in ("run", "generation", "provenance") if k not in d]
+    if not genotype_file.endswith(".json") or missing:
+        raise ConfigError(f"{genotype_file}: a genotype to ship needs a .json with run, generation and provenance "
+                          f"(missing: {', '.join(missing) or 'all'}); `python scripts/research/export_genotype.py` writes one")
+    disabled, world = _evolved_in(d)
+    me, digest = os.path.abspath(genotype_file), genotype_digest(genes)
+
+    def check(meta: dict, where: str):
+        # by the genes' digest (results from 0.8.23 on: the file may have moved), else by the path
+        src, theirs = meta.get("source"), meta.get("genotype_sha256")
+        if theirs is not None and theirs != digest:
+            raise ConfigError(f"{where} is a result of another genotype ({src}), not of {genotype_file}")
+        if theirs is None and (src is None or os.path.abspath(src) != me):
+            raise ConfigError(f"{where} is a result of {src}, not of {genotype_file}")
+        if dict(meta.get("world") or {}) != world:
+            raise ConfigError(f"{where} ran in the world {meta.get('world') or {}}, not in the one "
+                              f"{genotype_file} was evolved in ({world or 'the model'})")
+        if tuple(meta.get("disable_sensors") or ()) != disabled:
+            ran = ", ".join(meta.get("disable_sensors") or ()) or "none"
+            evolved = ", ".join(disabled) or "none"
+            raise ConfigError(f"{where} ran with its sensors disabled: {ran}, not as {genotype_file} was evolved "
+                              f"({evolved}): an ablation's result")
+
+    def samples(dirs, read) -> list[dict]:
+        entries = []
+        for where in dirs:
+            entry, meta = read(where)
+            check(meta, where)
+            # the sample's own record of its genes (None for results before 0.8.23, matched by the path)
+            entries.append({**entry, "genotype_sha256": meta.get("genotype_sha256")})
+        return entries
+
+    if path is None:
+        raise ConfigError("ship_genotype needs the path of the controller file to write")
+    _check_same_genes(path, np.asarray(genes, np.float32))
+    out = {"name": os.path.splitext(os.path.basename(path))[0], "purpose": purpose}
+    out.update({k: v for k, v in d.items() if k != "genotype"})
+    out["genotype"] = [float(x) for x in np.asarray(genes, np.float32)]
+    out["genotype_sha256"] = digest  # read_genotype_file checks the genes against it
+    out["note"] = note
+    if evaluation_dirs:
+        fig2a = samples(evaluation_dirs, _fig2a_entry)
+        out["fig2a"], out["fig2a_samples"] = fig2a[0], fig2a
+    if behaviour_dirs:
+        tests = samples(behaviour_dirs, _behaviour_entry)
+        out["table1"] = {"samples": tests, "pooled": pooled_behaviour(tests)}
+    os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    write_json(path, out)
+    return out
 
 
 def main(argv=None) -> int:

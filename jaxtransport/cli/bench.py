@@ -1,4 +1,5 @@
-"""``jaxtransport calibrate`` and ``bench``: the calibration checks and the benchmark."""
+"""``jaxtransport bench``: time a workload after compilation (a JSON line), or
+regenerate docs/performance.md (``--markdown``)."""
 
 from __future__ import annotations
 
@@ -6,33 +7,31 @@ import json
 
 from jaxtransport.config import ConfigError
 from jaxtransport.cli import args
-from jaxtransport.cli.args import world_args, world_line
+from jaxtransport.cli.args import int_list
 
 
-def _cmd_calibrate(a) -> int:
-    from jaxtransport.analysis import calibration
-
-    bad = [n for n in a.groups if not 2 <= n <= 16]
-    if bad:
-        raise ConfigError(f"--groups sizes must be in 2..16, got {bad}")
-    world = world_args(a.world)
-    checks = calibration.run_all(groups=a.groups, world=world)  # checks the world (ConfigError: exit 2)
-    world = dict(sorted(world.items()))
-    ok = all(c.passed for c in checks)
-    if a.json:
-        print(json.dumps({"checks": [c.as_dict() for c in checks], "all_pass": ok, "world": world}))
-    else:
-        if world:
-            print(world_line(world))
-        w = max(len(c.name) for c in checks)
-        print(f"{'check':<{w}}  {'measured':>10}  {'required':<14} pass")
-        for c in checks:
-            print(f"{c.name:<{w}}  {c.measured:>10.4g}  {c.required:<14} {'yes' if c.passed else 'NO'}")
-        print(f"{sum(c.passed for c in checks)}/{len(checks)} checks pass")
-    return 0 if ok else 1
+def add(sub) -> None:
+    """The ``bench`` command's parser."""
+    b = sub.add_parser("bench", help="time a workload after compilation (prints a JSON line)",
+                       description="Default: one generation of the paper's experiment, 24,000 trials in one call. "
+                       "--workload evaluate: one genotype on the Fig. 2a grid.")
+    b.add_argument("--workload", choices=["evolution", "evaluate"], default="evolution")
+    b.add_argument("--runs", type=int, default=20)
+    b.add_argument("--robots", type=int, default=4)
+    b.add_argument("--genotypes", type=int, default=100)
+    b.add_argument("--trials", type=int, default=None, help="trials per genotype (12) or per condition (10)")
+    b.add_argument("--steps", type=int, default=None, help="steps per trial (900; evaluate: 1384)")
+    b.add_argument("--groups", type=int_list, default=(3, 4, 5, 6), help="evaluate: group sizes")
+    b.add_argument("--no-stages", action="store_true", help="skip the per-stage split (physics, sensors, ...)")
+    b.add_argument("--stage-trials", type=int, default=3000, help="trials on one device for the per-stage split")
+    b.add_argument("--json", action="store_true", help="print only the JSON line")
+    b.add_argument("--markdown", metavar="FILE", default=None,
+                   help="instead: run the standard workloads (4, 16 and 64 robots at the paper's batch, one run, "
+                        "the Fig. 2a grid) and write FILE (e.g. docs/performance.md), replaced, not appended")
+    b.set_defaults(func=run)
 
 
-def _cmd_bench(a) -> int:
+def run(a) -> int:
     from jaxtransport.analysis.bench import run_bench, run_eval_bench
 
     if a.markdown:

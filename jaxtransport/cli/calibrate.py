@@ -1,0 +1,43 @@
+"""``jaxtransport calibrate``: the calibration checks of MODEL.md section 6."""
+
+from __future__ import annotations
+
+import json
+
+from jaxtransport.config import ConfigError
+from jaxtransport.cli.args import int_list, world_args, world_line
+
+
+def add(sub) -> None:
+    """The ``calibrate`` command's parser."""
+    c = sub.add_parser("calibrate", help="run the calibration checks of MODEL.md section 6",
+                       description="Scripted pushers against the paper's facts; exit 0 only when all pass.")
+    c.add_argument("--groups", type=int_list, default=(3, 4, 5, 6), help="group sizes for the force checks (2-16)")
+    c.add_argument("--world", action="append", metavar="NAME=VALUE", default=None,
+                   help="run the checks in a changed world (a SimParams field, e.g. mu_contact=0.35, as evolve "
+                   "--world takes it; repeatable): which of the paper's facts still hold there")
+    c.add_argument("--json", action="store_true", help="print one JSON object")
+    c.set_defaults(func=run)
+
+
+def run(a) -> int:
+    from jaxtransport.analysis import calibration
+
+    bad = [n for n in a.groups if not 2 <= n <= 16]
+    if bad:
+        raise ConfigError(f"--groups sizes must be in 2..16, got {bad}")
+    world = world_args(a.world)
+    checks = calibration.run_all(groups=a.groups, world=world)  # checks the world (ConfigError: exit 2)
+    world = dict(sorted(world.items()))
+    ok = all(c.passed for c in checks)
+    if a.json:
+        print(json.dumps({"checks": [c.as_dict() for c in checks], "all_pass": ok, "world": world}))
+    else:
+        if world:
+            print(world_line(world))
+        w = max(len(c.name) for c in checks)
+        print(f"{'check':<{w}}  {'measured':>10}  {'required':<14} pass")
+        for c in checks:
+            print(f"{c.name:<{w}}  {c.measured:>10.4g}  {c.required:<14} {'yes' if c.passed else 'NO'}")
+        print(f"{sum(c.passed for c in checks)}/{len(checks)} checks pass")
+    return 0 if ok else 1
