@@ -85,7 +85,7 @@ class SimConfig:
     #: the "points" model's Gauss-Seidel sweeps over the points per pass (C).
     friction_passes: int = 1
     #: Newton steps of the "ellipse" model's prox per pass (C): converged to
-    #: float32 rounding in 2-3 (tests/test_ground.py).
+    #: float32 rounding in 2-3 (tests/world/test_ground.py).
     newton_steps: int = 3
     #: after the passes, robot-object and robot-robot contacts once more, then
     #: the ground (C): keeps a pusher from closing in on a sliding object

@@ -19,7 +19,7 @@ def _scripts() -> list[str]:
 
 
 def test_every_script_has_a_docstring_and_a_test():
-    tests = "".join(open(p).read() for p in glob.glob(os.path.join(ROOT, "tests", "*.py")))
+    tests = "".join(open(p).read() for p in glob.glob(os.path.join(ROOT, "tests", "**", "*.py"), recursive=True))
     run_by_tests = set(re.findall(r'script(?:_main)?\("([a-z_]+)"\)', tests))
     missing_doc, untested = [], []
     for path in _scripts():

@@ -6,7 +6,10 @@
 2. output: files, the ``io/`` package (run directories, the evolution
    driver, genotype sources, shipped controllers, champion and evaluation
    files, summaries), figures (``viz/``);
-3. the command line (``cli``: one module per group of commands).
+3. the command line (``cli``: one module per command).
+
+The tests mirror the package: every module with code has its own test file
+(:func:`file_of`).
 
 Read from the source (every ``import`` statement, including those inside
 functions), so nothing is imported to check it.
@@ -38,6 +41,10 @@ LAYERS = {
     "jaxtransport.evolution.ga": CORE,
     "jaxtransport.evolution.es": CORE,
     "jaxtransport.evolution.engine": CORE,
+    "jaxtransport.evolution.strategy": CORE,
+    "jaxtransport.evolution.objectives": CORE,
+    "jaxtransport.evolution.hooks": CORE,
+    "jaxtransport.evolution.contrast": CORE,
     "jaxtransport.analysis": ANALYSIS,
     "jaxtransport.envs": ANALYSIS,
     "jaxtransport.files": OUTPUT,
@@ -131,3 +138,30 @@ def test_the_check_sees_an_upward_import(tmp_path):
     got = imports(str(bad), modules())
     assert got == {"jaxtransport.cli", "jaxtransport.analysis.grid"}
     assert max(layer(t) for t in got) > layer("jaxtransport.rollout")
+
+
+def file_of(module: str, path: str) -> str | None:
+    """The test file of a module: ``jaxtransport/a/b.py`` -> ``tests/a/test_b.py``;
+    a package's ``__init__`` -> ``tests/a/test_a.py`` (the top package's
+    ``tests/test_jaxtransport.py``, as is ``__main__``'s); None for a module
+    with no code (a docstring, imports)."""
+    tree = ast.parse(open(path).read())
+    if not [n for n in tree.body if not isinstance(n, (ast.Expr, ast.Import, ast.ImportFrom))]:
+        return None
+    parts = module.split(".")[1:]
+    if path.endswith("__init__.py"):
+        return os.path.join("tests", *parts, f"test_{parts[-1] if parts else 'jaxtransport'}.py")
+    if parts == ["__main__"]:
+        return os.path.join("tests", "test_jaxtransport.py")
+    return os.path.join("tests", *parts[:-1], f"test_{parts[-1]}.py")
+
+
+def test_every_module_has_its_own_test_file():
+    root = os.path.dirname(ROOT)
+    missing = sorted(f"{m} -> {t}" for m, path in modules().items()
+                     if (t := file_of(m, path)) and not os.path.exists(os.path.join(root, t)))
+    assert not missing, "modules without a test file:\n" + "\n".join(missing)
+    # and every test folder is a package (pytest imports tests/a/test_b.py as tests.a.test_b)
+    for d, _, files in os.walk(os.path.join(root, "tests")):
+        if any(f.startswith("test_") for f in files):
+            assert os.path.exists(os.path.join(d, "__init__.py")), d

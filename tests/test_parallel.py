@@ -1,11 +1,6 @@
 """Batches split across devices: the XLA option configure_cpu sets, the split
 itself, and the solver-loop choice that depends on the per-device batch."""
 
-import json
-import os
-import subprocess
-import sys
-
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -15,37 +10,6 @@ from jaxtransport import parallel, policies, scenarios
 from jaxtransport.config import SimConfig, default_params
 from jaxtransport.evolution import engine as E
 from jaxtransport.rollout import run_batch
-
-ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-
-
-def _python(code: str, **env_changes) -> subprocess.CompletedProcess:
-    env = {k: v for k, v in os.environ.items() if k not in ("XLA_FLAGS", "JAXTRANSPORT_CPU_DEVICES")}
-    env.update(env_changes)
-    env["PYTHONPATH"] = ROOT + os.pathsep + env.get("PYTHONPATH", "")
-    return subprocess.run([sys.executable, "-c", code], env=env, cwd=ROOT, capture_output=True, text=True)
-
-
-DEVICES = ("import jaxtransport, jax, json; k = jaxtransport.configure_cpu(); "
-           "print(json.dumps([len(jax.devices()), jaxtransport._usable_cores(), k]))")
-IMPORT_ONLY = "import jaxtransport.cli, jaxtransport.io.rundir, jax, json; print(len(jax.devices()))"
-LATE = "import jax, jaxtransport, json; n = len(jax.devices()); print(json.dumps([n, jaxtransport.configure_cpu(4)]))"
-
-
-@pytest.mark.slow
-def test_configure_cpu_sets_one_device_per_core_unless_told():
-    n, cores, k = json.loads(_python(DEVICES).stdout)
-    assert n == k == min(cores, 16)
-    assert json.loads(_python(DEVICES, JAXTRANSPORT_CPU_DEVICES="3").stdout)[0] == 3
-    # the user's own XLA_FLAGS and the opt-out win
-    assert json.loads(_python(DEVICES, XLA_FLAGS="--xla_force_host_platform_device_count=1",
-                              JAXTRANSPORT_CPU_DEVICES="3").stdout)[0] == 1
-    assert json.loads(_python(DEVICES, JAXTRANSPORT_XLA_DEFAULTS="0", JAXTRANSPORT_CPU_DEVICES="3").stdout)[0] == 1
-    bad = _python(DEVICES, JAXTRANSPORT_CPU_DEVICES="zero")
-    assert bad.returncode != 0 and "JAXTRANSPORT_CPU_DEVICES must be a positive integer" in bad.stderr
-    # importing changes nothing; after JAX started, configure_cpu reports what JAX has
-    assert _python(IMPORT_ONLY, JAXTRANSPORT_CPU_DEVICES="3").stdout.strip() == "1"
-    assert json.loads(_python(LATE).stdout) == [1, 1]
 
 
 def test_resolve_unroll_by_trials_per_device(monkeypatch):
@@ -62,7 +26,6 @@ def test_resolve_unroll_by_trials_per_device(monkeypatch):
     assert parallel.resolve_unroll(cfg.replace(unroll=True), 2).unroll is True
     with pytest.raises(ValueError, match="unroll"):
         SimConfig(unroll="yes").validate()
-
 
 @pytest.mark.skipif(len(jax.devices()) < 2, reason="needs two devices (two CPU cores)")
 def test_split_batch_gives_the_same_trials():
@@ -88,7 +51,6 @@ def test_split_batch_gives_the_same_trials():
     c, _ = run_batch(keys, bodies, cmd, p, cfg, policies.CONSTANT, 40)
     assert np.array_equal(np.asarray(a.bodies.robot_pos), np.asarray(c.bodies.robot_pos))
 
-
 @pytest.mark.skipif(len(jax.devices()) < 2, reason="needs two devices (two CPU cores)")
 def test_one_run_splits_its_population():
     pops = jnp.zeros((1, 8, 165))
@@ -100,7 +62,6 @@ def test_one_run_splits_its_population():
     odd = E.shard_population(jnp.zeros((1, 7, 165))) if len(jax.devices()) == 2 else pops
     assert len(odd.sharding.device_set) == 1
 
-
 def test_chunk_count_divides_the_population(monkeypatch):
     monkeypatch.setattr(parallel, "n_devices", lambda: 2)
     monkeypatch.setattr(parallel, "CHUNK_TRIALS", 3000)
@@ -109,7 +70,6 @@ def test_chunk_count_divides_the_population(monkeypatch):
     assert parallel.chunks(100, 12 * 30) == 10  # 18,000 per device: 6 chunks needed, 10 divides 100
     assert parallel.chunks(7, 12 * 1000) == 7  # a prime population: one genotype per chunk
     assert parallel.chunks(100, 12 * 20, robots=16) == 20  # 16 robots: chunks of at most 750 per device
-
 
 @pytest.mark.slow
 def test_chunked_population_gives_the_same_trials(monkeypatch):

@@ -10,7 +10,6 @@ import shutil
 import numpy as np
 import pytest
 
-from jaxtransport.cli import reproduce
 from tests._scripts import ROOT, script, script_main
 
 
@@ -32,7 +31,6 @@ def test_sweep_mass_writes_one_row_per_condition(tmp_path, capsys):
     assert sweep(["--masses", "-0.1", "--out", str(tmp_path / "bad")]) == 2
     assert "masses and lengths must be > 0" in capsys.readouterr().err
 
-
 def test_custom_controller_is_a_policy_the_grid_runs(tmp_path):
     controller = script_main("custom_controller")
     out = str(tmp_path / "custom")
@@ -40,7 +38,6 @@ def test_custom_controller_is_a_policy_the_grid_runs(tmp_path):
     d = json.load(open(os.path.join(out, "custom_controller.json")))
     assert len(d["scripted"]) == len(d["champion"]) == 4 and d["theta"] == [0.05, 20.0, 40.0]
     assert controller(["--theta", "1,2", "--groups", "3"]) == 2
-
 
 def test_custom_controller_steers_to_the_object_and_backs_off_when_stuck():
     """The scripted policy's decisions, by hand: object seen on the right ->
@@ -62,7 +59,6 @@ def test_custom_controller_steers_to_the_object_and_backs_off_when_stuck():
         wheels.append(np.asarray(w)[:, 0, 0])
     assert np.allclose(wheels[0], 1.0) and np.allclose(wheels[1], 1.0)  # pushes through the patience
     assert wheels[3][0] < 0 and wheels[3][1] < 0  # then reverses
-
 
 def _profile_trace(done_at=None):
     """A hand-made trace: the object turned 90 deg (its length along world y),
@@ -89,7 +85,6 @@ def _profile_trace(done_at=None):
     theta = np.tile(np.array([np.pi, 0.0, 0.0]), (t, 1))
     return {"obj_pos": obj_pos, "obj_theta": np.full(t, np.pi / 2), "robot_pos": obj_pos[:, None, :] + rel,
             "robot_theta": theta, "touch_object": touch, "touch_robot": touch_robot, "done": done}
-
 
 def test_contact_profile_by_hand(tmp_path, capsys):
     mod = script("contact_profile")
@@ -140,44 +135,6 @@ def test_contact_profile_by_hand(tmp_path, capsys):
     assert mod["main"]([str(d)]) == 2
     assert "not a render trace" in capsys.readouterr().err
 
-
-def test_paper_summary_names_the_world_and_sensors_of_the_evolution():
-    evolved_in = reproduce.evolved_in
-    assert evolved_in({"disable_sensors": [], "world": {}}) == []
-    assert evolved_in({}) == []  # a champion.json from before 0.8.3
-    lines = evolved_in({"disable_sensors": ["optic_flow"], "world": {"flow_noise": 0.1, "mu_contact": 0.35}})
-    assert lines == ["Evolved without optic_flow: those inputs are zeroed in every stage.",
-                     "Evolved in a changed world (flow_noise = 0.1, mu_contact = 0.35): every stage runs in it.", ""]
-    text = reproduce.grid_round_text
-    assert text({"successes": 3}) == ""  # no third round
-    gr = {"trials_per_condition": 40, "seed": 3, "conditions_met": 11, "conditions": 16, "threshold": 0.8}
-    assert text({"grid_round": gr}) == " on the Fig. 2a grid, 40 per condition, seed 3: 11 of 16 conditions at >= 80 %"
-    assert text({"grid_round": {**gr, "ranked_by": "successes"}}).endswith("at >= 80 %, ranked by successes")
-
-
-def test_paper_summary_behaviour_table_reads_files_of_older_versions(tmp_path):
-    """The single-robot table is recomputed from the per-trial lists: a
-    behaviour.json saved before the summary's field was renamed (0.8.11)
-    gives the same table, counted by hand."""
-    table = reproduce.behaviour_table
-    test = {"length": 0.3, "mass": 0.6, "counter_push": False, "dt": 0.13, "repositioning": [0, 2, 1],
-            "first_long_side": [0, 1, 0], "other_side_step": [-1, 10, -1], "contact_s": [50.0, 40.0, 30.0],
-            "displacement": [0.1, 0.2, 0.3]}
-    old = {"command": "jaxtransport behaviour g.npy", "tests": {"H": test},
-           "summary": [{"test": "H", "trials_without_repositioning": 2}]}  # the old name, incomplete
-    d = tmp_path / "b"
-    d.mkdir()
-    (d / "behaviour.json").write_text(json.dumps(old))
-    lines = table(str(d))
-    # 3 events in 3 trials; 1 on the first long side; 2 trials with none there
-    assert lines[2] == "| H | 30 cm / 600 g | 1.00 | 0.33 | 2/3 | 40.0 | - | 0.200 |"  # no head-on times before 0.8.13
-    test["head_on_s"] = [30.0, 0.0, 6.0]
-    (d / "behaviour.json").write_text(json.dumps({**old, "tests": {"H": test}}))
-    assert table(str(d))[2] == "| H | 30 cm / 600 g | 1.00 | 0.33 | 2/3 | 40.0 | 30 % | 0.200 |"  # 36 of 120 s
-    assert lines[-2] == "Non-static hand: touching (`behaviour --hand`)."  # the rule of the files before 0.8.13
-    assert lines[-1] == "Command: `jaxtransport behaviour g.npy`"
-
-
 @pytest.mark.slow
 def test_lineage_attributes_genotypes_to_the_pooled_sources(tmp_path, capsys):
     """scripts/research/lineage.py: by hand, the distance to each lineage's nearest
@@ -210,7 +167,6 @@ def test_lineage_attributes_genotypes_to_the_pooled_sources(tmp_path, capsys):
     assert mod["main"]([a, "--out", str(tmp_path / "bad")]) == 2
     assert "did not start from pooled populations" in capsys.readouterr().err
     assert mod["main"]([pooled, "--margin", "0.5", "--out", str(tmp_path / "bad")]) == 2
-
 
 def test_ranking_blocks_by_hand(tmp_path, capsys):
     """Mean and best first-round successes per run and block of generations,
@@ -247,7 +203,6 @@ def test_ranking_blocks_by_hand(tmp_path, capsys):
     for argv, msg in cases:
         assert rb(argv) == 2
         assert msg in capsys.readouterr().err
-
 
 @pytest.mark.slow
 def test_behaviour_screen_tests_each_generations_best_in_its_world(tmp_path, capsys):
@@ -299,7 +254,6 @@ def test_behaviour_screen_tests_each_generations_best_in_its_world(tmp_path, cap
     assert row["static_first_long"] == got["static_first_long"]  # the tests unchanged by the grid
     assert os.path.getsize(os.path.join(grid_out, "transport.png")) > 0
 
-
 def test_behaviour_screen_resumes_an_interrupted_screen(tmp_path, capsys):
     """scripts/research/behaviour_screen.py: rows already in screen-partial.json are
     kept (not recomputed), the rest are computed as in one go, the file goes
@@ -337,7 +291,6 @@ def test_behaviour_screen_resumes_an_interrupted_screen(tmp_path, capsys):
         assert mod["main"](args + ["--out", str(other)]) == 2
         assert "has no readable rows" in capsys.readouterr().err
         assert json.loads((other / mod["PARTIAL"]).read_text()) == bad
-
 
 @pytest.mark.slow
 def test_retest_genotypes_reruns_the_tests_with_and_without_the_backward_flow(tmp_path, capsys, monkeypatch):
@@ -457,7 +410,6 @@ def test_retest_genotypes_reruns_the_tests_with_and_without_the_backward_flow(tm
     with pytest.raises(SystemExit):
         ship([run, "--behaviour", base + "-seed1", "--out", bad])
 
-
 def test_pooled_behaviour_weights_by_trials():
     """Two Table 1 samples of 50 and 150 trials pooled per test by hand."""
     pooled_behaviour = script("ship_controller")["pooled_behaviour"]
@@ -470,7 +422,6 @@ def test_pooled_behaviour_weights_by_trials():
     assert p["trials"] == 200 and p["trials_none_on_first_long_side"] == 14
     assert p["repositioning_mean"] == pytest.approx((100 + 150) / 200)
     assert p["first_long_side_mean"] == pytest.approx((50 + 90) / 200)
-
 
 def test_trade_front_flags_the_bar_by_hand(tmp_path, capsys):
     """scripts/research/trade_front.py: the two halves of the bar per genotype (by

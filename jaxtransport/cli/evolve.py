@@ -9,6 +9,7 @@ import signal
 import sys
 
 from jaxtransport.config import ConfigError
+from jaxtransport.evolution import strategy
 from jaxtransport.sensors import SENSOR_SLICES
 from jaxtransport.cli.args import int_list, world_args, world_line
 
@@ -196,14 +197,19 @@ def run(a) -> int:
         from jaxtransport.evolution.engine import world_pairs
 
         overrides["world"] = world_pairs(world_args(a.world))
-    ga_only = [f for f in ("--elite", "--parents", "--crossover", "--mutation-rate", "--mutation-sigma")
-               if getattr(a, f[2:].replace("-", "_")) is not None]
+    # flags given for fields that only another strategy reads (the GA's --elite, ... under openai-es)
+    given = {field: flag for flag, (field, _, _) in _EVO_FLAGS.items()
+             if getattr(a, flag[2:].replace("-", "_")) is not None}
     if a.population is not None and a.elite is None and a.parents is None and not a.resume:
         # the paper's 8 elites and 60 parents of 100 genotypes, in proportion
         overrides["n_elite"] = max(1, round(0.08 * a.population)) if a.population > 1 else 0
         overrides["n_parents"] = max(1, round(0.60 * a.population))
-    if overrides.get("algorithm", "ga") != "ga" and ga_only:
-        raise ConfigError(f"{', '.join(ga_only)} apply to the GA only, not to --algorithm {overrides['algorithm']}")
+    if "algorithm" in overrides:
+        chosen = strategy.get(overrides["algorithm"])
+        for other in strategy.STRATEGIES.values():
+            foreign = [given[f] for f in other.reads if f in given and f not in chosen.reads]
+            if foreign:
+                raise ConfigError(f"{', '.join(foreign)} apply to {other.name} only, not to --algorithm {chosen.name}")
     if a.resume:
         if a.preset or a.out:
             raise ConfigError("--resume takes its config from the run directory; drop --preset/--out")

@@ -331,7 +331,7 @@ def reporting(on_generation):
     """Within this block, programs compiled with ``tick=True`` call
     ``on_generation(g)`` on the host as each generation ``g`` finishes (once
     per device that runs a share of it): the progress bar of
-    ``rundir.evolve``. Outside any block the ticks do nothing."""
+    ``io.driver.evolve``. Outside any block the ticks do nothing."""
     _LISTENERS.append(on_generation)
     try:
         yield

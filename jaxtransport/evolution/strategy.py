@@ -10,7 +10,7 @@ enter the compiled program as traced inputs, so another rate reuses it.
 
 The paper's GA and the OpenAI-ES are registered here. Adding a strategy is
 one module that builds a :class:`Strategy` and one :func:`register` call
-(``tests/test_strategy.py`` adds a random search that way).
+(``tests/evolution/test_strategy.py`` adds a random search that way).
 """
 
 from __future__ import annotations
@@ -36,6 +36,8 @@ class Strategy(NamedTuple):
     * ``validate(cfg)``: refuse a config it cannot run (ConfigError);
     * ``rate_fields``: the EvoConfig fields it reads from ``rates`` (traced);
     * ``own_fields``: EvoConfig fields only it takes (refused with others);
+    * ``reads``: every EvoConfig field of its own that it reads (the CLI
+      refuses their flags under another strategy: ``--elite`` with the ES);
     * ``has_population``: its state is the population itself (GA), so it can
       start from saved populations and exchange migrants.
     """
@@ -47,6 +49,7 @@ class Strategy(NamedTuple):
     validate: Callable[[Any], None] = lambda cfg: None
     rate_fields: tuple[str, ...] = ()
     own_fields: tuple[str, ...] = ()
+    reads: tuple[str, ...] = ()
     has_population: bool = False
 
 
@@ -71,6 +74,7 @@ GA = Strategy(
     tell=lambda key, state, fitness, cfg, rates: next_generation(key, state, fitness, _ga_params(cfg, rates)),
     validate=_ga_validate,
     rate_fields=("crossover", "mutation_rate", "mutation_sigma"),
+    reads=("n_elite", "n_parents", "crossover", "mutation_rate", "mutation_sigma"),
     has_population=True,
 )
 
@@ -106,6 +110,7 @@ OPENAI_ES = Strategy(
     validate=_es_validate,
     rate_fields=("es_sigma", "es_learning_rate", "es_weight_decay"),
     own_fields=("es_sigma", "es_learning_rate", "es_weight_decay", "es_optimizer"),
+    reads=("es_sigma", "es_learning_rate", "es_weight_decay", "es_optimizer"),
 )
 
 

@@ -117,7 +117,7 @@ def seeded_populations(cfg: EvoConfig, path: str) -> tuple[np.ndarray, int]:
 
 
 def initial_populations(cfg: EvoConfig) -> tuple[np.ndarray, int]:
-    """The populations (R, P, 165) that ``cfg.init_from`` holds and the most
+    """The populations (R, P, 165) that ``cfg.hooks.init_from`` holds and the most
     generations any of its sources had done.
 
     One directory: the last checkpoint of its first ``cfg.runs`` runs

@@ -9,7 +9,7 @@ with jax.numpy, which XLA fuses and vectorises like any other arithmetic:
 
 * :func:`sincos`: Cody-Waite reduction to [-pi/4, pi/4] with a three-part
   pi/4 and the Cephes ``sinf``/``cosf`` minimax polynomials: within 2e-7 of
-  float64 for |x| < 8192 rad (tests/test_geometry.py);
+  float64 for |x| < 8192 rad (tests/world/test_geometry.py);
 * :func:`atan2`: octant reduction and Abramowitz & Stegun 4.4.49 (error
   < 2e-8 on [0, 1]): within 1e-6 rad of float64.
 

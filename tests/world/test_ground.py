@@ -10,6 +10,7 @@ import pytest
 from jaxtransport.config import GROUND_TORQUE, SimConfig, default_params
 from jaxtransport.world.ground import ellipse_impulse, limits
 
+
 M, I = 0.6, 0.6 * (0.30**2 + 0.06**2) / 12
 A, B = 0.02, 0.02 * 0.15 * GROUND_TORQUE  # N s, N m s
 

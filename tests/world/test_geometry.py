@@ -8,6 +8,7 @@ import pytest
 
 from jaxtransport.world import geometry as G
 
+
 HALF = jnp.array([0.15, 0.03])
 
 

@@ -1,4 +1,4 @@
-"""The evaluation commands end to end on a tiny run: champion, evaluate,
+"""cli/evaluate.py and the commands on one controller end to end on a tiny run: champion, evaluate,
 behaviour, render; JSON outputs; refusals with exit code 2."""
 
 import json
@@ -8,12 +8,12 @@ import numpy as np
 import pytest
 
 from jaxtransport.cli import main
+
 from tests._scripts import script_main
 
 
 def _out(capsys):
     return capsys.readouterr().out.strip().splitlines()[-1]
-
 
 @pytest.mark.slow
 def test_evaluation_commands_on_a_tiny_run(tmp_path, capsys, monkeypatch):
@@ -127,49 +127,26 @@ def test_evaluation_commands_on_a_tiny_run(tmp_path, capsys, monkeypatch):
     assert os.path.getsize(os.path.join("run", "evaluation", "fig2a.png")) > 0
     assert main(["figures", "renders"]) == 2
 
-
 def champ_genotype(run):
     with open(os.path.join(run, "champion.json")) as f:
         return json.load(f)["genotype"]
 
-
-def test_evaluation_commands_refuse_bad_input(tmp_path, capsys, monkeypatch):
-    monkeypatch.chdir(tmp_path)
-    np.save("short.npy", np.zeros(10))
-    np.save("ok.npy", np.full(165, 0.5))
-    json.dump({"score": 1}, open("nogenes.json", "w"))
-    json.dump({"genotypes": [[0.5] * 165] * 2}, open("two.json", "w"))  # an --init-from file, not one genotype
-    json.dump({"genotype": ["a"] * 165}, open("words.json", "w"))
-    open("bad.json", "w").write("{")
-    cases = [
-        (["evaluate", "short.npy"], "165 genes"),
-        (["evaluate", "nogenes.json"], "nogenes.json has no 'genotype' entry"),
-        (["evaluate", "two.json"], "165 genes, got an array of shape (2, 165)"),
-        (["behaviour", "words.json"], "words.json: the genotypes are not an array of numbers"),
-        (["render", "bad.json"], "bad.json is corrupt"),
-        (["evaluate", "missing.npy"], "does not exist"),
-        (["evaluate", "ok.npy", "--groups", "0,3"], "group sizes"),
-        (["evaluate", "ok.npy", "--trials", "0"], "trials"),
-        (["behaviour", "ok.npy", "--trials", "0"], "trials"),
-        (["render", "ok.npy", "--groups", "17"], "--groups"),
-        (["render", "ok.npy", "--groups", "3", "--robot", "3"], "--robot"),
-        (["render", "ok.npy", "--groups", "2", "--length", "-1"], "obj_length"),
-        (["evaluate", "ok.npy", "--world", "mu_contact=abc"], "NAME=VALUE"),
-        (["evaluate", "ok.npy", "--world", "mu_contact"], "NAME=VALUE"),
-        (["evaluate", "ok.npy", "--world", "friction=0.3"], "unknown parameter(s): friction"),
-        (["evaluate", "ok.npy", "--world", "mu_contact=-0.1"], "mu_contact must be non-negative"),
-        (["evaluate", "ok.npy", "--world", "obj_mass=0.1"], "obj_mass is set per trial by the protocol"),
-        (["render", "ok.npy", "--groups", "2", "--world", "success_distance=3"], "success_distance is set per trial"),
-        (["render", "ok.npy", "--groups", "2", "--world", "mu_contact=x"], "NAME=VALUE"),
-        (["evaluate", "ok.npy", "--world", "ext_force=1"], "only scalar world parameters"),
-        (["champion", "nowhere"], "not a directory"),
-        (["render", "packaged:nope"], "unknown packaged controller 'nope'"),
-        (["champion", ".", "--generations", "5-5"], "empty generation range"),
-    ]
-    for argv, msg in cases:
-        assert main(argv) == 2, argv
-        err = capsys.readouterr().err
-        assert msg in err and err.startswith("jaxtransport: error:"), (argv, err)
+@pytest.mark.parametrize("argv, message", [
+    (["evaluate", "short.npy"], "165 genes"),
+    (["evaluate", "nogenes.json"], "nogenes.json has no 'genotype' entry"),
+    (["evaluate", "two.json"], "165 genes, got an array of shape (2, 165)"),
+    (["evaluate", "missing.npy"], "does not exist"),
+    (["evaluate", "ok.npy", "--groups", "0,3"], "group sizes"),
+    (["evaluate", "ok.npy", "--trials", "0"], "trials"),
+    (["evaluate", "ok.npy", "--world", "mu_contact=abc"], "NAME=VALUE"),
+    (["evaluate", "ok.npy", "--world", "mu_contact"], "NAME=VALUE"),
+    (["evaluate", "ok.npy", "--world", "friction=0.3"], "unknown parameter(s): friction"),
+    (["evaluate", "ok.npy", "--world", "mu_contact=-0.1"], "mu_contact must be non-negative"),
+    (["evaluate", "ok.npy", "--world", "obj_mass=0.1"], "obj_mass is set per trial by the protocol"),
+    (["evaluate", "ok.npy", "--world", "ext_force=1"], "only scalar world parameters"),
+])
+def test_evaluate_refuses_bad_input(genotype_files, refused, argv, message):
+    refused(argv, message)
     assert not os.path.exists("evaluations") or not any(
         os.path.exists(os.path.join(d, "evaluation.json")) for d in os.listdir("evaluations"))
 
@@ -204,7 +181,6 @@ def test_an_ablated_run_is_evaluated_without_the_sensor(tmp_path, capsys, monkey
     assert main(["render", "abl", "--groups", "2", "--steps", "6", "--no-gif", "--disable-sensor", "camera",
                  "--out", "r2", "--json"]) == 0
     assert "without camera+optic_flow" in json.loads(_out(capsys))["genotype"]
-
 
 @pytest.mark.slow
 def test_a_run_evolved_in_a_changed_world_is_evaluated_in_it(tmp_path, capsys, monkeypatch):

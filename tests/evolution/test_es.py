@@ -13,6 +13,7 @@ from jaxtransport.evolution import es
 from jaxtransport.evolution.engine import EvoConfig
 from jaxtransport.io.driver import evolve
 from jaxtransport.io.rundir import load_checkpoint, load_stats
+
 from tests._scripts import script_main
 
 
@@ -88,7 +89,7 @@ def test_es_cli_and_refusals(tmp_path, capsys, monkeypatch):
     assert main([*base, "--es-sigma", "0.1", "--out", "x"]) == 2
     assert "only openai-es takes es_sigma; algorithm ga does not" in capsys.readouterr().err
     assert main([*base, "--algorithm", "openai-es", "--elite", "2", "--out", "y"]) == 2
-    assert "apply to the GA only" in capsys.readouterr().err
+    assert "--elite apply to ga only, not to --algorithm openai-es" in capsys.readouterr().err
     assert main([*base, "--algorithm", "cma", "--out", "z"]) == 2
     assert "unknown algorithm" in capsys.readouterr().err
     assert main(["evolve", "--resume", "es", "--algorithm", "ga"]) == 2

@@ -6,6 +6,7 @@ import numpy as np
 
 from jaxtransport.evolution import ga
 
+
 GA = ga.GAParams()
 
 
@@ -58,3 +59,16 @@ def test_crossover_mixes_genes():
     d = np.asarray(ga.crossover(jax.random.key(9), a, b, 0.3))
     crossed = np.mean(d.max(1) > 0)
     assert abs(crossed - 0.3) < 0.06
+
+
+def test_migrate_on_a_ring_by_hand():
+    """Run r's first m rows (its elites, best first) replace the last m rows of run r + 1."""
+    pops = jnp.arange(3 * 4 * 2, dtype=jnp.float32).reshape(3, 4, 2)
+    out = np.asarray(ga.migrate(pops, 1))
+    p = np.asarray(pops)
+    np.testing.assert_array_equal(out[:, :3], p[:, :3])  # elites and the other children stay
+    np.testing.assert_array_equal(out[0, 3], p[2, 0])
+    np.testing.assert_array_equal(out[1, 3], p[0, 0])
+    np.testing.assert_array_equal(out[2, 3], p[1, 0])
+    two = np.asarray(ga.migrate(pops, 2))
+    np.testing.assert_array_equal(two[1, 2:], p[0, :2])

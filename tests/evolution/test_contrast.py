@@ -1,7 +1,7 @@
-"""Selection for Table 1's contrast (evolution/contrast.py, ``--table1-trials``):
-the jax Table 1 count agrees with the NumPy one of analysis/events.py on
-hand-built and random contact sequences and on recorded trials, and the
-fitness bonus is what the config says."""
+"""evolution/contrast.py: the jax Table 1 count agrees with the NumPy one of analysis/events.py on
+hand-built and random contact sequences and on recorded trials, and the generation's fitness gains
+the
+bonus term."""
 
 import jax
 import jax.numpy as jnp
@@ -9,22 +9,18 @@ import numpy as np
 import pytest
 
 from jaxtransport.analysis import events
-from jaxtransport.config import ConfigError
-from jaxtransport.evolution import contrast
-from jaxtransport.evolution import engine as E
+from jaxtransport.evolution import contrast, engine as E
+
 
 DT = 0.13
-
 
 def _jax_count(touch, face, along):
     t = jnp.asarray(np.asarray(touch, bool)[:, None])
     return int(contrast.first_long_side_events(t, jnp.asarray(np.asarray(face, np.int32)[:, None]),
                                                jnp.asarray(np.asarray(along, np.float32)[:, None]), DT)[0])
 
-
 def _np_count(touch, face, along):
     return events.first_long_side_count(touch, face, along, DT)["events"]
-
 
 def _seq(*parts):
     """(touch, face, along) from parts (steps, touching, face, along m)."""
@@ -34,7 +30,6 @@ def _seq(*parts):
         face += [f] * n
         along += [a] * n
     return np.array(touch), np.array(face), np.array(along)
-
 
 HAND = [
     # (parts, Table 1 count): two repositionings on the first long face
@@ -56,13 +51,11 @@ HAND = [
     (((30, False, 0, 0.0),), 0),
 ]
 
-
 @pytest.mark.parametrize("parts,expected", HAND)
 def test_count_hand_built(parts, expected):
     seq = _seq(*parts)
     assert _np_count(*seq) == expected
     assert _jax_count(*seq) == expected
-
 
 def test_count_random_sequences_agree_with_numpy():
     rng = np.random.default_rng(0)
@@ -85,7 +78,6 @@ def test_count_random_sequences_agree_with_numpy():
     assert want.sum() > 100 and (want == 0).sum() > 30  # the sequences do have events
     np.testing.assert_array_equal(got, want)
 
-
 def test_faces_agree_with_numpy():
     rng = np.random.default_rng(1)
     r = rng.uniform(-0.4, 0.4, (500, 2)).astype(np.float32)
@@ -96,14 +88,12 @@ def test_faces_agree_with_numpy():
     np.testing.assert_array_equal(np.asarray(f), fn)
     np.testing.assert_allclose(np.asarray(a), an, atol=1e-5)
 
-
 @pytest.fixture(scope="module")
 def genotypes():
     """Two packaged genotypes that touch the object and reposition."""
     from jaxtransport.io.controllers import packaged_champion
 
     return jnp.stack([jnp.asarray(packaged_champion(n)["genotype"], jnp.float32) for n in ("best", "paper")])
-
 
 def test_scores_match_recorded_trials(genotypes):
     """The score from the NumPy count on the same recorded trials (the
@@ -122,7 +112,6 @@ def test_scores_match_recorded_trials(genotypes):
     _, _, per, _ = contrast.trials(key, params, 4, contrast.sim_config(cfg))
     force = np.asarray(per.counter_force)
     assert np.all(force[:4] == 0) and np.all(force[4:] > 0)  # the hand pushes in the non-static trials only
-
 
 @pytest.mark.slow
 def test_generation_fitness_gains_the_weighted_contrast(genotypes):
@@ -149,48 +138,6 @@ def test_generation_fitness_gains_the_weighted_contrast(genotypes):
     assert E.stats_columns(cfg)[9:] == ("best_table1", "mean_table1")
     np.testing.assert_allclose(row[9:], [0.4 * c[b], 0.4 * c.mean()], atol=1e-6)
 
-
-@pytest.mark.parametrize("changes,msg", [
-    (dict(table1_trials=-1), "table1_trials must be >= 0"),
-    (dict(table1_trials=2, table1_weight=0.0), "table1_weight must be > 0"),
-    (dict(table1_weight=1.0), "needs table1_trials > 0"),
-    (dict(table1_trials=2, table1_gate=-0.5), "table1_gate must be >= 0 m"),
-    (dict(table1_gate=1.0), "table1_gate gates the Table 1 bonus: it needs table1_trials > 0"),
-    (dict(table1_trials=2, table1_cap=-0.25), r"table1_cap must be in \[0, 1\]"),
-    (dict(table1_trials=2, table1_cap=1.5), r"table1_cap must be in \[0, 1\]"),
-    (dict(table1_cap=0.5), "table1_cap caps the Table 1 contrast: it needs table1_trials > 0"),
-])
-def test_config_errors(changes, msg):
-    with pytest.raises(ConfigError, match=msg):
-        E.EvoConfig().replace(**changes).validate()
-
-
-def test_gate_scales_the_bonus_by_displacement():
-    """Hand-computed: W = 0.5, D = 1 m; contrast 1 with f2 0 earns nothing,
-    0.5 with f2 0.5 m a quarter, -1 with f2 2 m the whole (negative) bonus."""
-    c = jnp.array([1.0, 0.5, -1.0, 1.0])
-    comp = jnp.array([[4.0, 0.0, 1.0], [4.0, 0.5, 1.0], [4.0, 2.0, 0.5], [4.0, 1.0, 1.0]])
-    gated = E.EvoConfig().replace(table1_trials=2, table1_weight=0.5, table1_gate=1.0).validate()
-    np.testing.assert_allclose(np.asarray(gated.objective.bonus("table1").bonus(c, comp)), [0.0, 0.125, -0.5, 0.5], atol=1e-7)
-    plain = gated.replace(table1_gate=0.0)
-    np.testing.assert_allclose(np.asarray(plain.objective.bonus("table1").bonus(c, comp)), [0.5, 0.25, -0.5, 0.5], atol=1e-7)
-
-
-def test_cap_pays_up_to_the_cap_only():
-    """Hand-computed: W = 2, cap 0.5; contrasts 1 and 0.5 both earn the cap's
-    1.0, 0.25 earns 0.5, -0.5 costs 1.0; with the gate D = 1 m as well, the
-    capped bonus is then scaled by min(1, f2 / D)."""
-    c = jnp.array([1.0, 0.5, 0.25, -0.5])
-    comp = jnp.array([[4.0, 2.0, 1.0], [4.0, 0.5, 1.0], [4.0, 1.0, 0.5], [4.0, 0.25, 1.0]])
-    capped = E.EvoConfig().replace(table1_trials=2, table1_weight=2.0, table1_cap=0.5).validate()
-    np.testing.assert_allclose(np.asarray(capped.objective.bonus("table1").bonus(c, comp)), [1.0, 1.0, 0.5, -1.0], atol=1e-7)
-    both = capped.replace(table1_gate=1.0)
-    np.testing.assert_allclose(np.asarray(both.objective.bonus("table1").bonus(c, comp)), [1.0, 0.5, 0.5, -0.25], atol=1e-7)
-    # ranking: the cap is the penalty W x max(0, cap - contrast) less a constant
-    penalty = -2.0 * np.maximum(0.0, 0.5 - np.asarray(c))
-    np.testing.assert_allclose(np.asarray(capped.objective.bonus("table1").bonus(c, comp)) - 1.0, penalty, atol=1e-7)
-
-
 @pytest.mark.slow
 def test_generation_fitness_with_the_gate(genotypes):
     """The gated generation: fitness = f1 + f2 - f3 + W x contrast x min(1, f2 / D)
@@ -206,124 +153,12 @@ def test_generation_fitness_with_the_gate(genotypes):
     fit = comp[:, 0] + comp[:, 1] - comp[:, 2] + 0.4 * c * np.minimum(1.0, comp[:, 1] / 0.05)
     np.testing.assert_allclose(np.asarray(row)[[0, 1]], [fit.max(), fit.mean()], atol=1e-5)
 
-
 def test_single_robot_trials_use_the_evolution_solver():
     """contrast.sim_config: the EvoConfig's solver and ground, one robot, the hand."""
     cfg = E.EvoConfig(substeps=3, iterations=4, friction_nx=8, ground="points").replace(table1_trials=1).validate()
     sim = contrast.sim_config(cfg)
     assert (sim.n_robots, sim.substeps, sim.iterations, sim.friction_nx, sim.ground) == (1, 3, 4, 8, "points")
     assert sim.counter_push and sim.counter_rule == "pushing" and not sim.walls
-
-
-def _run_with_stats(tmp_path, stats, **table1):
-    """A run directory whose stats.csv holds the hand-written ``stats``
-    (runs x generations x 9: best, mean and std of fitness, best f1 f2 f3,
-    mean f1 f2 f3) under a config with 2 Table 1 trials and ``table1``'s
-    weight / gate / cap: what `jaxtransport summary` reads the contrast from."""
-    from jaxtransport.ctrnn import N_GENES
-    from jaxtransport.io.rundir import RunState, prepare_run_dir, write_outputs
-
-    runs, generations = stats.shape[:2]
-    run = str(tmp_path / "run")
-    cfg = E.EvoConfig(runs=runs, generations=generations, population=4, n_elite=1, n_parents=2, trials=2, steps=10).replace(table1_trials=2, **table1)
-    prepare_run_dir(run, cfg)
-    state = RunState(np.zeros((runs, 4, N_GENES), np.float32), generations, stats,
-                     np.zeros((runs, generations, N_GENES)))
-    write_outputs(run, cfg, state, plot=False)
-    return run
-
-
-def test_summary_reads_the_contrast_back(tmp_path, capsys):
-    """`jaxtransport summary` recovers W x contrast = fitness - (f1 + f2 - f3)
-    from stats.csv: +0.5 for the best genotype, -0.25 for the mean."""
-    from jaxtransport.cli import main
-    from jaxtransport.io.summaries import run_summary
-
-    stats = np.zeros((1, 3, 9), np.float32)
-    stats[0, :, 3:6] = [4.0, 1.0, 0.5]  # best genotype's f1, f2, f3: 4.5 ...
-    stats[0, :, 0] = [4.5, 4.7, 4.6]  # ... + 0.4 x 0.5 at generation 1
-    stats[0, :, 6:9] = [3.0, 0.5, 1.0]  # mean f1, f2, f3: 2.5 ...
-    stats[0, :, 1] = 2.5 - 0.4 * 0.25
-    run = _run_with_stats(tmp_path, stats, table1_weight=0.4)
-    r = run_summary(run)["runs"][0]
-    assert r["best_generation"] == 1
-    assert r["best_contrast"] == pytest.approx(0.5, abs=1e-5) and r["last_mean_contrast"] == pytest.approx(-0.25, abs=1e-5)
-    assert main(["summary", run]) == 0
-    assert "Table 1 contrast (--table1-trials 2) of the best genotype +0.50 (generation 1), population mean -0.25" \
-        in capsys.readouterr().out
-
-
-def test_summary_undoes_the_gate(tmp_path, capsys):
-    """With --table1-gate D the best genotype's contrast is recovered by
-    dividing by W x min(1, f2 / D); a best genotype that moved nothing has
-    none to recover (n/a)."""
-    from jaxtransport.cli import main
-    from jaxtransport.io.summaries import run_summary
-
-    stats = np.zeros((2, 2, 9), np.float32)
-    stats[0, :, 3:6] = [4.0, 0.5, 0.5]  # f2 0.5 of D = 2: a quarter of the bonus
-    stats[0, :, 0] = 4.0 + 0.4 * 0.25 * 0.5  # contrast 0.5
-    stats[1, :, 3:6] = [3.0, 0.0, 1.0]  # moved nothing: no bonus, no contrast to read
-    stats[1, :, 0] = 2.0
-    stats[:, :, 6:9] = [3.0, 0.5, 1.0]
-    stats[:, :, 1] = 2.5 + 0.4 * 0.1
-    run = _run_with_stats(tmp_path, stats, table1_weight=0.4, table1_gate=2.0)
-    r0, r1 = run_summary(run)["runs"]
-    assert r0["best_contrast"] == pytest.approx(0.5, abs=1e-4) and r1["best_contrast"] is None
-    assert r0["last_mean_contrast"] == pytest.approx(0.1, abs=1e-4)
-    assert main(["summary", run]) == 0
-    out = capsys.readouterr().out
-    assert "of the best genotype +0.50" in out and "of the best genotype n/a (it moved nothing)" in out
-    assert "mean (gated by min(1, f2 / 2 m)) +0.10" in out
-
-
-def test_summary_says_the_contrast_is_capped(tmp_path, capsys):
-    """With --table1-cap c stats.csv holds W x min(contrast, c): a best
-    genotype at the cap is read as "at least" c, the mean as capped."""
-    from jaxtransport.cli import main
-    from jaxtransport.io.summaries import run_summary
-
-    stats = np.zeros((1, 2, 9), np.float32)
-    stats[0, :, 3:6] = [4.0, 1.0, 0.5]
-    stats[0, :, 0] = 4.5 + 2.0 * 0.5  # at the cap
-    stats[0, :, 6:9] = [3.0, 0.5, 1.0]
-    stats[0, :, 1] = 2.5 + 2.0 * 0.125
-    run = _run_with_stats(tmp_path, stats, table1_weight=2.0, table1_cap=0.5)
-    sm = run_summary(run)
-    assert sm["table1_cap"] == 0.5
-    assert sm["runs"][0]["best_contrast"] == pytest.approx(0.5, abs=1e-5)
-    assert sm["runs"][0]["best_at_cap"] is True
-    assert main(["summary", run]) == 0
-    out = capsys.readouterr().out
-    assert "of the best genotype +0.50 (capped at 0.5: at least that)" in out
-    assert "population mean (capped at 0.5) +0.12" in out
-
-
-def test_summary_blocks_undo_the_gate_per_generation(tmp_path, capsys):
-    """summary --blocks: each generation's contrast is recovered with its own
-    gate min(1, f2 / D) before the block mean; a generation whose best
-    genotype moved nothing is left out (n/a when a whole block is); the
-    share at the cap counts the generations with the capped contrast."""
-    from jaxtransport.cli import main
-    from jaxtransport.io.summaries import run_blocks
-
-    f2 = np.array([1.0, 0.5, 0.0, 2.0], np.float32)
-    contrast = np.array([0.5, 0.2, 0.0, 0.1], np.float32)  # generation 0 at the cap
-    stats = np.zeros((1, 4, 9), np.float32)
-    stats[0, :, 3], stats[0, :, 4], stats[0, :, 5] = 4.0, f2, 0.5
-    stats[0, :, 0] = 3.5 + f2 + 2.0 * np.minimum(1, f2 / 1.0) * contrast
-    run = _run_with_stats(tmp_path, stats, table1_weight=2.0, table1_gate=1.0, table1_cap=0.5)
-    b = run_blocks(run, 2)["runs"][0]["blocks"]
-    assert b[0]["best_contrast"] == pytest.approx(0.35, abs=1e-4) and b[0]["best_at_cap"] == 0.5
-    assert b[1]["best_contrast"] == pytest.approx(0.1, abs=1e-4) and b[1]["best_at_cap"] == 0.0
-    assert run_blocks(run, 1, start=2)["runs"][0]["blocks"][0]["best_contrast"] is None
-    assert main(["summary", run, "--blocks", "2"]) == 0
-    out = capsys.readouterr().out
-    assert "Table 1 contrast, gate min(1, f2 / 1 m) undone | at the cap 0.5 |" in out
-    assert "| 0 | 0-1 | " in out and "| +0.35 | 50 % |" in out and "| +0.10 | 0 % |" in out
-    assert main(["summary", run, "--blocks", "1", "--from", "2"]) == 0
-    assert "| 0.00 m | n/a | 0 % |" in capsys.readouterr().out
-
 
 @pytest.mark.slow
 def test_es_generation_gains_the_contrast_too():

@@ -4,6 +4,7 @@ import numpy as np
 
 from jaxtransport.analysis import events
 
+
 L, W = 0.30, 0.06
 
 

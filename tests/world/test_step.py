@@ -1,4 +1,5 @@
-"""Physics invariants: static friction, force through chains, random scenes."""
+"""world/step.py: static friction holds below the threshold; the substep jitted equals eager and agrees
+with the reference step."""
 
 import math
 
@@ -13,13 +14,8 @@ from jaxtransport.rollout import run_batch
 from jaxtransport.world import step as world_step
 from jaxtransport.world.bodies import from_world, to_world
 
-from . import reference_physics as ref
-
-R = 0.037
-
-
-def _stack(*b):
-    return jax.tree_util.tree_map(lambda *x: jnp.stack(x), *b)
+from tests import reference_physics as ref
+from tests.helpers import R, _stack
 
 
 def test_object_at_rest_stays_at_rest_and_probe_below_threshold_holds():
@@ -34,59 +30,8 @@ def test_object_at_rest_stays_at_rest_and_probe_below_threshold_holds():
         assert float(jnp.linalg.norm(final.bodies.obj_pos[0])) < 1e-4  # no creep
         assert abs(float(final.bodies.obj_theta[0]) - 0.3) < 1e-3  # < 0.06 deg in 8 s
 
-
-def test_force_travels_through_a_chain_of_robots():
-    """Two robots in a column (the back one pushing the front one) move a mass
-    that one robot cannot, and the front robot alone cannot."""
-    p = noiseless(default_params(obj_mass=1.6 * 0.175, success_distance=100.0))  # needs > 1.6 F_r
-    y0 = -(0.03 + R + 0.001)
-    col = SimConfig(n_robots=2)
-    chain = scenarios.make_bodies([[0.0, y0], [0.0, y0 - 2 * R - 0.001]], [math.pi / 2] * 2, jnp.zeros(2), 0.0, col)
-    one = SimConfig(n_robots=1)
-    single = scenarios.make_bodies([[0.0, y0]], [math.pi / 2], jnp.zeros(2), 0.0, one)
-    keys = jax.random.split(jax.random.key(0), 1)
-    f2, _ = run_batch(keys, _stack(chain), jnp.ones(2), p, col, policies.CONSTANT, 150)
-    f1, _ = run_batch(keys, _stack(single), jnp.ones(2), p, one, policies.CONSTANT, 150)
-    assert float(jnp.linalg.norm(f2.bodies.obj_pos[0])) > 0.3
-    assert float(jnp.linalg.norm(f1.bodies.obj_pos[0])) < 0.01
-
-
-def test_blocked_robot_stalls_and_free_robot_reaches_vmax():
-    cfg = SimConfig(n_robots=1, walls=True)
-    p = noiseless(default_params())
-    b = scenarios.make_bodies([[0.0, -1.1 + R + 0.001]], [-math.pi / 2], jnp.zeros(2), 0.0, cfg)  # facing the wall
-    free = scenarios.make_bodies([[0.0, -0.5]], [0.0], jnp.zeros(2), math.pi / 2, cfg)
-    keys = jax.random.split(jax.random.key(0), 2)
-    final, tr = run_batch(keys, _stack(b, free), jnp.ones(2), p, cfg, policies.CONSTANT, 30, record=True)
-    assert abs(float(final.bodies.robot_pos[0, 0, 1]) - (-1.1 + R)) < 0.003
-    speed = float(jnp.linalg.norm(final.bodies.robot_vel[1, 0]))
-    assert speed == pytest.approx(0.128, rel=0.01)
-
-
-@pytest.mark.slow
-def test_random_scenes_stay_finite_and_separated():
-    """10^5 scene-steps (128 scenes x 800 steps) of 6 robots under random
-    commands in a walled arena: finite, penetration <= 3 mm, all inside."""
-    cfg = SimConfig(n_robots=6, walls=True)
-    p = default_params(obj_mass=0.3, success_distance=100.0)
-    n = 128
-    keys = jax.random.split(jax.random.key(3), n)
-    radius = jax.random.uniform(jax.random.key(4), (n,), minval=0.2, maxval=0.9)
-    bodies = jax.vmap(lambda k, r: scenarios.evolution_start(k, p, cfg, r))(keys, radius)
-    final, tr = run_batch(keys, bodies, jnp.zeros(2), p, cfg, policies.RANDOM, 800, record=True)
-    assert np.all(np.isfinite(np.asarray(tr.robot_pos))) and np.all(np.isfinite(np.asarray(tr.obj_pos)))
-    assert float(np.max(np.asarray(tr.penetration))) <= 0.003
-    assert float(np.max(np.abs(np.asarray(tr.robot_pos)))) <= 1.1
-    # friction never creates energy: with motors off, kinetic energy only decays
-    cmd0 = jnp.zeros(2)
-    f2, tr2 = run_batch(keys, final.bodies, cmd0, p, cfg, policies.CONSTANT, 20, record=True)
-    ke = 0.5 * float(p.obj_mass) * np.sum(np.diff(np.asarray(tr2.obj_pos), axis=1) ** 2, -1)
-    assert np.all(ke[:, -1] <= ke[:, 0] + 1e-12)
-
-
 def _minor(bodies_list, cfg):
     return to_world(jax.tree_util.tree_map(lambda *x: jnp.stack(x), *bodies_list), cfg)
-
 
 def test_substep_jit_equals_eager():
     cfg = SimConfig(n_robots=2, substeps=1, iterations=2, walls=True, unroll=True)
@@ -100,10 +45,8 @@ def test_substep_jit_equals_eager():
     for a, c in zip(jax.tree_util.tree_leaves(eager), jax.tree_util.tree_leaves(jitted)):
         np.testing.assert_allclose(np.asarray(a), np.asarray(c), rtol=1e-5, atol=1e-6)
 
-
 def _reference_bodies(b, cfg):
     return ref.make_bodies(b.robot_pos, b.robot_theta, b.obj_pos, b.obj_theta, cfg)
-
 
 @pytest.mark.parametrize("ground", ["ellipse", "points"])
 @pytest.mark.slow
