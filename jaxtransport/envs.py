@@ -18,6 +18,13 @@ is one trial. It is registered with brax as ``"jaxtransport"``, so
 * done: the object moved ``success_distance`` (the trial ends and is frozen,
   as in evolution) or ``episode_steps`` control steps have run.
 
+It has what brax's own wrappers read (``dt``, ``sys.actuator.ctrl_range``),
+so ``brax.envs.wrappers.gym.GymWrapper`` / ``VectorGymWrapper`` (extra
+``[brax]``, which installs gym) and ``dm_env.DmEnvWrapper`` (dm-env) run it;
+:mod:`jaxtransport.vector_env` is a Gymnasium vector environment over the
+same task (:class:`jaxtransport.task.TransportTask`; extra ``[gymnasium]``,
+no brax).
+
 :meth:`TransportEnv.step` is :func:`jaxtransport.env.step`, the step
 ``rollout.simulate`` scans, with the same counter-based noise; the
 non-static test's hand is the same option (``counter_push``). A CTRNN
@@ -40,6 +47,7 @@ from __future__ import annotations
 
 import contextlib
 import sys
+from types import SimpleNamespace
 
 import jax
 import jax.numpy as jnp
@@ -49,14 +57,10 @@ with contextlib.redirect_stdout(sys.stderr):  # some brax releases print "Failed
     from brax.envs import register_environment
     from brax.envs.base import Env, State
 
-from jaxtransport import env, fitness, noise, scenarios
-from jaxtransport.config import MASS_PER_ROBOT, ConfigError, SimConfig, default_params, validate_params
-from jaxtransport.env import EnvState
-from jaxtransport.sensors import N_INPUTS, sensor_mask
-from jaxtransport.struct import pytree_dataclass
-from jaxtransport.world.bodies import Bodies, World, to_world
-
-STARTS = ("evolution", "long", "short")
+from jaxtransport.config import ConfigError
+from jaxtransport.sensors import N_INPUTS
+from jaxtransport.task import STARTS, TransportState, TransportTask
+from jaxtransport.world.bodies import Bodies
 
 
 def _device_put_replicated(x, devices):
@@ -75,119 +79,48 @@ if not hasattr(jax, "device_put_replicated"):
     jax.device_put_replicated = _device_put_replicated
 
 
-@pytree_dataclass
-class TransportState:
-    """The environment's ``pipeline_state``: one trial, batch-minor with a
-    trailing batch of one (robots (N, 1), object (1,))."""
+class ActuatorSystem:
+    """The part of a brax ``System`` that brax's wrappers use with an
+    environment that is not a ``PipelineEnv``: ``actuator.ctrl_range``."""
 
-    env: EnvState  # the shared step's state (world, optic flow, start, steps used, done)
-    seeds: jnp.ndarray  # (2, 1) uint32 noise stream of the trial
-    obj_start: jnp.ndarray  # (2,)
-    t: jnp.ndarray  # () int32 control steps run (the noise counter)
-    fitness: jnp.ndarray  # () F(t)
-
-    @property
-    def world(self) -> World:
-        return self.env.world
+    def __init__(self, action_size: int):
+        self.actuator = SimpleNamespace(ctrl_range=np.tile(np.array([[-1.0, 1.0]], np.float32),
+                                                                 (action_size, 1)))
 
 
-class TransportEnv(Env):
-    """N e-pucks and a cuboid (see the module docstring for the interface).
-
-    ``obj_mass`` defaults to N x 150 g (MODEL.md); ``start`` is the evolution
-    placement (robots on a 0.5 m circle) or the Fig. 2a rows at the long or
-    short sides; ``walls`` puts the 2.2 m arena around the scene;
-    ``disable_sensors`` zeroes those inputs (``optic_flow``, ``camera``,
-    ``ir``)."""
-
-    def __init__(self, n_robots: int = 4, obj_length: float = 0.30, obj_mass: float | None = None,
-                 success_distance: float = 2.0, episode_steps: int = 900, start: str = "evolution",
-                 walls: bool = False, disable_sensors: tuple[str, ...] = (), substeps: int = SimConfig.substeps,
-                 iterations: int = SimConfig.iterations, ground: str = SimConfig.ground, params=None,
-                 counter_push: bool = False, counter_rule: str = SimConfig.counter_rule):
-        if start not in STARTS:
-            raise ConfigError(f"unknown start {start!r}; choose from {', '.join(STARTS)}")
-        if episode_steps < 1:
-            raise ConfigError(f"episode_steps must be >= 1, got {episode_steps}")
-        self.cfg = SimConfig(n_robots=n_robots, walls=walls, substeps=substeps, iterations=iterations,
-                             ground=ground, counter_push=counter_push, counter_rule=counter_rule).validate()
-        mass = n_robots * MASS_PER_ROBOT[0] if obj_mass is None else obj_mass
-        # ``params``: a whole SimParams instead (e.g. the non-static test's hand force, a changed world)
-        self.params = params if params is not None else default_params(obj_length=obj_length, obj_mass=mass,
-                                                                       success_distance=success_distance)
-        validate_params(self.params)
-        self.mask = sensor_mask(tuple(disable_sensors)) if disable_sensors else None
-        self.episode_steps = int(episode_steps)
-        self.start = start
-
-    # --- brax's interface --------------------------------------------------
-
-    @property
-    def observation_size(self) -> int:
-        return self.cfg.n_robots * N_INPUTS
-
-    @property
-    def action_size(self) -> int:
-        return 2 * self.cfg.n_robots
+class TransportEnv(TransportTask, Env):
+    """N e-pucks and a cuboid as a brax ``Env``: :class:`TransportTask`'s
+    trial in brax's ``State`` (its arguments, :mod:`jaxtransport.task`)."""
 
     @property
     def backend(self) -> str:
         return "jaxtransport"
 
+    @property
+    def sys(self) -> ActuatorSystem:
+        """What brax's gym and dm_env wrappers read of a physics system: the
+        action bounds, ``sys.actuator.ctrl_range`` (2 N, 2), every wheel in
+        [-1, 1]."""
+        return ActuatorSystem(self.action_size)
+
     def reset(self, rng: jax.Array) -> State:
-        if not jnp.issubdtype(rng.dtype, jax.dtypes.prng_key):
-            rng = jax.random.wrap_key_data(rng)
-        k_pose, k_noise = jax.random.split(rng)
-        if self.start == "evolution":
-            bodies = scenarios.evolution_start(k_pose, self.params, self.cfg)
-        else:
-            bodies = scenarios.side_start(k_pose, self.params, self.cfg, self.start)
-        return self.reset_to(bodies, k_noise)
+        return self._state(*self.start_trial(rng))
 
     def reset_to(self, bodies: Bodies, noise_key: jax.Array) -> State:
         """The state at step 0 of the scene ``bodies`` (one trial, no batch
         axis), its noise drawn from ``noise_key``: the trial ``run_trial(noise_key,
         bodies, ...)`` runs."""
-        world = to_world(jax.tree_util.tree_map(lambda x: x[None], bodies), self.cfg)
-        ps = TransportState(env=env.reset(world), seeds=noise.trial_seeds(noise_key[None]),
-                            obj_start=bodies.obj_pos, t=jnp.zeros((), jnp.int32), fitness=jnp.zeros(()))
-        f = self._components(ps)
-        ps = ps.replace(fitness=f[0] + f[1] - f[2])
-        zero = jnp.zeros(())
-        return State(pipeline_state=ps, obs=self._observe(ps), reward=zero, done=zero,
-                     metrics={"f1": f[0], "f2": f[1], "f3": f[2], "success": zero})
+        return self._state(*self.start_trial_at(bodies, noise_key))
 
     def step(self, state: State, action: jax.Array) -> State:
-        ps: TransportState = state.pipeline_state
-        n = self.cfg.n_robots
-        cmd = action.reshape(n, 2).T[..., None]  # (2, N, 1), clipped by the step
-        ps = ps.replace(env=env.step(ps.env, cmd, self._noise(ps), self.params, self.cfg), t=ps.t + 1)
-        f = self._components(ps)
-        fit = f[0] + f[1] - f[2]
-        success = ps.env.done[0].astype(jnp.float32)
-        done = jnp.maximum(success, (ps.t >= self.episode_steps).astype(jnp.float32))
-        reward = fit - ps.fitness
-        ps = ps.replace(fitness=fit)
-        metrics = {**state.metrics, "f1": f[0], "f2": f[1], "f3": f[2], "success": success}  # keep wrappers' keys
-        return state.replace(pipeline_state=ps, obs=self._observe(ps), reward=reward, done=done, metrics=metrics)
+        ps, obs, reward, done, metrics = self.step_trial(state.pipeline_state, action)
+        metrics = {**state.metrics, **metrics}  # keep wrappers' keys
+        return state.replace(pipeline_state=ps, obs=obs, reward=reward, done=done, metrics=metrics)
 
-    # --- helpers -------------------------------------------------------------
-
-    def _noise(self, ps: TransportState) -> jnp.ndarray:
-        """The uniform numbers of control step ``ps.t`` (those ``rollout.simulate`` draws)."""
-        return env.noise_at(ps.seeds, ps.t, self.cfg.n_robots)
-
-    def _observe(self, ps: TransportState) -> jnp.ndarray:
-        x = env.observe(ps.env, self._noise(ps), self.params, self.cfg, self.mask)
-        return x[..., 0].T.reshape(-1)  # (15, N, 1) -> robot-major (15 N,)
-
-    def _components(self, ps: TransportState) -> jnp.ndarray:
-        """(f1, f2, f3) of the trial so far (:func:`jaxtransport.fitness.components`): f3
-        counts the steps until success, as the rollout's fitness does."""
-        w = ps.env.world
-        robots = jnp.stack([w.rx[:, 0], w.ry[:, 0]], -1)  # (N, 2)
-        return fitness.components(robots, jnp.stack([w.ox[0], w.oy[0]]), ps.obj_start, ps.env.used[0],
-                                  self.episode_steps)
+    @staticmethod
+    def _state(ps, obs, metrics) -> State:
+        zero = jnp.zeros(())
+        return State(pipeline_state=ps, obs=obs, reward=zero, done=zero, metrics=metrics)
 
 
 register_environment("jaxtransport", TransportEnv)
@@ -279,4 +212,5 @@ def make_ppo_networks(observation_size: int, action_size: int, preprocess_observ
     )
 
 
-__all__ = ["TransportEnv", "TransportState", "make_es_networks", "make_ppo_networks", "shared_policy_network"]
+__all__ = ["STARTS", "TransportEnv", "TransportState", "TransportTask", "make_es_networks", "make_ppo_networks",
+           "shared_policy_network"]

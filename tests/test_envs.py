@@ -179,3 +179,38 @@ def test_brax_ppo_trainer_runs_on_the_env():
         unroll_length=5, num_updates_per_batch=1, num_evals=2, num_eval_envs=4, network_factory=make_ppo_networks,
         seed=0, progress_fn=lambda step, m: evals.append(float(m["eval/episode_reward"])))
     assert len(evals) == 2 and np.all(np.isfinite(evals))
+
+
+def test_brax_gym_vector_gym_and_dm_env_wrappers_run_an_episode():
+    """brax's own wrappers read ``env.dt`` and ``env.sys.actuator.ctrl_range``:
+    each runs an episode of the task, with the native rewards."""
+    pytest.importorskip("gym")
+    pytest.importorskip("dm_env")
+    from brax.envs.wrappers import dm_env as brax_dm
+    from brax.envs.wrappers import gym as brax_gym
+
+    one = brax_envs.create("jaxtransport", episode_length=6, auto_reset=True, n_robots=2, episode_steps=6)
+    g = brax_gym.GymWrapper(one, seed=2)
+    assert g.action_space.shape == (4,) and float(g.action_space.low[0]) == -1.0
+    assert g.metadata["video.frames_per_second"] == pytest.approx(1 / 0.13)
+    native = TransportEnv(n_robots=2, episode_steps=6)
+    key = jax.random.split(jax.random.PRNGKey(2))[1]  # the key GymWrapper.reset passes on
+    s = native.reset(key)
+    obs = g.reset()
+    np.testing.assert_allclose(np.asarray(obs), np.asarray(s.obs), atol=1e-6)
+    for t in range(6):
+        obs, reward, done, info = g.step(np.ones(4, np.float32))
+        s = native.step(s, jnp.ones(4))
+        assert float(reward) == pytest.approx(float(s.reward), abs=1e-6)
+    assert float(done) == 1.0 and "f2" in info
+    v = brax_gym.VectorGymWrapper(brax_envs.create("jaxtransport", episode_length=6, batch_size=3, n_robots=2,
+                                                   episode_steps=6))
+    obs = v.reset()
+    obs, reward, done, info = v.step(np.zeros((3, 4), np.float32))
+    assert obs.shape == (3, 30) and reward.shape == (3,) and v.action_space.shape == (3, 4)
+    dm = brax_dm.DmEnvWrapper(one)
+    ts = dm.reset()
+    assert ts.first() and ts.observation.shape == (30,) and dm.action_spec().shape == (4,)
+    for _ in range(6):
+        ts = dm.step(np.zeros(4, np.float32))
+    assert ts.last()

@@ -47,6 +47,8 @@ LAYERS = {
     "jaxtransport.evolution.contrast": CORE,
     "jaxtransport.analysis": ANALYSIS,
     "jaxtransport.envs": ANALYSIS,
+    "jaxtransport.task": ANALYSIS,
+    "jaxtransport.vector_env": ANALYSIS,
     "jaxtransport.files": OUTPUT,
     "jaxtransport.io": OUTPUT,
     "jaxtransport.viz": OUTPUT,
@@ -129,6 +131,8 @@ def test_only_viz_draws_and_only_envs_imports_brax():
             assert "matplotlib" not in used, f"{m} imports matplotlib (drawing belongs in jaxtransport.viz)"
         if m != "jaxtransport.envs":
             assert not used & {"brax", "flax"}, f"{m} imports brax (only jaxtransport.envs may)"
+        if m != "jaxtransport.vector_env":
+            assert "gymnasium" not in used, f"{m} imports gymnasium (only jaxtransport.vector_env may)"
 
 
 def test_the_check_sees_an_upward_import(tmp_path):

@@ -34,7 +34,7 @@ def test_readme_snippets_run(tmp_path, monkeypatch, capsys):
     assert len(blocks) >= 5
     ns: dict = {}
     for code in blocks:
-        if "brax" in code or "evolve(" in code:
+        if "brax" in code or "evolve(" in code or "vector_env" in code:  # extras / slow: their own tests
             continue
         code = code.replace("256)", "8)").replace("steps=900", "steps=20").replace("trials=10", "trials=1")
         code = code.replace("groups=(3, 4)", "groups=(3,)")
