@@ -1,6 +1,7 @@
 """The CTRNN controller of MODEL.md section 3 (paper equations 1-3).
 
-15 sensor neurons, 6 fully recurrent internal neurons, 4 motor neurons.
+15 sensor neurons, 6 fully recurrent internal neurons (the paper's; any
+number with ``hidden``), 4 motor neurons.
 
 * sensor:   y_i = g * I_i,  f_i = sigma(y_i + beta_I)        (one shared beta_I)
 * internal: tau_i dy_i/dt = -y_i + sum_j w_ji sigma(y_j + beta_j)
@@ -27,8 +28,16 @@ from jaxtransport.world.fastmath import lead_sum
 N_SENSORS = 15
 N_HIDDEN = 6
 N_MOTORS = 4
-#: 90 + 36 + 24 weights, 6 tau, 6 internal beta, beta_I, beta_O, g.
-N_GENES = N_SENSORS * N_HIDDEN + N_HIDDEN * N_HIDDEN + N_HIDDEN * N_MOTORS + 2 * N_HIDDEN + 3
+
+
+def n_genes(hidden: int = N_HIDDEN) -> int:
+    """Genes of a CTRNN with ``hidden`` internal neurons: 15 h + h^2 + 4 h
+    weights, h tau, h internal beta, beta_I, beta_O, g."""
+    return N_SENSORS * hidden + hidden * hidden + hidden * N_MOTORS + 2 * hidden + 3
+
+
+#: the paper's network: 90 + 36 + 24 weights, 6 tau, 6 internal beta, beta_I, beta_O, g.
+N_GENES = n_genes(N_HIDDEN)
 
 # gene -> parameter mapping (C)
 WEIGHT_RANGE = 4.0  # weights and biases linear to [-4, 4]
@@ -47,21 +56,21 @@ class CTRNNParams(NamedTuple):
     gain: jnp.ndarray  # () g
 
 
-def check_genotype(g) -> np.ndarray:
-    """A genotype is 165 finite genes in [0, 1]."""
+def check_genotype(g, genes: int = N_GENES) -> np.ndarray:
+    """A genotype is ``genes`` (the paper's CTRNN: 165) finite genes in [0, 1]."""
     g = np.asarray(g, np.float32)
     if g.ndim == 2 and g.shape[0] == 1:
         g = g[0]
-    if g.shape != (N_GENES,):
-        raise ConfigError(f"a genotype has {N_GENES} genes, got an array of shape {g.shape}")
+    if g.shape != (genes,):
+        raise ConfigError(f"a genotype has {genes} genes, got an array of shape {g.shape}")
     if not np.all(np.isfinite(g)) or g.min() < 0 or g.max() > 1:
         raise ConfigError("genes must be finite and in [0, 1]")
     return g
 
 
-def decode(genotype: jnp.ndarray) -> CTRNNParams:
-    """Map a genotype (165, *B) of genes in [0, 1] to network parameters
-    (``w_in`` (15, 6, *B), ...; any trailing batch shape is kept)."""
+def decode(genotype: jnp.ndarray, hidden: int = N_HIDDEN) -> CTRNNParams:
+    """Map a genotype (n_genes(hidden), *B) of genes in [0, 1] to network
+    parameters (``w_in`` (15, hidden, *B), ...; any trailing batch shape is kept)."""
     g = jnp.asarray(genotype, jnp.float32)
     rest = g.shape[1:]
     i = 0
@@ -75,22 +84,22 @@ def decode(genotype: jnp.ndarray) -> CTRNNParams:
     def lin(x, lo, hi):
         return lo + (hi - lo) * x
 
-    w_in = lin(take(N_SENSORS * N_HIDDEN), -WEIGHT_RANGE, WEIGHT_RANGE).reshape((N_SENSORS, N_HIDDEN) + rest)
-    w_rec = lin(take(N_HIDDEN * N_HIDDEN), -WEIGHT_RANGE, WEIGHT_RANGE).reshape((N_HIDDEN, N_HIDDEN) + rest)
-    w_out = lin(take(N_HIDDEN * N_MOTORS), -WEIGHT_RANGE, WEIGHT_RANGE).reshape((N_HIDDEN, N_MOTORS) + rest)
+    w_in = lin(take(N_SENSORS * hidden), -WEIGHT_RANGE, WEIGHT_RANGE).reshape((N_SENSORS, hidden) + rest)
+    w_rec = lin(take(hidden * hidden), -WEIGHT_RANGE, WEIGHT_RANGE).reshape((hidden, hidden) + rest)
+    w_out = lin(take(hidden * N_MOTORS), -WEIGHT_RANGE, WEIGHT_RANGE).reshape((hidden, N_MOTORS) + rest)
     lo, hi = jnp.log(TAU_RANGE[0]), jnp.log(TAU_RANGE[1])
-    tau = jnp.exp(lin(take(N_HIDDEN), lo, hi))
-    bias = lin(take(N_HIDDEN), -WEIGHT_RANGE, WEIGHT_RANGE)
+    tau = jnp.exp(lin(take(hidden), lo, hi))
+    bias = lin(take(hidden), -WEIGHT_RANGE, WEIGHT_RANGE)
     bias_in = lin(take(1)[0], -WEIGHT_RANGE, WEIGHT_RANGE)
     bias_out = lin(take(1)[0], -WEIGHT_RANGE, WEIGHT_RANGE)
     gain = lin(take(1)[0], *GAIN_RANGE)
-    assert i == N_GENES
+    assert i == n_genes(hidden) == g.shape[0], (i, g.shape)
     return CTRNNParams(w_in, w_rec, w_out, tau, bias, bias_in, bias_out, gain)
 
 
-def reset(n_robots: int) -> jnp.ndarray:
-    """Internal neuron potentials y (n_robots, 6), zero at the start of a trial."""
-    return jnp.zeros((n_robots, N_HIDDEN), jnp.float32)
+def reset(n_robots: int, hidden: int = N_HIDDEN) -> jnp.ndarray:
+    """Internal neuron potentials y (n_robots, hidden), zero at the start of a trial."""
+    return jnp.zeros((n_robots, hidden), jnp.float32)
 
 
 def step(p: CTRNNParams, y: jnp.ndarray, inputs: jnp.ndarray, dt: float | jnp.ndarray = 0.13):

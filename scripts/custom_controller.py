@@ -19,7 +19,16 @@ trials). Agreeing on a direction from self-motion feedback alone is what
 evolution finds and a first hand design misses: a template to start from,
 not a baseline to beat.
 
+The same controller is also evolvable: :data:`EVOLVABLE` maps three genes in
+[0, 1] to its theta (flow level 0-0.2, patience 1-60 steps, repositioning
+2-80 steps), and ``--evolve G`` evolves it with the paper's GA (or
+``--algorithm openai-es``) for G generations through the library API
+(``EvoConfig(controller="custom_controller:EVOLVABLE")``: any importable
+``module:ATTRIBUTE`` naming a Policy with ``n_genes``), then evaluates the
+evolved theta beside the hand-set one.
+
     python scripts/custom_controller.py --groups 3,4 --trials 10 --out custom    # about 30 s on 2 CPU cores
+    python scripts/custom_controller.py --evolve 10 --groups 4 --trials 10 --out evolved   # about 3 min
 """
 
 from __future__ import annotations
@@ -73,6 +82,31 @@ def make_policy():
     return Policy("persistent-pusher", _prepare, _init, _act)
 
 
+#: the genes' ranges: flow level, patience (steps), repositioning (steps)
+GENE_RANGES = ((0.0, 0.2), (1.0, 60.0), (2.0, 80.0))
+
+
+def theta_of(genes):
+    """The theta (3,) of genes in [0, 1] (or (T, 3) of (T, 3))."""
+    lo = jnp.array([r[0] for r in GENE_RANGES], jnp.float32)
+    hi = jnp.array([r[1] for r in GENE_RANGES], jnp.float32)
+    return lo + (hi - lo) * jnp.asarray(genes, jnp.float32)
+
+
+def _prepare_genes(genes, batched):
+    return _prepare(theta_of(genes), batched)
+
+
+def _evolvable():
+    from jaxtransport.policies import Policy
+
+    return Policy("persistent-pusher-genes", _prepare_genes, _init, _act, n_genes=3)
+
+
+#: the controller as evolution sees it: 3 genes (``--controller custom_controller:EVOLVABLE``)
+EVOLVABLE = _evolvable()
+
+
 #: stuck below 5 % of full speed forward for 20 steps (2.6 s), then 40 steps
 #: (5.2 s) of repositioning: the best of a few settings tried on 4 robots
 DEFAULT_THETA = (0.05, 20.0, 40.0)
@@ -88,6 +122,11 @@ def main(argv=None) -> int:
                     help="stuck flow level, patience (steps), repositioning (steps)")
     ap.add_argument("--out", default=None, help="write custom_controller.csv and .json here")
     ap.add_argument("--overwrite", action="store_true", help="replace a result already in --out")
+    ap.add_argument("--evolve", type=int, default=0, metavar="G",
+                    help="also evolve the controller's 3 genes for G generations (the quick preset's trials) and "
+                         "evaluate the evolved theta (needs --out: the run directory is OUT/run)")
+    ap.add_argument("--algorithm", default="ga", help="with --evolve: ga (default) or openai-es")
+    ap.add_argument("--population", type=int, default=20, help="with --evolve: genotypes per generation (default 20)")
     a = ap.parse_args(argv)
 
     import jaxtransport
@@ -106,8 +145,11 @@ def main(argv=None) -> int:
         steps = a.steps or FIG2A_STEPS
         if a.out:
             prepare_out(a.out, "custom_controller.json", a.overwrite)
+        if a.evolve and not a.out:
+            raise ConfigError("--evolve writes a run directory: give --out")
         custom = evaluate_grid(np.asarray(theta, np.float32), groups, a.trials, a.seed, steps, record_events=False,
                                policy=make_policy())
+        evolved = _evolve(a, groups, steps) if a.evolve else None
         genotype, desc = load_genotype(None)
         champ = evaluate_grid(genotype, groups, a.trials, a.seed, steps, record_events=False)
     except (ConfigError, ValueError) as e:
@@ -120,6 +162,11 @@ def main(argv=None) -> int:
         rows.append([c.condition.n_robots, c.condition.length, c.condition.mass, c.successes, ch.successes, c.trials])
     t_c, t_ch = total(custom), total(champ)
     print(f"{'all':<28} {t_c.successes:>5}/{t_c.trials:<3} {t_ch.successes:>5}/{t_ch.trials:<3}   champion: {desc}")
+    if evolved is not None:
+        genes, results = evolved
+        t_e = total(results)
+        print(f"evolved theta {[round(float(x), 3) for x in theta_of(genes)]}: {t_e.successes}/{t_e.trials} "
+              f"successful trials (hand-set: {t_c.successes}/{t_c.trials})")
     if a.out:
         out = a.out
         write_csv(os.path.join(out, "custom_controller.csv"),
@@ -127,9 +174,34 @@ def main(argv=None) -> int:
         write_json(os.path.join(out, "custom_controller.json"),
                    {"theta": list(theta), "groups": list(groups), "trials": a.trials, "seed": a.seed, "steps": steps,
                     "scripted": [r.as_dict() for r in custom], "champion": [r.as_dict() for r in champ],
-                    "champion_source": desc})
+                    "champion_source": desc,
+                    **({"evolved": {"run_dir": os.path.join(out, "run"), "algorithm": a.algorithm,
+                                    "genes": [float(x) for x in evolved[0]],
+                                    "theta": [float(x) for x in theta_of(evolved[0])],
+                                    "results": [r.as_dict() for r in evolved[1]]}} if evolved else {})})
         print(f"wrote {out}")
     return 0
+
+
+
+def _evolve(a, groups, steps):
+    """Evolve :data:`EVOLVABLE` in OUT/run and evaluate its last best genotype:
+    ``(genes (3,), grid results)``."""
+    from jaxtransport.analysis.grid import evaluate_grid
+    from jaxtransport.evolution.engine import PRESETS
+    from jaxtransport.io.driver import evolve
+    from jaxtransport.io.sources import load_controller
+
+    here = os.path.dirname(os.path.abspath(__file__))
+    if here not in sys.path:  # the controller is named as an importable module:attribute
+        sys.path.insert(0, here)
+    cfg = PRESETS["quick"].replace(generations=a.evolve, population=a.population, algorithm=a.algorithm,
+                                   n_elite=max(1, a.population // 12), n_parents=max(1, 3 * a.population // 5),
+                                   controller="custom_controller:EVOLVABLE", seed=a.seed)
+    run = os.path.join(a.out, "run")
+    evolve(run, cfg.validate(), progress=False, overwrite=a.overwrite, log=lambda m: None)
+    genes, _, disabled, world, policy = load_controller(run)
+    return genes, evaluate_grid(genes, groups, a.trials, a.seed, steps, record_events=False, policy=policy)
 
 
 if __name__ == "__main__":

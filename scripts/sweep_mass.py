@@ -56,10 +56,11 @@ def main(argv=None) -> int:
         if min(masses) <= 0 or min(lengths) <= 0:
             raise ConfigError("masses and lengths must be > 0")
         prepare_out(a.out, "sweep.json", a.overwrite)
-        genotype, desc, disabled, world = load_controller(a.source)
+        genotype, desc, disabled, world, policy = load_controller(a.source)
         steps = a.steps or FIG2A_STEPS
         results = evaluate_grid(genotype, groups, a.trials, a.seed, steps, record_events=False, lengths=lengths,
-                                mass_per_robot=masses, mask=sensor_mask(disabled) if disabled else None, world=world)
+                                mass_per_robot=masses, mask=sensor_mask(disabled) if disabled else None, world=world,
+                                policy=policy)
     except (ConfigError, ValueError) as e:
         print(f"error: {e}", file=sys.stderr)
         return 2

@@ -39,6 +39,22 @@ def test_custom_controller_is_a_policy_the_grid_runs(tmp_path):
     assert len(d["scripted"]) == len(d["champion"]) == 4 and d["theta"] == [0.05, 20.0, 40.0]
     assert controller(["--theta", "1,2", "--groups", "3"]) == 2
 
+@pytest.mark.slow
+def test_custom_controller_evolves_with_the_ga_and_the_es(tmp_path):
+    """--evolve: the user's controller (3 genes, named as module:ATTRIBUTE)
+    evolves through the library API and its evolved theta is evaluated."""
+    controller = script_main("custom_controller")
+    for algo in ("ga", "openai-es"):
+        out = str(tmp_path / algo)
+        assert controller(["--groups", "3", "--trials", "1", "--steps", "10", "--evolve", "2", "--population", "4",
+                           "--algorithm", algo, "--out", out]) == 0
+        d = json.load(open(os.path.join(out, "custom_controller.json")))["evolved"]
+        assert len(d["genes"]) == 3 and 0 <= d["theta"][0] <= 0.2 and 1 <= d["theta"][1] <= 60
+        cfg = json.load(open(os.path.join(out, "run", "config.json")))["config"]
+        assert cfg["controller"] == "custom_controller:EVOLVABLE" and cfg["algorithm"] == algo
+    assert controller(["--evolve", "2", "--groups", "3"]) == 2  # a run directory needs --out
+
+
 def test_custom_controller_steers_to_the_object_and_backs_off_when_stuck():
     """The scripted policy's decisions, by hand: object seen on the right ->
     left wheel faster; pushing without moving for longer than the patience ->
@@ -361,7 +377,7 @@ def test_retest_genotypes_reruns_the_tests_with_and_without_the_backward_flow(tm
     pooled = d["table1"]["pooled"]
     assert pooled["non-static"]["trials"] == 2 and len(d["table1"]["samples"]) == 2
     assert pooled["non-static"]["first_long_side_mean"] == pytest.approx(want["non-static"]["first_long_side_mean"])
-    genes, desc, sensors, w = load_controller(shipped)
+    genes, desc, sensors, w, _ = load_controller(shipped)
     assert np.array_equal(genes, best[0, 116]) and w == world and sensors == ()
     # the shipped file states its genes' digest and each sample's, so it can be checked without the samples
     assert d["genotype_sha256"] == genotype_digest(best[0, 116])

@@ -24,7 +24,6 @@ from jaxtransport import policies, scenarios
 from jaxtransport.analysis import events
 from jaxtransport.analysis.grid import check_world, evaluate_grid
 from jaxtransport.config import SimConfig, default_params
-from jaxtransport.ctrnn import check_genotype
 from jaxtransport.rollout import run_batch
 # the tests' settings live with the single-robot start so that evolution
 # (evolution.contrast) shares them; importable from here as before
@@ -51,7 +50,7 @@ def single_robot_tests(genotype, trials: int = 10, seed: int = 0, steps: int = S
     or a changed one; :func:`jaxtransport.analysis.grid.check_world`);
     ``hand``: when the non-static test's hand pushes (``SimConfig.counter_rule``)."""
     world = check_world(world)
-    theta = jnp.asarray(check_genotype(genotype) if policy is policies.CTRNN else genotype)
+    theta = jnp.asarray(policies.check_theta(policy, genotype))
     sim = (sim or SimConfig()).replace(n_robots=1, walls=False, counter_push=True, counter_rule=hand)
     conds = _conditions()
     root = jax.random.key(seed)

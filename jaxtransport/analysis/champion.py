@@ -122,12 +122,13 @@ def _champion_trials(n: int, cc: ChampionConfig, sim: SimConfig, world: dict | N
 
 
 def rank_candidates(genotypes: np.ndarray, cc: ChampionConfig, sim: SimConfig | None = None, progress=None,
-                    mask=None, world: dict | None = None):
+                    mask=None, world: dict | None = None, policy=policies.CTRNN):
     """Successes (G,) and mean displacement (G,) of every genotype over the
     varied trial set (``cc.trials`` per group size); ``mask`` (15,) zeroes the
     inputs the genotypes were evolved without; ``world`` is the world they
     were evolved in (SimParams overrides, ``EvoConfig.world``);
-    ``progress(n)`` is called with the trials of each chunk done."""
+    ``progress(n)`` is called with the trials of each chunk done; ``policy``:
+    the controller the genotypes are for (the paper's CTRNN)."""
     sim = sim or SimConfig()
     g = genotypes.shape[0]
     succ = np.zeros(g)
@@ -136,7 +137,7 @@ def rank_candidates(genotypes: np.ndarray, cc: ChampionConfig, sim: SimConfig | 
     for n in cc.groups:
         cfg, keys, bodies, params = _champion_trials(n, cc, sim, world)
         for start, idx, m in rollout.chunked(g, size):
-            final = rollout.run_population(keys, bodies, jnp.asarray(genotypes[idx]), params, cfg, policies.CTRNN,
+            final = rollout.run_population(keys, bodies, jnp.asarray(genotypes[idx]), params, cfg, policy,
                                            cc.steps, mask=mask, params_batched=True)
             succ[start:start + m] += np.asarray(final.done)[:m].sum(1)
             d = np.linalg.norm(np.asarray(final.bodies.obj_pos - final.obj_start), axis=-1)
@@ -166,7 +167,7 @@ def distinct_rows(genotypes: np.ndarray) -> np.ndarray:
 
 
 def grid_round(genotypes: np.ndarray, cc: ChampionConfig, sim: SimConfig | None = None, mask=None,
-               world: dict | None = None, progress=None):
+               world: dict | None = None, progress=None, policy=policies.CTRNN):
     """The third round: every genotype on the Fig. 2a grid of ``cc.groups``
     (``cc.grid_finalist_trials`` trials per condition, seed ``cc.seed + 2``,
     no event recording). Returns conditions at >= ``cc.grid_threshold`` (G,),
@@ -177,7 +178,7 @@ def grid_round(genotypes: np.ndarray, cc: ChampionConfig, sim: SimConfig | None 
     disp = []
     for g in genotypes:
         res = evaluate_grid(g, cc.groups, cc.grid_finalist_trials, cc.seed + 2, cc.steps, record_events=False,
-                            sim=sim, mask=mask, world=world, progress=progress)
+                            sim=sim, mask=mask, world=world, progress=progress, policy=policy)
         per.append([r.successes for r in res])
         disp.append(np.mean([r.mean_displacement for r in res]))
     per = np.asarray(per, dtype=int).reshape(len(genotypes), -1)
@@ -249,7 +250,7 @@ class Selection:
 
 
 def select(genotypes: np.ndarray, cc: ChampionConfig, sim: SimConfig | None = None, progress=None,
-           mask=None, world: dict | None = None) -> Selection:
+           mask=None, world: dict | None = None, policy=policies.CTRNN) -> Selection:
     """Rank the candidate ``genotypes`` (K, 165) by successes over the varied
     trial set, ties broken by mean displacement, then by index; with
     ``cc.finalists``, re-rank the best that many on ``cc.finalist_trials``
@@ -264,7 +265,7 @@ def select(genotypes: np.ndarray, cc: ChampionConfig, sim: SimConfig | None = No
     cc.validate()
     rep = distinct_rows(genotypes) if cc.distinct else np.arange(len(genotypes))
     uniq = np.flatnonzero(rep == np.arange(len(genotypes)))
-    s_u, d_u = rank_candidates(genotypes[uniq], cc, sim, progress, mask, world)
+    s_u, d_u = rank_candidates(genotypes[uniq], cc, sim, progress, mask, world, policy)
     pos = np.zeros(len(genotypes), int)
     pos[uniq] = np.arange(len(uniq))
     succ, disp = s_u[pos[rep]], d_u[pos[rep]]  # a copy: its first occurrence's score
@@ -273,13 +274,13 @@ def select(genotypes: np.ndarray, cc: ChampionConfig, sim: SimConfig | None = No
     if cc.finalists:
         top = order[: cc.finalists]
         second = dataclasses.replace(cc, trials=cc.finalist_trials, seed=cc.seed + 1)
-        f_succ, f_disp = rank_candidates(genotypes[top], second, sim, progress, mask, world)
+        f_succ, f_disp = rank_candidates(genotypes[top], second, sim, progress, mask, world, policy)
         final = {i: (f_succ[k], f_disp[k]) for k, i in enumerate(top)}
         order = sorted(top, key=lambda i: (-final[i][0], -final[i][1], i)) + order[cc.finalists:]
     grid = {}
     if cc.grid_finalists:
         top = order[: cc.grid_finalists]
-        met, g_succ, g_disp, per = grid_round(genotypes[top], cc, sim, mask, world, progress)
+        met, g_succ, g_disp, per = grid_round(genotypes[top], cc, sim, mask, world, progress, policy)
         grid = {i: (int(met[k]), int(g_succ[k]), float(g_disp[k]), per[k].tolist()) for k, i in enumerate(top)}
         first, second = (0, 1) if cc.grid_rank == "conditions" else (1, 0)
         order = (sorted(top, key=lambda i: (-grid[i][first], -grid[i][second], -grid[i][2], i))

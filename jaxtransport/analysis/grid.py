@@ -16,7 +16,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxtransport import config, ctrnn, policies, rollout, scenarios
+from jaxtransport import config, policies, rollout, scenarios
 from jaxtransport.analysis import events
 from jaxtransport.config import MASS_PER_ROBOT, OBJECT_LENGTHS, ConfigError, SimConfig, default_params
 from jaxtransport.analysis.stats import wilson_interval
@@ -256,7 +256,7 @@ def evaluate_grid(
         raise ConfigError(f"trials must be >= 1, got {trials}")
     if steps < 1:
         raise ConfigError(f"steps must be >= 1, got {steps}")
-    genotype = jnp.asarray(ctrnn.check_genotype(genotype) if policy is policies.CTRNN else genotype)
+    genotype = jnp.asarray(policies.check_theta(policy, genotype))
     sim = sim or SimConfig()
     conds = fig2a_conditions(groups, lengths, mass_per_robot)
     results = []

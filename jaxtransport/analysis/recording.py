@@ -13,7 +13,6 @@ import numpy as np
 from jaxtransport import policies, scenarios
 from jaxtransport.analysis.grid import FIG2A_STEPS, SUCCESS_DISTANCE, check_world
 from jaxtransport.config import ConfigError, SimConfig, default_params
-from jaxtransport.ctrnn import check_genotype
 from jaxtransport.rollout import run_batch
 
 
@@ -50,7 +49,7 @@ def record_trial(genotype, rc: RenderConfig, sim: SimConfig | None = None, polic
     with the batch axis removed. ``world`` overrides SimParams fields as in
     :func:`jaxtransport.analysis.grid.evaluate_grid`."""
     rc.validate()
-    theta = jnp.asarray(check_genotype(genotype) if policy is policies.CTRNN else genotype)
+    theta = jnp.asarray(policies.check_theta(policy, genotype))
     cfg = (sim or SimConfig()).replace(n_robots=rc.n_robots, walls=rc.walls)
     p = default_params(obj_length=rc.length, obj_mass=rc.obj_mass, success_distance=SUCCESS_DISTANCE,
                        **check_world(world))

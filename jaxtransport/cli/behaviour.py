@@ -32,7 +32,8 @@ def run(a) -> int:
     from jaxtransport.io.behaviour import write_behaviour
     from jaxtransport.sensors import sensor_mask
 
-    genotype, desc, disabled, world = load_controller(a.source, tuple(a.disable_sensor or ()), world_args(a.world))
+    genotype, desc, disabled, world, policy = load_controller(a.source, tuple(a.disable_sensor or ()),
+                                                              world_args(a.world))
     mask = sensor_mask(disabled) if disabled else None
     if a.trials < 1 or a.grid_trials < 0:
         raise ConfigError("--trials must be >= 1 and --grid-trials >= 0")
@@ -41,7 +42,8 @@ def run(a) -> int:
         print(f"genotype: {desc}")
         if world:
             print(world_line(world))
-    tests = behaviour.single_robot_tests(genotype, trials=a.trials, seed=a.seed, mask=mask, world=world, hand=a.hand)
+    tests = behaviour.single_robot_tests(genotype, trials=a.trials, seed=a.seed, mask=mask, world=world, hand=a.hand,
+                                        policy=policy)
     rows = behaviour.summarize(tests)
     grid = []
     if a.grid_trials:
@@ -49,7 +51,8 @@ def run(a) -> int:
 
         bar = progress_bar(len(fig2a_conditions(a.groups)) * a.grid_trials, "trial", not a.no_progress and not a.json)
         grid = behaviour.detachments_per_condition(genotype, groups=a.groups, trials=a.grid_trials, seed=a.seed,
-                                                   progress=bar.update if bar else None, mask=mask, world=world)
+                                                   progress=bar.update if bar else None, mask=mask, world=world,
+                                                   policy=policy)
         if bar:
             bar.close()
     meta = result_meta(a, a.source, desc, genotype, trials=a.trials, grid_trials=a.grid_trials, disable_sensors=list(disabled),

@@ -36,7 +36,8 @@ def run(a) -> int:
     from jaxtransport.io.sources import load_controller
     from jaxtransport.sensors import sensor_mask
 
-    genotype, desc, disabled, world = load_controller(a.source, tuple(a.disable_sensor or ()), world_args(a.world))
+    genotype, desc, disabled, world, policy = load_controller(a.source, tuple(a.disable_sensor or ()),
+                                                              world_args(a.world))
     conds = fig2a_conditions(a.groups)
     if a.trials < 1 or a.steps < 1:
         raise ConfigError("--trials and --steps must be >= 1")
@@ -50,7 +51,7 @@ def run(a) -> int:
     t0 = time.time()
     results = evaluate_grid(genotype, groups=a.groups, trials=a.trials, seed=a.seed, steps=a.steps,
                             record_events=not a.no_events, progress=bar.update if bar else None,
-                            mask=sensor_mask(disabled) if disabled else None, world=world)
+                            mask=sensor_mask(disabled) if disabled else None, world=world, policy=policy)
     wall = time.time() - t0
     if bar:
         bar.close()

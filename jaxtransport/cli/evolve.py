@@ -34,6 +34,10 @@ _EVO_FLAGS = {
     "--checkpoint-every": ("checkpoint_every", int, "write a checkpoint every K generations"),
     "--keep-every": ("keep_every", int, "also keep the populations every K generations (a multiple of "
                      "--checkpoint-every) as populations/gen-G.npz, for --init-from DIR@G (default 0: keep none)"),
+    "--controller": ("controller", str, "the evolved controller: ctrnn (the paper's, default), mlp (feed-forward, "
+                     "one tanh layer), linear (a reactive map from the 15 inputs to the wheels), or MODULE:ATTRIBUTE "
+                     "(your own Policy with n_genes, importable)"),
+    "--hidden": ("hidden", int, "hidden units of the controller (ctrnn: internal neurons, default 6; mlp: default 8)"),
     "--algorithm": ("algorithm", str, "ga (the paper's GA, default) or openai-es (OpenAI-ES with an optax optimiser)"),
     "--es-sigma": ("es_sigma", float, "openai-es: std of the perturbations in gene units (default 0.05)"),
     "--es-learning-rate": ("es_learning_rate", float, "openai-es: optimiser learning rate (default 0.02)"),
@@ -239,6 +243,8 @@ def run(a) -> int:
             f"{cfg.trials} trials x {cfg.steps} steps, {scene}"
             + (f", disabled: {', '.join(cfg.disable_sensors)}" if cfg.disable_sensors else "")
         )
+        if cfg.policy().name != "ctrnn":
+            print(f"controller: {cfg.policy().name}, {cfg.n_genes} genes (a deviation from the paper's CTRNN)")
         if cfg.world:
             print(world_line(dict(cfg.world)))
         hooks = cfg.hooks

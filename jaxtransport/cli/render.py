@@ -36,10 +36,12 @@ def run(a) -> int:
     from jaxtransport.files import write_json
     from jaxtransport.sensors import sensor_mask
 
-    genotype, desc, disabled, world = load_controller(a.source, tuple(a.disable_sensor or ()), world_args(a.world))
+    genotype, desc, disabled, world, policy = load_controller(a.source, tuple(a.disable_sensor or ()),
+                                                              world_args(a.world))
     rc = RenderConfig(n_robots=a.groups, length=a.length, mass=a.mass, side=a.side, seed=a.seed,
                              steps=a.steps, robot=a.robot, walls=not a.no_walls).validate()
-    params, final, trace = record_trial(genotype, rc, mask=sensor_mask(disabled) if disabled else None, world=world)
+    params, final, trace = record_trial(genotype, rc, mask=sensor_mask(disabled) if disabled else None, world=world,
+                                        policy=policy)
     out = out_dir(a, a.source, "render", "trial.json")
     render.save_trace(trace, os.path.join(out, "trial.npz"), obj_start=final.obj_start)
     render.save_png(trace, params, rc, os.path.join(out, "render.png"))

@@ -36,7 +36,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from jaxtransport import parallel, policies, scenarios
+from jaxtransport import parallel, scenarios
 from jaxtransport.config import REPOSITION_GAP_S, REPOSITION_SHIFT, SimConfig, SimParams
 from jaxtransport.scenarios import COUNTER_FACTOR, STEPS_60S, TABLE1_OBJECT
 from jaxtransport.rollout import population_inputs, simulate
@@ -134,8 +134,8 @@ def traces(key: jax.Array, pop: jnp.ndarray, params: SimParams, cfg, k: int, mas
     control step, the robot's contact with the object."""
     keys, bodies, per, sim = trials(key, params, k, sim_config(cfg))
     sim = parallel.resolve_unroll(sim, pop.shape[0] * 2 * k * cfg.runs)  # the runs are vmapped copies of this call
-    seeds, world, pm, th = population_inputs(keys, bodies, pop, per, sim, policies.CTRNN, params_batched=True)
-    _, _, _, _, tr = simulate(seeds, world, th, pm, sim, policies.CTRNN, STEPS_60S, "events", mask)
+    seeds, world, pm, th = population_inputs(keys, bodies, pop, per, sim, cfg.policy(), params_batched=True)
+    _, _, _, _, tr = simulate(seeds, world, th, pm, sim, cfg.policy(), STEPS_60S, "events", mask)
     face, along = faces(tr["rx"][:, 0], tr["ry"][:, 0], tr["ox"], tr["oy"], tr["oth"], pm.obj_length, pm.obj_width)
     return tr["touch_object"][:, 0], face, along, pm.dt
 

@@ -28,7 +28,7 @@ from typing import NamedTuple
 import jax
 import jax.numpy as jnp
 
-from jaxtransport import ctrnn, parallel
+from jaxtransport import parallel, policies
 from jaxtransport.config import ConfigError, SimConfig, SimParams, check_world, default_params
 from jaxtransport.evolution import objectives, strategy
 from jaxtransport.evolution.es import ESParams
@@ -90,6 +90,11 @@ class EvoConfig:
     #: config.json as a dict; champion selection, evaluate, behaviour and
     #: render read it back and run the run's genotypes in the same world.
     world: tuple[tuple[str, float], ...] = ()
+    #: the evolved controller (:func:`jaxtransport.policies.controller`): "ctrnn"
+    #: (the paper's), "mlp", "linear", or a user's "module:ATTRIBUTE"; ``hidden``
+    #: its hidden units (None: the controller's default, the paper's 6 for the CTRNN)
+    controller: str = "ctrnn"
+    hidden: int | None = None
     #: what a genotype is scored on (:mod:`jaxtransport.evolution.objectives`;
     #: the paper's: its trials, the mean, no bonus)
     objective: objectives.Objective = objectives.Objective()
@@ -119,11 +124,21 @@ class EvoConfig:
                        and getattr(self, f) != getattr(EvoConfig, f)]
             if changed:
                 raise ConfigError(f"only {other.name} takes {', '.join(changed)}; algorithm {self.algorithm} does not")
+        self.policy()
         self.objective.validate(self)
         self.hooks.validate(self, algo.has_population)
         self.sim_config()
         self.sim_params()
         return self
+
+    def policy(self) -> policies.Policy:
+        """The evolved controller (ConfigError for an unknown one or a bad ``hidden``)."""
+        return policies.controller(self.controller, self.hidden)
+
+    @property
+    def n_genes(self) -> int:
+        """Genes of a genotype of the evolved controller (the paper's CTRNN: 165)."""
+        return self.policy().n_genes
 
     def input_mask(self):
         """The (15,) mask of the inputs ``disable_sensors`` zeroes, or None."""
@@ -422,9 +437,10 @@ def compiled_chunk(states, rkeys, inputs: ProgramInputs, cfg: EvoConfig, length:
 
 
 def initial_population(cfg: EvoConfig) -> jnp.ndarray:
-    """(R, P, 165) uniform random genes, one independent stream per run."""
+    """(R, P, G) uniform random genes (G = ``cfg.n_genes``, 165 for the
+    paper's CTRNN), one independent stream per run."""
     keys = jnp.stack([jax.random.fold_in(run_key(cfg.seed, r), 0xFFFFFFFF) for r in range(cfg.runs)])
-    return jax.vmap(lambda k: jax.random.uniform(k, (cfg.population, ctrnn.N_GENES)))(keys)
+    return jax.vmap(lambda k: jax.random.uniform(k, (cfg.population, cfg.n_genes)))(keys)
 
 
 def initial_state(cfg: EvoConfig):

@@ -15,7 +15,7 @@ from jaxtransport.analysis.champion import ChampionConfig, candidate_generations
 from jaxtransport.analysis.grid import fig2a_conditions
 from jaxtransport.config import ConfigError, SimConfig, world_text
 from jaxtransport.files import atomic_write, npy_bytes, write_csv, write_json
-from jaxtransport.io.sources import _provenance, load_run_history, run_disabled_sensors, run_world
+from jaxtransport.io.sources import _provenance, load_run_history, run_disabled_sensors, run_policy, run_world
 from jaxtransport.sensors import sensor_mask
 
 
@@ -105,6 +105,11 @@ def select_champion(run_dir: str | list[str], cc: ChampionConfig, sim: SimConfig
         if run_world(d) != world:
             raise ConfigError(f"{d} was evolved in the world {run_world(d)}, {dirs[0]} in {world}: pool runs of "
                               f"one world")
+    policy = run_policy(dirs[0])
+    for d in dirs[1:]:
+        if run_policy(d) is not policy:
+            raise ConfigError(f"{d} evolved the controller {run_policy(d).name}, {dirs[0]} {policy.name}: pool runs "
+                              "of one controller")
     if world:
         log(f"evolved in a changed world: {world_text(world)} (the candidates are evaluated in it)")
     cand, genos, fitness = [], [], []  # cand: (directory index, run, generation)
@@ -121,7 +126,7 @@ def select_champion(run_dir: str | list[str], cc: ChampionConfig, sim: SimConfig
                 fitness.append(float(stats[r, g, 0]))
     genos = np.stack(genos).astype(np.float32)
     os.makedirs(out, exist_ok=True)
-    sel = champion.select(genos, cc, sim, progress, sensor_mask(disabled) if disabled else None, world)
+    sel = champion.select(genos, cc, sim, progress, sensor_mask(disabled) if disabled else None, world, policy)
     labels = {"run": [r for _, r, _ in cand], "generation": [g for _, _, g in cand]}
     if len(dirs) > 1:
         labels = {"run_dir": [os.path.normpath(dirs[k]) for k, _, _ in cand], **labels}

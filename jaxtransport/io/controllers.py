@@ -69,7 +69,8 @@ def packaged_champion(name: str = "paper") -> dict:
         raise ConfigError(f"this installation has no packaged controller {name!r} (jaxtransport/data/"
                           f"{os.path.basename(path)})")
     d = read_json(path)
-    check_stated_digest(d, check_genotype(d.get("genotype")), f"the packaged controller {name!r}")
+    check_stated_digest(d, check_genotype(d.get("genotype"), _controller_of(d).n_genes),
+                        f"the packaged controller {name!r}")
     return d
 
 
@@ -169,6 +170,18 @@ def _evolved_in(d: dict) -> tuple[tuple[str, ...], dict]:
     disabled = tuple(d.get("disable_sensors") or evo.get("disable_sensors") or ())
     world = d.get("world") if d.get("world") is not None else evo.get("world")
     return disabled, _world_dict(world, "its champion file")
+
+
+def _controller_of(d: dict):
+    """The controller a genotype file's genes are for: its own ``controller``
+    and ``hidden`` entries, else its provenance's evolution config, else the
+    paper's CTRNN (files from before 0.10 are all CTRNN genotypes)."""
+    from jaxtransport import policies
+
+    evo = (d.get("provenance") or {}).get("evolution") or {}
+    name = d.get("controller") or evo.get("controller") or "ctrnn"
+    hidden = d.get("hidden", evo.get("hidden"))
+    return policies.controller(name, hidden)
 
 
 def _world_dict(world, where: str) -> dict:

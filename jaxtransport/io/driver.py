@@ -15,7 +15,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxtransport import ctrnn, parallel
+from jaxtransport import parallel
 from jaxtransport.config import ConfigError
 from jaxtransport.evolution import engine
 from jaxtransport.evolution.engine import EvoConfig, stats_columns
@@ -129,7 +129,7 @@ def evolve(
                 init if cfg.hooks.init_from else jax.tree_util.tree_map(np.asarray, engine.initial_state(cfg)),
                 0,
                 np.zeros((cfg.runs, 0, len(stats_columns(cfg))), np.float32),
-                np.zeros((cfg.runs, 0, ctrnn.N_GENES), np.float32),
+                np.zeros((cfg.runs, 0, cfg.n_genes), np.float32),
             )
     except ConfigError as e:
         error = e

@@ -11,7 +11,7 @@ Run directory layout (all files written atomically):
   averaged over the population (one row per run and generation); then, per
   bonus term of the objective, the best genotype's and the mean
   (``best_table1``, ``mean_table1``; ``engine.stats_columns``)
-* ``best_genotypes.npy``  (runs, generations, 165) best genotype of every generation
+* ``best_genotypes.npy``  (runs, generations, genes) best genotype of every generation (165 genes: the CTRNN)
 * ``checkpoint.npz`` populations (the ES: its mean and optimiser state) and
   generation counter, every K generations
 * ``populations/gen-GGGGG.npz`` with ``keep_every`` K > 0: the state after
@@ -32,7 +32,7 @@ import shutil
 import jax
 import numpy as np
 
-from jaxtransport import ctrnn, parallel
+from jaxtransport import parallel
 from jaxtransport.config import ConfigError
 from jaxtransport.evolution import engine
 from jaxtransport.evolution.engine import STATS_COLUMNS, EvoConfig, stats_columns
@@ -131,7 +131,7 @@ def load_checkpoint(run_dir: str, cfg: EvoConfig) -> RunState:
     except Exception as e:  # zip/npy format errors, missing entries
         raise ConfigError(f"{path} is corrupt: {e}") from None
     state = _checked_state(z, cfg, path)
-    if stats.shape[:2] != (cfg.runs, done) or best.shape != (cfg.runs, done, ctrnn.N_GENES):
+    if stats.shape[:2] != (cfg.runs, done) or best.shape != (cfg.runs, done, cfg.n_genes):
         raise ConfigError(f"{path} does not match config.json (history {stats.shape[:2]} for {cfg.runs} runs x "
                           f"{done} generations)")
     return RunState(state, done, stats, best)

@@ -18,7 +18,7 @@ from jaxtransport.ctrnn import check_genotype
 from jaxtransport.evolution import engine, ga, strategy
 from jaxtransport.evolution.engine import EvoConfig, STATS_COLUMNS
 from jaxtransport.files import load_npy, read_genotype_file, read_json, write_json
-from jaxtransport.io.controllers import _evolved_in, _world_dict, describe_champion, is_selected, packaged_champion, packaged_name
+from jaxtransport.io.controllers import _controller_of, _evolved_in, _world_dict, describe_champion, is_selected, packaged_champion, packaged_name
 from jaxtransport.io.rundir import load_checkpoint, load_config, load_kept, load_stats
 from jaxtransport.sensors import SENSOR_SLICES
 
@@ -76,19 +76,20 @@ def is_genotype_file(source: str) -> bool:
 _SEED_STREAM = 0x5EED
 
 
-def read_genotypes(path: str) -> tuple[np.ndarray, int]:
-    """``(genotypes (K, 165), generations done)`` of a genotype file: a .npy
-    of one genotype or K of them, or a .json with a ``genotype`` list (or
-    ``genotypes``, K lists) and, where it has one, the ``generation`` it was
-    the best of (the generations done are that plus one; else 0)."""
+def read_genotypes(path: str, genes: int = ctrnn.N_GENES) -> tuple[np.ndarray, int]:
+    """``(genotypes (K, G), generations done)`` of a genotype file of
+    ``genes`` G genes each (the paper's CTRNN: 165): a .npy of one genotype
+    or K of them, or a .json with a ``genotype`` list (or ``genotypes``, K
+    lists) and, where it has one, the ``generation`` it was the best of (the
+    generations done are that plus one; else 0)."""
     g, fields = read_genotype_file(path)
     gen = fields.get("generation")
     done = int(gen) + 1 if isinstance(gen, int) and gen >= 0 else 0
     g = g[None] if g.ndim == 1 else g
     if g.ndim != 2 or g.shape[0] < 1:
-        raise ConfigError(f"{path}: expected 165 genes or K x 165, got shape {g.shape}")
+        raise ConfigError(f"{path}: expected {genes} genes or K x {genes}, got shape {g.shape}")
     for row in g:
-        ctrnn.check_genotype(row)
+        ctrnn.check_genotype(row, genes)
     return g, done
 
 
@@ -101,7 +102,7 @@ def seeded_populations(cfg: EvoConfig, path: str) -> tuple[np.ndarray, int]:
     (``cfg.seed``): a lineage continued from one genotype, where the source
     kept no populations."""
     try:
-        g, done = read_genotypes(path)
+        g, done = read_genotypes(path, cfg.n_genes)
     except ConfigError as e:
         raise ConfigError(f"--init-from: {e}") from None
     if g.shape[0] > cfg.population:
@@ -157,6 +158,9 @@ def initial_populations(cfg: EvoConfig) -> tuple[np.ndarray, int]:
             raise ConfigError(f"--init-from: {e}") from None
         if not strategy.get(src_cfg.algorithm).has_population:
             raise ConfigError(f"--init-from: {src} is a run of {src_cfg.algorithm}, not of the GA")
+        if src_cfg.policy() is not cfg.policy():
+            raise ConfigError(f"--init-from: {src} evolved the controller {src_cfg.policy().name}, this run "
+                              f"{cfg.policy().name}")
         if src_cfg.population != cfg.population:
             raise ConfigError(f"--init-from: {src} has {src_cfg.population} genotypes per run, this run "
                               f"{cfg.population}")
@@ -190,16 +194,22 @@ def initial_populations(cfg: EvoConfig) -> tuple[np.ndarray, int]:
 _RUN_GENERATION = re.compile(r"^(.+)#(\d+)@(\d+)$")
 
 
-def _read_source(source: str | None) -> tuple[np.ndarray, str, tuple[str, ...], dict]:
+def _from_file(genes, desc: str, d: dict):
+    """A genotype source's tuple from a file's genes and fields (its controller checked)."""
+    policy = _controller_of(d)
+    return (check_genotype(genes, policy.n_genes), desc, *_evolved_in(d), policy)
+
+
+def _read_source(source: str | None) -> tuple[np.ndarray, str, tuple[str, ...], dict, object]:
     """``(genotype, description, sensors it was evolved without, world it was
-    evolved in)`` of any genotype source (see :func:`load_genotype`); each
-    file is read once."""
+    evolved in, controller)`` of any genotype source (see
+    :func:`load_genotype`); each file is read once."""
     name = packaged_name(source)
     if name is not None:
         d = packaged_champion(name)
         kind = "champion" if is_selected(d) else "genotype"  # best: re-tested, not selected
         where = f"the packaged {kind}" + ("" if name == "paper" else f" {name!r}")
-        return check_genotype(d["genotype"]), describe_champion(d, where), *_evolved_in(d)
+        return _from_file(d["genotype"], describe_champion(d, where), d)
     m = _RUN_GENERATION.match(source)
     if m and not os.path.exists(source):
         run_dir, r, g = m.group(1), int(m.group(2)), int(m.group(3))
@@ -207,25 +217,28 @@ def _read_source(source: str | None) -> tuple[np.ndarray, str, tuple[str, ...], 
         if not (0 <= r < best.shape[0] and 0 <= g < best.shape[1]):
             raise ConfigError(f"{source}: {run_dir} has runs 0-{best.shape[0] - 1} and generations "
                               f"0-{best.shape[1] - 1}")
-        return check_genotype(best[r, g]), (f"best genotype of {run_dir} run {r}, generation {g} "
-                                            f"(fitness {stats[r, g, 0]:.3f})"), \
-            run_disabled_sensors(run_dir), run_world(run_dir)
+        policy = run_policy(run_dir)
+        return check_genotype(best[r, g], policy.n_genes), (f"best genotype of {run_dir} run {r}, generation {g} "
+                                                            f"(fitness {stats[r, g, 0]:.3f})"), \
+            run_disabled_sensors(run_dir), run_world(run_dir), policy
     if os.path.isdir(source):
         champ = os.path.join(source, "champion.json")
         if os.path.exists(champ):
             d = read_json(champ)
-            return check_genotype(d["genotype"]), describe_champion(d, source), *_evolved_in(d)
+            return _from_file(d["genotype"], describe_champion(d, source), d)
         best, stats = load_run_history(source)
         r = int(np.argmax(stats[:, -1, 0]))
         g = best.shape[1] - 1
-        return check_genotype(best[r, g]), (f"best genotype of {source} run {r}, generation {g} "
-                                            f"(fitness {stats[r, g, 0]:.3f}; no champion selected)"), \
-            run_disabled_sensors(source), run_world(source)
+        policy = run_policy(source)
+        return check_genotype(best[r, g], policy.n_genes), (f"best genotype of {source} run {r}, generation {g} "
+                                                            f"(fitness {stats[r, g, 0]:.3f}; no champion "
+                                                            "selected)"), \
+            run_disabled_sensors(source), run_world(source), policy
     if not os.path.exists(source):
         raise ConfigError(f"{source} does not exist")
     if source.endswith((".json", ".npy")):
         genes, d = read_genotype_file(source)
-        return check_genotype(genes), source, *_evolved_in(d)
+        return _from_file(genes, source, d)
     raise ConfigError(f"{source}: expected a run directory, a .npy or a .json genotype file")
 
 
@@ -238,7 +251,7 @@ def load_genotype(source: str | None = None) -> tuple[np.ndarray, str]:
     the controller shipped as "paper"; ``"packaged:NAME"`` one of
     :data:`PACKAGED_CHAMPIONS`. Returns
     ``(genotype, description)``."""
-    genotype, desc, _, _ = _read_source(source)
+    genotype, desc, _, _, _ = _read_source(source)
     return genotype, desc
 
 
@@ -252,6 +265,15 @@ def run_disabled_sensors(run_dir: str) -> tuple[str, ...]:
     return tuple(_run_config(run_dir).get("disable_sensors", ()))
 
 
+def run_policy(run_dir: str):
+    """The controller a run directory evolved (its config.json; the paper's
+    CTRNN for runs from before 0.10)."""
+    cfg = _run_config(run_dir)
+    from jaxtransport import policies
+
+    return policies.controller(cfg.get("controller") or "ctrnn", cfg.get("hidden"))
+
+
 def run_world(run_dir: str) -> dict:
     """The world a run directory's evolution ran in (its config.json's
     ``world``: the SimParams fields changed from the calibrated model; {}
@@ -260,17 +282,18 @@ def run_world(run_dir: str) -> dict:
 
 
 def load_controller(source: str | None = None, disable: tuple[str, ...] = (),
-                    world: dict | None = None) -> tuple[np.ndarray, str, tuple, dict]:
+                    world: dict | None = None) -> tuple[np.ndarray, str, tuple, dict, object]:
     """:func:`load_genotype`, the sensors the genotype was evolved without
     (from a champion's ``disable_sensors``, its provenance, or the run's
-    config) together with ``disable``, and the world it was evolved in
-    (likewise) changed further by ``world``: ``(genotype, description,
-    disabled sensors, world)``. Evaluate an ablated controller with the same
+    config) together with ``disable``, the world it was evolved in
+    (likewise) changed further by ``world``, and the controller (a
+    :class:`jaxtransport.policies.Policy`) its genes are for: ``(genotype,
+    description, disabled sensors, world, policy)``. Evaluate an ablated controller with the same
     inputs zeroed, or it reads inputs it never saw in evolution; one evolved
     in a changed world in that world, unless ``world`` says otherwise."""
     from jaxtransport.analysis.grid import check_world
 
-    genotype, desc, found, evolved = _read_source(source)
+    genotype, desc, found, evolved, policy = _read_source(source)
     disabled = tuple(sorted(set(found) | set(disable)))
     for name in disabled:
         if name not in SENSOR_SLICES:
@@ -280,11 +303,14 @@ def load_controller(source: str | None = None, disable: tuple[str, ...] = (),
     evolved = check_world(evolved)
     if evolved:
         desc += f", evolved in a changed world ({world_text(evolved)})"
-    return genotype, desc, disabled, check_world({**evolved, **(world or {})})
+    if policy.name != "ctrnn":
+        desc += f", controller {policy.name}"
+    return genotype, desc, disabled, check_world({**evolved, **(world or {})}), policy
 
 
 def load_run_history(run_dir: str) -> tuple[np.ndarray, np.ndarray]:
-    """``(best genotypes (R, G, 165), stats (R, G, 3))`` of a run directory, checked against each other."""
+    """``(best genotypes (R, G, genes), stats (R, G, 3))`` of a run directory, checked against each other
+    and against its controller's gene count."""
     path = os.path.join(run_dir, "best_genotypes.npy")
     if not os.path.exists(path):
         raise ConfigError(f"{run_dir} is not a run directory (no best_genotypes.npy)")
@@ -293,7 +319,7 @@ def load_run_history(run_dir: str) -> tuple[np.ndarray, np.ndarray]:
         stats = load_stats(run_dir)
     except (OSError, ValueError) as e:
         raise ConfigError(f"{run_dir}: cannot read stats.csv ({e})") from None
-    if best.ndim != 3 or best.shape[:2] != stats.shape[:2] or best.shape[2] != ctrnn.N_GENES:
+    if best.ndim != 3 or best.shape[:2] != stats.shape[:2] or best.shape[2] != run_policy(run_dir).n_genes:
         raise ConfigError(f"{path} does not match stats.csv ({best.shape} vs {stats.shape})")
     return best, stats
 
@@ -326,7 +352,8 @@ def export_genotype(run_dir: str, run: int, generation: int, path: str, overwrit
     if os.path.exists(path) and not overwrite:
         raise ConfigError(f"{path} exists; pass --overwrite to replace it")
     row = stats[run, generation]
-    d = {"genotype": [float(x) for x in check_genotype(best[run, generation])], "run": int(run),
+    policy = run_policy(run_dir)
+    d = {"genotype": [float(x) for x in check_genotype(best[run, generation], policy.n_genes)], "run": int(run),
          "generation": int(generation),
          "fitness": {k: float(v) for k, v in zip(STATS_COLUMNS, row) if (k == "best" or k.startswith("best_")) and np.isfinite(v)},
          "provenance": _provenance(run_dir, best.shape[1])}

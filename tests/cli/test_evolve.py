@@ -8,6 +8,7 @@ import os
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from jaxtransport.cli import main
@@ -123,3 +124,56 @@ def test_distributed_flags_are_checked_before_joining(capsys):
     assert main(["evolve", "--distributed", "--coordinator", "localhost:1", "--num-processes", "2",
                  "--process-id", "2"]) == 2
     assert "--process-id must be in 0..1" in capsys.readouterr().err
+
+
+TINY = ["--population", "4", "--elite", "1", "--parents", "3", "--trials", "1", "--steps", "5", "--robots", "2",
+        "--no-progress", "--checkpoint-every", "1"]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("controller, genes", [(["--controller", "mlp", "--hidden", "8"], 146),
+                                               (["--controller", "ctrnn", "--hidden", "3"], 75)])
+def test_another_controller_evolves_resumes_bit_exactly_and_is_evaluated(tmp_path, capsys, controller, genes):
+    """``--controller``: the run records its controller, every command that
+    reads the run rebuilds it, and a resumed run is the uninterrupted one."""
+    os.chdir(tmp_path)
+    assert main(["evolve", *TINY, *controller, "--generations", "3", "--out", "full"]) == 0
+    assert f"{genes} genes" in capsys.readouterr().out
+    assert main(["evolve", *TINY, *controller, "--generations", "2", "--out", "cut"]) == 0
+    assert main(["evolve", "--resume", "cut", "--generations", "3", "--no-progress"]) == 0
+    for name in ("best_genotypes.npy", "stats.csv"):
+        assert open(os.path.join("cut", name), "rb").read() == open(os.path.join("full", name), "rb").read(), name
+    config = json.load(open(os.path.join("full", "config.json")))["config"]
+    assert (config["controller"], config["hidden"]) == (controller[1], int(controller[3]))
+    assert np.load(os.path.join("full", "best_genotypes.npy")).shape == (1, 3, genes)
+    capsys.readouterr()
+    assert main(["evaluate", "full", "--groups", "2", "--trials", "1", "--steps", "5", "--no-progress",
+                 "--json"]) == 0
+    d = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert "controller" in d["genotype"] and len(d["conditions"]) == 4
+    assert main(["render", "full", "--groups", "2", "--steps", "5", "--no-gif", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["steps_used"] == 5
+    if controller[1] == "mlp":
+        assert main(["behaviour", "full", "--trials", "1", "--grid-trials", "0", "--no-progress", "--json"]) == 0
+        assert len(json.loads(capsys.readouterr().out.strip().splitlines()[-1])["summary"]) == 5
+        # a genotype of another controller's length is refused by its gene count
+        np.save("ctrnn.npy", np.full(165, 0.5))
+        assert main(["evolve", *TINY, *controller, "--generations", "1", "--init-from", "ctrnn.npy",
+                     "--out", "seeded"]) == 2
+        assert "a genotype has 146 genes, got an array of shape (165,)" in capsys.readouterr().err
+        assert not os.path.exists("seeded")
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--controller", "rnn"], "unknown controller 'rnn'"),
+    (["--controller", "mlp", "--hidden", "0"], "--hidden must be >= 1, got 0"),
+    (["--controller", "linear", "--hidden", "4"], "the linear controller has no hidden units"),
+    (["--controller", "nowhere:POLICY"], "cannot load the controller nowhere:POLICY"),
+    (["--controller", "json:dumps"], "json:dumps is not a Policy with n_genes"),
+])
+def test_bad_controllers_are_refused_before_anything_is_written(tmp_path, capsys, argv, message):
+    os.chdir(tmp_path)
+    assert main(["evolve", *TINY, *argv, "--generations", "1", "--out", "x"]) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1
+    assert not os.path.exists("x")

@@ -20,7 +20,7 @@ def _check_shipped(name: str, root: str):
 
     d = packaged_champion(name)
     assert d["name"] == name and d["purpose"]
-    g, desc, sensors, world = load_controller(f"packaged:{name}")
+    g, desc, sensors, world, _ = load_controller(f"packaged:{name}")
     assert np.array_equal(g, np.asarray(d["genotype"], np.float32)) and sensors == ()
     best, _ = load_run_history(os.path.join(root, d["provenance"]["run_dir"]))
     assert np.array_equal(best[d["run"], d["generation"]], g)
@@ -29,7 +29,7 @@ def _check_shipped(name: str, root: str):
         assert d["genotype_sha256"] == genotype_digest(g)
     # the same genes as the source RUN_DIR#R@G the card names
     run_gen = os.path.join(root, d["provenance"]["run_dir"]) + f"#{d['run']}@{d['generation']}"
-    g2, _, _, world2 = load_controller(run_gen)
+    g2, _, _, world2, _ = load_controller(run_gen)
     assert np.array_equal(g, g2) and world2 == world
     return d, g, desc
 

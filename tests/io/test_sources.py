@@ -42,7 +42,7 @@ def test_run_generation_source_names_one_best_genotype(tmp_path):
 
     run = os.path.join(ROOT_DIR, "tests", "data", "run-mu035")
     best, _ = load_run_history(run)
-    g, desc, sensors, world = load_controller(f"{run}#1@37")
+    g, desc, sensors, world, _ = load_controller(f"{run}#1@37")
     assert np.array_equal(g, best[1, 37]) and "run 1, generation 37" in desc and world == {"mu_contact": 0.35}
     for bad in ("#2@0", "#0@120"):
         with pytest.raises(ConfigError, match="has runs 0-1 and generations 0-119"):

@@ -25,7 +25,7 @@ from functools import partial
 import jax
 import jax.numpy as jnp
 
-from jaxtransport import policies, scenarios
+from jaxtransport import scenarios
 from jaxtransport.config import MASS_PER_ROBOT, OBJECT_LENGTHS, ConfigError, SimParams
 from jaxtransport.fitness import fitness_components
 from jaxtransport.rollout import run_population
@@ -62,7 +62,7 @@ def paper_components(key: jax.Array, pop: jnp.ndarray, params: SimParams, cfg, c
         keys = jax.random.split(key if one else jax.random.fold_in(key, n), count // len(groups))
         p = params if n == cfg.n_robots else params.replace(obj_mass=params.obj_mass * (n / cfg.n_robots))
         bodies = jax.vmap(lambda k, p=p, sim=sim: scenarios.evolution_start(k, p, sim))(keys)
-        final = run_population(keys, bodies, pop, p, sim, policies.CTRNN, cfg.steps, mask, share=cfg.runs)
+        final = run_population(keys, bodies, pop, p, sim, cfg.policy(), cfg.steps, mask, share=cfg.runs)
         comps.append(_scaled(fitness_components(final, cfg.steps), n, cfg))
     return comps
 
@@ -107,7 +107,7 @@ def grid_components(key: jax.Array, pop: jnp.ndarray, params: SimParams, cfg, co
     comps = []
     for n, (keys, bodies, trial_params) in grid_trials(key, params, cfg, count, sizes).items():
         sim = cfg.sim_config().replace(n_robots=n)
-        final = run_population(keys, bodies, pop, trial_params, sim, policies.CTRNN, cfg.steps, mask,
+        final = run_population(keys, bodies, pop, trial_params, sim, cfg.policy(), cfg.steps, mask,
                                share=cfg.runs, params_batched=True)
         comps.append(_scaled(fitness_components(final, cfg.steps), n, cfg))
     return comps
