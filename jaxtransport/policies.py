@@ -155,6 +155,10 @@ def controller(name: str = "ctrnn", hidden: int | None = None) -> Policy:
     default 8; linear takes none), or a user's ``module:ATTRIBUTE`` (a
     :class:`Policy` with ``n_genes``; ``hidden`` not taken). The same
     arguments give the same object, so a compiled program is reused."""
+    if name in REGISTERED:
+        if hidden is not None:
+            raise ConfigError(f"--hidden applies to the shipped controllers ({', '.join(CONTROLLERS)}), not {name}")
+        return REGISTERED[name]
     if ":" in name:
         if hidden is not None:
             raise ConfigError(f"--hidden applies to the shipped controllers ({', '.join(CONTROLLERS)}), not {name}")
@@ -185,6 +189,24 @@ def _shipped(name: str, h: int) -> Policy:
         return ctrnn.expand(ctrnn.decode(g.T if batched else g, h), batched)
 
     return Policy(f"ctrnn-{h}", prepare, _ctrnn_init, _ctrnn_act, n_genes=ctrnn.n_genes(h))
+
+
+#: controllers registered in this process by :func:`register` (by name)
+REGISTERED: dict[str, Policy] = {}
+
+
+def register(policy: Policy) -> Policy:
+    """Make a user's controller (a :class:`Policy` with ``n_genes``) the
+    controller named ``policy.name`` in this process: ``EvoConfig(controller=
+    policy.name)`` evolves it (a notebook's own controller). A run directory
+    records the name, so a later process that reads it registers it again (or
+    names it as ``module:ATTRIBUTE``, which any process can import)."""
+    if not isinstance(policy, Policy) or not policy.n_genes:
+        raise ConfigError(f"{policy!r} is not a Policy with n_genes (an evolvable controller)")
+    if policy.name in CONTROLLERS or ":" in policy.name:
+        raise ConfigError(f"a registered controller needs its own name, not {policy.name!r}")
+    REGISTERED[policy.name] = policy
+    return policy
 
 
 def _user_controller(spec: str) -> Policy:
