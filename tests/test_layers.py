@@ -169,3 +169,40 @@ def test_every_module_has_its_own_test_file():
     for d, _, files in os.walk(os.path.join(root, "tests")):
         if any(f.startswith("test_") for f in files):
             assert os.path.exists(os.path.join(d, "__init__.py")), d
+
+
+def top_level_imports(path: str, known: dict) -> set[str]:
+    """The jaxtransport modules ``path`` imports at module level (not inside functions)."""
+    out = set()
+    for node in ast.parse(open(path).read()).body:
+        if isinstance(node, ast.Import):
+            out |= {a.name for a in node.names if a.name.split(".")[0] == "jaxtransport"}
+        elif isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] == "jaxtransport":
+            for a in node.names:
+                sub = f"{node.module}.{a.name}"
+                out.add(sub if sub in known else node.module)
+        elif isinstance(node, (ast.With, ast.If, ast.Try)):  # imports under a with / if / try run at import too
+            for inner in ast.walk(node):
+                if isinstance(inner, ast.ImportFrom) and inner.module and inner.module.startswith("jaxtransport"):
+                    out.add(inner.module)
+    return out
+
+
+def test_no_import_cycle_at_module_level():
+    """Importing any module never needs a module that (transitively) needs it
+    (imports inside functions run later and may point anywhere downwards)."""
+    known = modules()
+    graph = {m: {t for t in top_level_imports(p, known) if t in known and t != m} for m, p in known.items()}
+    state: dict = {}
+
+    def visit(m, path):
+        if state.get(m) == "done":
+            return
+        assert state.get(m) != "open", "import cycle: " + " -> ".join(path + [m])
+        state[m] = "open"
+        for t in sorted(graph[m]):
+            visit(t, path + [m])
+        state[m] = "done"
+
+    for m in sorted(graph):
+        visit(m, [])

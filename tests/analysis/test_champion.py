@@ -16,7 +16,8 @@ def test_grid_round_counts_conditions_at_the_threshold(monkeypatch):
     table = {0: [8, 7, 10, 0], 1: [9, 9, 9, 2]}  # genotype -> successes per condition (10 trials)
     seen = []
 
-    def fake_grid(g, groups, trials, seed, steps, record_events=True, sim=None, mask=None, world=None, progress=None):
+    def fake_grid(g, groups, trials, seed, steps, record_events=True, sim=None, mask=None, world=None, progress=None,
+                  policy=None):
         seen.append((groups, trials, seed, steps, record_events))
         k = int(np.asarray(g)[0])
         return [grid.ConditionResult(c, trials, s, 0, 5, None, 0.1 * s, None) for c, s in zip(conds, table[k])]

@@ -164,9 +164,9 @@ def test_an_ablated_run_is_evaluated_without_the_sensor(tmp_path, capsys, monkey
     seen = []
     real = champion.rank_candidates
 
-    def spy(genotypes, cc, sim=None, progress=None, mask=None, world=None):
+    def spy(genotypes, cc, sim=None, progress=None, mask=None, world=None, policy=None):
         seen.append(None if mask is None else np.asarray(mask).tolist())
-        return real(genotypes, cc, sim, progress, mask, world)
+        return real(genotypes, cc, sim, progress, mask, world, policy)
 
     monkeypatch.setattr(champion, "rank_candidates", spy)
     assert main(["champion", "abl", "--groups", "3", "--trials", "1", "--steps", "5", "--no-progress"]) == 0
@@ -203,9 +203,9 @@ def test_a_run_evolved_in_a_changed_world_is_evaluated_in_it(tmp_path, capsys, m
     seen = []
     real = champion.rank_candidates
 
-    def spy(genotypes, cc, sim=None, progress=None, mask=None, world=None):
+    def spy(genotypes, cc, sim=None, progress=None, mask=None, world=None, policy=None):
         seen.append(world)
-        return real(genotypes, cc, sim, progress, mask, world)
+        return real(genotypes, cc, sim, progress, mask, world, policy)
 
     monkeypatch.setattr(champion, "rank_candidates", spy)
     assert main(["champion", "w", "--groups", "3", "--trials", "1", "--steps", "5", "--no-progress"]) == 0

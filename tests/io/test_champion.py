@@ -145,7 +145,7 @@ def test_champion_finalists_decide_the_winner(tmp_path, monkeypatch):
     _fake_run(run)
     calls = []
 
-    def fake_rank(genotypes, cc, sim=None, progress=None, mask=None, world=None):
+    def fake_rank(genotypes, cc, sim=None, progress=None, mask=None, world=None, policy=None):
         calls.append((len(genotypes), cc.trials, cc.seed))
         if len(calls) == 1:  # first round over the 6 candidates: 5 > 4 > 3 ...
             return np.array([5.0, 4.0, 3.0, 0.0, 0.0, 0.0]), np.zeros(6)
@@ -168,12 +168,12 @@ def test_champion_grid_round_decides_by_conditions_met(tmp_path, monkeypatch, ca
     run = str(tmp_path / "run")
     _fake_run(run)
 
-    def fake_rank(genotypes, cc, sim=None, progress=None, mask=None, world=None):
+    def fake_rank(genotypes, cc, sim=None, progress=None, mask=None, world=None, policy=None):
         if cc.seed == 1:  # first round over the 6 candidates
             return np.array([5.0, 4.0, 3.0, 2.0, 0.0, 0.0]), np.zeros(6)
         return np.array([9.0, 8.0, 1.0]), np.ones(3)  # second round: candidates 0 > 1 > 2
 
-    def fake_grid(genotypes, cc, sim=None, mask=None, world=None, progress=None):
+    def fake_grid(genotypes, cc, sim=None, mask=None, world=None, progress=None, policy=None):
         assert len(genotypes) == 2  # the second round's best two
         per = np.array([[40, 40, 40, 10], [33, 32, 32, 32]])  # 0: 130 successes, 3 met; 1: 129, 4 met
         return (per >= 32).sum(1), per.sum(1), np.array([0.9, 0.8]), per
@@ -228,7 +228,7 @@ def test_champion_distinct_evaluates_each_genotype_once(tmp_path, monkeypatch):
     score = {float(best[0, g, 0]): s for g, s in ((0, 9.0), (2, 8.0), (3, 1.0))}
     calls = []
 
-    def fake_rank(genotypes, cc, sim=None, progress=None, mask=None, world=None):
+    def fake_rank(genotypes, cc, sim=None, progress=None, mask=None, world=None, policy=None):
         calls.append(len(genotypes))
         s = np.array([score[float(g[0])] for g in genotypes])
         return (s if cc.seed == 1 else -s), np.zeros(len(genotypes))  # the second round reverses the order
