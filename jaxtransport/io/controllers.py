@@ -78,7 +78,7 @@ def packaged_champion(name: str = "paper") -> dict:
 #: they differ from the paper preset (a controller's card lists them)
 _DEVIATION_FIELDS = ("trials", "trial_set", "group_sizes", "paper_trials", "paper_groups", "init_from", "world",
                      "fitness_worst", "fitness_mean_share", "migrate_every", "table1_trials", "table1_weight",
-                     "table1_gate", "table1_cap", "disable_sensors", "algorithm")
+                     "table1_gate", "table1_cap", "disable_sensors", "algorithm", "controller", "hidden")
 
 
 def evolution_deviations(evo: dict) -> list[str]:

@@ -69,3 +69,16 @@ def test_shipped_controllers_are_committed_runs_best_genotypes():
         load_genotype("packaged:table1")
     with pytest.raises(ConfigError, match="unknown packaged controller 'nope' \\(packaged: paper, best\\)"):
         load_genotype("packaged:nope")
+
+
+def test_deviations_name_every_choice_the_paper_did_not_make():
+    from jaxtransport.evolution.engine import PRESETS
+    from jaxtransport.io.controllers import evolution_deviations
+
+    paper = PRESETS["paper"]
+    assert evolution_deviations(paper.to_json()) == [] and evolution_deviations(paper.flat()) == []
+    mine = paper.replace(controller="mlp", hidden=8, trials=48, fitness_worst=0.75, init_from="x", table1_trials=8)
+    got = evolution_deviations(mine.to_json())
+    assert got == ["trials = 48", "init_from = x", "fitness_worst = 0.75", "table1_trials = 8", "controller = mlp",
+                   "hidden = 8"]
+    assert evolution_deviations(mine.flat()) == got  # a provenance of 0.9 and before reads the same
