@@ -40,11 +40,12 @@ def test_custom_controller_is_a_policy_the_grid_runs(tmp_path):
     assert controller(["--theta", "1,2", "--groups", "3"]) == 2
 
 @pytest.mark.slow
-def test_custom_controller_evolves_with_the_ga_and_the_es(tmp_path):
+def test_custom_controller_evolves_with_the_ga(tmp_path):
     """--evolve: the user's controller (3 genes, named as module:ATTRIBUTE)
-    evolves through the library API and its evolved theta is evaluated."""
+    evolves through the library API and its evolved theta is evaluated (the
+    ES on a user's controller: notebooks/4_your_own_controller.ipynb)."""
     controller = script_main("custom_controller")
-    for algo in ("ga", "openai-es"):
+    for algo in ("ga",):
         out = str(tmp_path / algo)
         assert controller(["--groups", "3", "--trials", "1", "--steps", "10", "--evolve", "2", "--population", "4",
                            "--algorithm", algo, "--out", out]) == 0

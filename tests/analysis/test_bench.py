@@ -1,10 +1,13 @@
 """analysis/bench.py: the benchmark's accounting (trials, env-steps, chunks)
 on a tiny workload; timings are measured, never asserted."""
 
+import pytest
+
 from jaxtransport import parallel
 from jaxtransport.analysis import bench
 
 
+@pytest.mark.slow
 def test_run_bench_counts_what_it_ran():
     r = bench.run_bench(runs=1, robots=2, genotypes=2, trials=2, steps=2)
     assert r["trials_per_call"] == 4 and r["env_steps"] == 8

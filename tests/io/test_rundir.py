@@ -7,9 +7,13 @@ import pytest
 
 from jaxtransport.cli import main
 from jaxtransport.config import ConfigError
+from jaxtransport.evolution import engine as E
 from jaxtransport.io import driver, rundir as R, sources
 
-from tests.helpers import FIG2A
+
+#: a tiny evolution of the paper's trial set (kept populations do not depend on the trials)
+KEPT = E.EvoConfig(runs=1, generations=2, population=4, n_elite=1, n_parents=3, trials=1, steps=1, n_robots=2,
+                   checkpoint_every=1)
 
 
 def test_kept_populations_start_a_run_from_a_past_generation(tmp_path, capsys):
@@ -17,7 +21,7 @@ def test_kept_populations_start_a_run_from_a_past_generation(tmp_path, capsys):
     ``populations/``, equal to the checkpoint of a run stopped there; ``DIR@G``
     starts a run from them, and a generation not kept is refused by name."""
     src, short, dst = (str(tmp_path / x) for x in ("src", "short", "dst"))
-    cfg = FIG2A.replace(runs=2, generations=4, checkpoint_every=1, keep_every=2)
+    cfg = KEPT.replace(runs=2, generations=4, checkpoint_every=1, keep_every=2)
     driver.evolve(src, cfg, progress=False)
     assert R.kept_generations(src) == [2, 4]
     driver.evolve(short, cfg.replace(generations=2, keep_every=0), progress=False)
@@ -30,12 +34,12 @@ def test_kept_populations_start_a_run_from_a_past_generation(tmp_path, capsys):
         last = z["state_0"]
     np.testing.assert_array_equal(R.load_kept(src, cfg, 4), last)
     assert not np.array_equal(kept2, last)
-    driver.evolve(dst, FIG2A.replace(init_from=f"{src}/@2", seed=3), progress=False)
+    driver.evolve(dst, KEPT.replace(init_from=f"{src}/@2", seed=3), progress=False)
     np.testing.assert_array_equal(np.load(os.path.join(dst, "init_populations.npy")), at2[:1])
     saved = R.load_config(dst)
     assert sources.init_sources(saved.hooks.init_from) == [f"{src}@2"] and saved.hooks.init_generations == 2
     # pooling two generations of one lineage
-    both, done = sources.initial_populations(FIG2A.replace(init_from=f"{src}@2,{src}"))
+    both, done = sources.initial_populations(KEPT.replace(init_from=f"{src}@2,{src}"))
     np.testing.assert_array_equal(both[0, :2], at2[0, :2])
     assert done == 4
     # a resume may turn keeping on; keep_every must fit the checkpoints

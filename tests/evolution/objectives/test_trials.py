@@ -99,6 +99,7 @@ def test_mixed_scores_paper_and_grid_trials_together():
     np.testing.assert_allclose(comp, (4 * grid_only + 3 * paper_only) / 7, rtol=2e-6, atol=1e-7)
     assert np.max(np.abs(comp - (grid_only + paper_only) / 2)) > 1e-4
 
+@pytest.mark.slow
 def test_paper_groups_scale_mass_and_f1_to_the_reference_group():
     """``paper_groups=(2, 4)`` with ``n_robots=4``: 2 paper trials per group
     size, each on the paper's circle start around the 40 cm object; the
