@@ -60,28 +60,34 @@ class TransportVectorEnv(gymnasium.vector.VectorEnv):
         self._state = None
         task = self.task
 
-        def start(keys):
-            ps, obs, m = jax.vmap(task.start_trial)(keys)
-            return ps, obs, m
+        start = jax.vmap(task.start_trial)
 
-        def step(ps, action, next_keys):
-            ps, obs, reward, done, m = jax.vmap(task.step_trial)(ps, action)
-            fresh, fresh_obs, _ = jax.vmap(task.start_trial)(next_keys)
-            ended = done > 0
+        def restart(ps, obs, ended, next_keys):
+            """The trials that ended replaced by new ones from ``next_keys``."""
+            fresh, fresh_obs, _ = start(next_keys)
             ps = jax.tree_util.tree_map(lambda a, b: jnp.where(ended.reshape(ended.shape + (1,) * (a.ndim - 1)), b, a),
                                         ps, fresh)
-            out = jnp.where(ended[:, None], fresh_obs, obs)
-            return ps, out, obs, reward, m["success"] > 0, ended & (m["success"] == 0), m
+            return ps, jnp.where(ended[:, None], fresh_obs, obs)
+
+        def step(ps, action, next_keys):
+            ps, last, reward, done, m = jax.vmap(task.step_trial)(ps, action)
+            ended = done > 0
+            # new scenes only in a step where some trial ended (most steps: none)
+            ps, obs = jax.lax.cond(ended.any(), restart, lambda ps, obs, e, k: (ps, obs), ps, last, ended, next_keys)
+            return ps, obs, last, reward, m["success"] > 0, ended & (m["success"] == 0), m
 
         self._start = jax.jit(start)
         self._step = jax.jit(step)
 
     def trial_keys(self, seed: int, draw: int) -> jax.Array:
         """The (num_envs,) keys of the ``draw``-th trials after ``reset(seed=seed)``."""
-        return jax.random.split(jax.random.fold_in(jax.random.key(seed), draw), self.num_envs)
+        return self._keys(jax.random.key(seed), draw)
+
+    def _keys(self, key: jax.Array, draw: int) -> jax.Array:
+        return jax.random.split(jax.random.fold_in(key, draw), self.num_envs)
 
     def _next_keys(self) -> jax.Array:
-        keys = jax.random.split(jax.random.fold_in(self._key, self._draws), self.num_envs)
+        keys = self._keys(self._key, self._draws)
         self._draws += 1
         return keys
 

@@ -80,10 +80,11 @@ def layer(module: str) -> int:
     raise KeyError(module)
 
 
-def imports(path: str, known: dict) -> set[str]:
-    """The jaxtransport modules ``path`` imports (``from pkg import mod`` resolved to the module)."""
+def _targets(nodes, known: dict) -> set[str]:
+    """The jaxtransport modules the import statements among ``nodes`` name
+    (``from pkg import mod`` resolved to the module)."""
     out = set()
-    for node in ast.walk(ast.parse(open(path).read())):
+    for node in nodes:
         if isinstance(node, ast.Import):
             out |= {a.name for a in node.names if a.name.split(".")[0] == "jaxtransport"}
         elif isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] == "jaxtransport":
@@ -91,6 +92,11 @@ def imports(path: str, known: dict) -> set[str]:
                 sub = f"{node.module}.{a.name}"
                 out.add(sub if sub in known else node.module)
     return out
+
+
+def imports(path: str, known: dict) -> set[str]:
+    """The jaxtransport modules ``path`` imports anywhere (inside functions too)."""
+    return _targets(ast.walk(ast.parse(open(path).read())), known)
 
 
 def third_party(path: str) -> set[str]:
@@ -172,20 +178,12 @@ def test_every_module_has_its_own_test_file():
 
 
 def top_level_imports(path: str, known: dict) -> set[str]:
-    """The jaxtransport modules ``path`` imports at module level (not inside functions)."""
-    out = set()
+    """The jaxtransport modules ``path`` imports at module level (and under a
+    module-level with / if / try, which run at import too), not inside functions."""
+    nodes = []
     for node in ast.parse(open(path).read()).body:
-        if isinstance(node, ast.Import):
-            out |= {a.name for a in node.names if a.name.split(".")[0] == "jaxtransport"}
-        elif isinstance(node, ast.ImportFrom) and node.module and node.module.split(".")[0] == "jaxtransport":
-            for a in node.names:
-                sub = f"{node.module}.{a.name}"
-                out.add(sub if sub in known else node.module)
-        elif isinstance(node, (ast.With, ast.If, ast.Try)):  # imports under a with / if / try run at import too
-            for inner in ast.walk(node):
-                if isinstance(inner, ast.ImportFrom) and inner.module and inner.module.startswith("jaxtransport"):
-                    out.add(inner.module)
-    return out
+        nodes += list(ast.walk(node)) if isinstance(node, (ast.With, ast.If, ast.Try)) else [node]
+    return _targets(nodes, known)
 
 
 def test_no_import_cycle_at_module_level():

@@ -91,15 +91,6 @@ class Hooks:
         """Whether the run directory keeps the populations of generation ``done``."""
         return bool(self.keep_every) and done % self.keep_every == 0
 
-    def deviations(self) -> list[str]:
-        """Named deviations from the paper's protocol (a controller's card)."""
-        out = []
-        if self.init_from:
-            out.append(f"init_from = {self.init_from}")
-        if self.migrate_every:
-            out.append(f"migrate_every = {self.migrate_every}")
-        return out
-
     def to_json(self) -> dict:
         return dataclasses.asdict(self)
 

@@ -149,15 +149,6 @@ class Objective:
             out.update(table1_trials=t1.trials, table1_weight=t1.weight, table1_gate=t1.gate, table1_cap=t1.cap)
         return out
 
-    def deviations(self) -> list[str]:
-        """The objective's named deviations from the paper's, one ``NAME =
-        VALUE`` line each in the flat names (a controller's card)."""
-        d, out = self.legacy(), []
-        for k, v in d.items():
-            if v != LEGACY_FIELDS[k]:
-                out.append(f"{k} = {list(v) if isinstance(v, tuple) else v}")
-        return out
-
 
 #: The flat names of the built-in objectives' choices (the CLI's flags and
 #: config.json before 0.10), with the paper's values.

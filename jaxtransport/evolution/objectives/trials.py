@@ -151,7 +151,7 @@ class Fig2aTrials:
     def validate(self, cfg) -> None:
         sizes = self.groups(cfg)
         _check_sizes(sizes, "group_sizes")
-        if (cfg.obj_length, cfg.obj_mass) != (0.30, 0.600):
+        if (cfg.obj_length, cfg.obj_mass) != (type(cfg).obj_length, type(cfg).obj_mass):
             raise ConfigError("trial_set fig2a draws every trial's object from the Fig. 2a grid; "
                               "obj_length and obj_mass (--length, --mass) do not apply")
         if cfg.trials % len(sizes):

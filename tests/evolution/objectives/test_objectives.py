@@ -14,12 +14,14 @@ from jaxtransport.config import ConfigError
 from jaxtransport.evolution import contrast
 from jaxtransport.evolution import engine as E
 from jaxtransport.evolution import objectives as O
+from jaxtransport.io.controllers import evolution_deviations
 
 
 def test_the_paper_objective_is_the_default():
     o = O.Objective()
     assert isinstance(o.trials, O.PaperTrials) and isinstance(o.aggregate, O.Mean) and o.bonuses == ()
-    assert o.legacy() == O.LEGACY_FIELDS and o.deviations() == [] and o.stats_columns() == ()
+    assert o.legacy() == O.LEGACY_FIELDS and o.stats_columns() == ()
+    assert evolution_deviations(E.PRESETS["paper"].replace(objective=o).to_json()) == []
     cfg = E.EvoConfig(trials=12, steps=900)
     assert o.env_steps(cfg) == 12 * 900
 
@@ -32,7 +34,8 @@ def test_flat_names_build_the_parts_and_round_trip():
     assert o.stats_columns() == ("best_table1", "mean_table1")
     assert O.Objective.from_json(json.loads(json.dumps(o.to_json()))) == o
     assert O.from_legacy(o.legacy()) == o
-    assert "table1_cap = 0.5" in o.deviations() and "paper_groups = [4, 6]" in o.deviations()
+    lines = evolution_deviations(E.PRESETS["paper"].replace(objective=o).to_json())
+    assert "table1_cap = 0.5" in lines and "paper_groups = [4, 6]" in lines
     cfg = E.EvoConfig(trials=12, steps=900)
     assert o.env_steps(cfg) == 12 * 900 + 2 * 8 * contrast.STEPS_60S  # the single-robot trials, 60 s each
     hash(o)  # static: part of the compiled program's key
