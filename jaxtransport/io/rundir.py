@@ -34,7 +34,7 @@ import numpy as np
 
 from jaxtransport import parallel
 from jaxtransport.config import ConfigError
-from jaxtransport.evolution import engine
+from jaxtransport.evolution import engine, objectives
 from jaxtransport.evolution.engine import STATS_COLUMNS, EvoConfig, stats_columns
 from jaxtransport.files import atomic_write, npy_bytes, npz_bytes
 
@@ -46,9 +46,14 @@ RESUMABLE = ("generations", "checkpoint_every", "keep_every")
 
 
 def config_diff(a: EvoConfig, b: EvoConfig, ignore=RESUMABLE) -> list[str]:
-    """The fields in which two configs differ, but for ``ignore``."""
+    """The fields in which two configs differ, but for ``ignore``: by their
+    flat names (``table1_trials``, ``keep_every``, ...), and ``objective``
+    where the objectives differ in a part that has none (a registered one)."""
     da, db = a.flat(), b.flat()
-    return [k for k in da if k not in ignore and da[k] != db[k]]
+    out = [k for k in da if k not in ignore and da[k] != db[k]]
+    if a.objective != b.objective and not set(out) & set(objectives.LEGACY_FIELDS):
+        out.append("objective")
+    return out
 
 
 def load_config(run_dir: str) -> EvoConfig:

@@ -58,3 +58,17 @@ def test_kept_populations_start_a_run_from_a_past_generation(tmp_path, capsys):
     # an overwritten run keeps no populations of the run it replaced
     driver.evolve(src, cfg.replace(keep_every=0), overwrite=True, progress=False)
     assert R.kept_generations(src) == []
+
+
+def test_config_diff_names_flat_fields_and_an_objective_part_without_them():
+    from jaxtransport.evolution import objectives as O
+
+    base = KEPT
+    assert R.config_diff(base, base.replace(generations=9, keep_every=1)) == []  # resumable
+    assert R.config_diff(base, base.replace(table1_trials=2)) == ["table1_trials"]
+    assert R.config_diff(base, base.replace(init_from="x")) == ["init_from"]
+
+    class Median(O.Mean):
+        name = "median"
+
+    assert R.config_diff(base, base.replace(objective=O.Objective(aggregate=Median()))) == ["objective"]
