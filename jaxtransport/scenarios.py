@@ -14,7 +14,6 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxtransport.config import ConfigError, SimConfig, SimParams
-from jaxtransport.world.geometry import box_disc_contact, to_local
 from jaxtransport.world.bodies import Bodies, make_bodies
 
 START_RADIUS = 0.5  # m (S): robots on a circle around the object centre
@@ -132,10 +131,18 @@ def validate_scene(b: Bodies, params: SimParams, cfg: SimConfig, tol: float = 1e
     if not np.all(np.isfinite(pos)) or not np.all(np.isfinite(np.asarray(b.robot_theta))):
         raise ConfigError("robot poses must be finite")
     r = float(params.robot_radius)
-    half = jnp.stack([params.obj_length, params.obj_width]) / 2
-    local = to_local(jnp.asarray(pos, jnp.float32), b.obj_pos[..., None, :], b.obj_theta[..., None])
-    _, pen, _ = box_disc_contact(local, half, params.robot_radius)
-    pen = np.asarray(pen)
+    # in numpy (float64): a scene is checked once, on the host, and jax's
+    # eager ops would compile a small program per operation and shape
+    hx, hy = float(params.obj_length) / 2, float(params.obj_width) / 2
+    opos = np.asarray(b.obj_pos, np.float64)[..., None, :]
+    oth = np.asarray(b.obj_theta, np.float64)[..., None]
+    c, s = np.cos(oth), np.sin(oth)
+    dx, dy = pos[..., 0] - opos[..., 0], pos[..., 1] - opos[..., 1]
+    lx, ly = c * dx + s * dy, -s * dx + c * dy
+    qx, qy = np.clip(lx, -hx, hx), np.clip(ly, -hy, hy)
+    dist = np.hypot(lx - qx, ly - qy)
+    inside = r + np.minimum(hx - np.abs(lx), hy - np.abs(ly))
+    pen = np.where(dist > 1e-9, r - dist, inside)
     if np.any(pen > tol):
         i = int(np.argmax(pen.reshape(-1)) % cfg.n_robots)
         raise ConfigError(f"robot {i} overlaps the object by {1000 * pen.max():.1f} mm")
@@ -150,8 +157,8 @@ def validate_scene(b: Bodies, params: SimParams, cfg: SimConfig, tol: float = 1e
         a = float(params.arena_half)
         if np.any(np.abs(pos) > a - r + tol):
             raise ConfigError(f"a robot lies outside the {2 * a:.2f} m arena")
-        from jaxtransport.world.geometry import box_corners, to_world
-
-        corners = np.asarray(b.obj_pos[..., None, :] + to_world(box_corners(half), b.obj_theta[..., None]))
-        if np.any(np.abs(corners) > a + tol):
+        sx, sy = np.array([1.0, -1.0, -1.0, 1.0]) * hx, np.array([1.0, 1.0, -1.0, -1.0]) * hy
+        cx = opos[..., 0] + c * sx - s * sy
+        cy = opos[..., 1] + s * sx + c * sy
+        if np.any(np.abs(cx) > a + tol) or np.any(np.abs(cy) > a + tol):
             raise ConfigError(f"the object does not fit in the {2 * a:.2f} m arena")

@@ -9,6 +9,8 @@ champion.json is :func:`jaxtransport.io.champion.select_champion`.
 
 from __future__ import annotations
 
+from functools import partial
+
 import dataclasses
 
 import jax
@@ -98,6 +100,14 @@ def candidate_generations(n_generations: int, cc: ChampionConfig) -> tuple[list[
                   f"re-evaluating generations 0-{n_generations - 1}")
 
 
+@partial(jax.jit, static_argnames=("cfg", "side"))
+def _trial_start(root, t, p, cfg: SimConfig, side: str):
+    """Trial ``t``'s key and start poses (one compiled program per group size
+    and side, rather than one small program per operation)."""
+    k_trial, k_pose = jax.random.split(jax.random.fold_in(root, t))
+    return k_trial, scenarios.side_start(k_pose, p, cfg, side)
+
+
 def _champion_trials(n: int, cc: ChampionConfig, sim: SimConfig, world: dict | None = None):
     """The varied trial set of one group size: trial t uses length, mass and
     side number t modulo 2, (t // 2) mod 2, (t // 4) mod 2; ``world`` (checked
@@ -112,8 +122,7 @@ def _champion_trials(n: int, cc: ChampionConfig, sim: SimConfig, world: dict | N
         m = n * MASS_PER_ROBOT[(t // 2) % 2]
         side = ("long", "short")[(t // 4) % 2]
         p = default_params(obj_length=L, obj_mass=m, success_distance=SUCCESS_DISTANCE, **world)
-        k_trial, k_pose = jax.random.split(jax.random.fold_in(root, t))
-        b = scenarios.side_start(k_pose, p, cfg, side)
+        k_trial, b = _trial_start(root, t, p, cfg, side)
         scenarios.validate_scene(b, p, cfg)
         keys.append(k_trial)
         bodies.append(b)

@@ -11,6 +11,7 @@ so that 1000 trials per condition, traces included, fit in memory.
 from __future__ import annotations
 
 import dataclasses
+from functools import partial
 
 import jax
 import jax.numpy as jnp
@@ -147,6 +148,20 @@ def check_world(world: dict | None) -> dict:
     return config.check_world(world, by="per trial by the protocol (the condition or --length / --mass)")
 
 
+@partial(jax.jit, static_argnames=("cfg", "trials", "n_long"))
+def _condition_starts(root, p, cfg: SimConfig, trials: int, n_long: int, length_mm, mass_mg):
+    """Trial keys (trials,) and start poses of one condition: the first
+    ``n_long`` trials at the long sides, the rest at the short sides (one
+    compiled program per group size and trial count, not one per operation)."""
+    ck = jax.random.fold_in(jax.random.fold_in(jax.random.fold_in(root, cfg.n_robots), length_mm), mass_mg)
+    tk = jax.vmap(lambda t: jax.random.fold_in(ck, t))(jnp.arange(trials))
+    split = jax.vmap(lambda k: jax.random.split(k, 2))(tk)
+    k_trial, k_pose = split[:, 0], split[:, 1]
+    parts = [jax.vmap(lambda k, side=side: scenarios.side_start(k, p, cfg, side))(k_pose[sl])
+             for side, sl in (("long", slice(0, n_long)), ("short", slice(n_long, trials))) if sl.stop > sl.start]
+    return k_trial, concat_trees(parts)
+
+
 def grid_batch(conditions: list[Condition], trials: int, seed: int, sim: SimConfig, world: dict | None = None):
     """Keys, start poses and per-trial parameters for the conditions of one
     group size: ``trials`` each, the first ``ceil(trials / 2)`` in front of the
@@ -159,20 +174,12 @@ def grid_batch(conditions: list[Condition], trials: int, seed: int, sim: SimConf
     cfg = sim.replace(n_robots=n, walls=True)
     n_long = (trials + 1) // 2
     keys, bodies, params, is_long = [], [], [], []
-    root = jax.random.key(seed)
     for c in conditions:
         p = default_params(obj_length=c.length, obj_mass=c.mass, success_distance=SUCCESS_DISTANCE, **world)
-        ck = jax.random.fold_in(jax.random.fold_in(jax.random.fold_in(root, n), round(c.length * 1000)),
-                                round(c.mass * 1e6))
-        tk = jax.vmap(lambda t, ck=ck: jax.random.fold_in(ck, t))(jnp.arange(trials))
-        split = jax.vmap(lambda k: jax.random.split(k, 2))(tk)
-        k_trial, k_pose = split[:, 0], split[:, 1]
-        for side, sl in (("long", slice(0, n_long)), ("short", slice(n_long, trials))):
-            if sl.stop - sl.start <= 0:
-                continue
-            b = jax.vmap(lambda k, p=p, side=side: scenarios.side_start(k, p, cfg, side))(k_pose[sl])
-            scenarios.validate_scene(b, p, cfg)
-            bodies.append(b)
+        k_trial, b = _condition_starts(jax.random.key(seed), p, cfg, trials, n_long, round(c.length * 1000),
+                                       round(c.mass * 1e6))
+        scenarios.validate_scene(b, p, cfg)
+        bodies.append(b)
         keys.append(k_trial)
         params.append(jax.tree_util.tree_map(lambda x, p=p: jnp.broadcast_to(x, (trials,) + x.shape), p))
         is_long.append(np.arange(trials) < n_long)

@@ -15,6 +15,10 @@ def test_bench_prints_a_json_line(capsys):
     line = capsys.readouterr().out.strip().splitlines()[-1]
     r = json.loads(line)
     assert r["env_steps"] == 12 and r["env_steps_per_second"] > 0 and r["backend"] == "cpu"
+    # the accounting of what ran: 1 run x 2 genotypes x 2 trials of 3 steps, 4 robots
+    assert r["trials_per_call"] == 4 and r["seconds_per_generation"] > 0 and r["robots"] == 4
+    assert r["n_devices"] == parallel.n_devices() and r["trials_per_device"] == parallel.trials_per_device(4)
+    assert r["chunks"] >= 1 and r["friction_grid"] == [16, 1]
     for key in ("seconds_per_generation", "compile_seconds", "device", "xla_flops_per_env_step", "peak_host_rss_bytes"):
         assert key in r
     # the CPU model: results differ in their float rounding between CPU models
