@@ -53,6 +53,12 @@ REPOSITION_SHIFT = 0.01
 GROUND_TORQUE = 1.0 / math.sqrt(2.0 + 2.0 * math.sqrt(2.0))
 
 
+#: The largest group the simulator, the evaluation commands and the trial
+#: sets take (C): robot-robot contacts and IR rays run over all pairs, so a
+#: step costs ~N^2 (docs/performance.md has the 64-robot step).
+MAX_ROBOTS = 64
+
+
 class ConfigError(ValueError):
     """An invalid configuration or an impossible scene (exit code 2 in the CLI)."""
 
@@ -112,7 +118,7 @@ class SimConfig:
     def validate(self) -> "SimConfig":
         checks = [
             (self.n_robots >= 1, f"n_robots must be >= 1, got {self.n_robots}"),
-            (self.n_robots <= 64, f"n_robots must be <= 64, got {self.n_robots}"),
+            (self.n_robots <= MAX_ROBOTS, f"n_robots must be <= {MAX_ROBOTS}, got {self.n_robots}"),
             (self.substeps >= 1, f"substeps must be >= 1, got {self.substeps}"),
             (self.iterations >= 1, f"iterations must be >= 1, got {self.iterations}"),
             (self.friction_nx >= 1 and self.friction_ny >= 1, "friction grid must be at least 1 x 1"),

@@ -17,6 +17,10 @@ from jaxtransport.config import ConfigError, SimConfig, SimParams
 from jaxtransport.world.bodies import Bodies, make_bodies
 
 START_RADIUS = 0.5  # m (S): robots on a circle around the object centre
+#: (C) at most this many robots in one Fig. 2a row; a larger half-group
+#: stands in further rows behind the first, ``spacing`` apart (16 robots:
+#: one row of 8 per side, as before 0.11; 64 robots: 4 rows of 8 per side)
+ROW_MAX = 8
 HEADING_SPREAD = math.radians(60.0)  # (S): heading within +-60 deg of facing the centre
 #: The single-robot tests (MODEL.md section 5; ``analysis.behaviour`` runs
 #: them, ``evolution.contrast`` scores Table 1's in evolution): 60 s of 0.13 s
@@ -38,8 +42,11 @@ def evolution_start(key: jax.Array, params: SimParams, cfg: SimConfig, radius: f
 
     The angle within each arc keeps a margin of the robot's angular half-width
     so neighbours never overlap (for N = 4 the margin is 4 deg of a 90 deg arc).
+    A group too large for the circle (more than 40 e-puck robots on 0.5 m)
+    stands on the smallest circle that holds it (:func:`start_radius`).
     """
     n = cfg.n_robots
+    radius = start_radius(n, params.robot_radius, radius)
     k_arc, k_head, k_obj = jax.random.split(key, 3)
     arc = 2 * jnp.pi / n
     margin = jnp.arcsin(jnp.minimum(params.robot_radius * 1.05 / radius, 1.0))
@@ -49,6 +56,16 @@ def evolution_start(key: jax.Array, params: SimParams, cfg: SimConfig, radius: f
     heading = ang + jnp.pi + jax.random.uniform(k_head, (n,), minval=-HEADING_SPREAD, maxval=HEADING_SPREAD)
     obj_theta = jax.random.uniform(k_obj, (), minval=0.0, maxval=jnp.pi)
     return make_bodies(pos, heading, jnp.zeros(2), obj_theta, cfg)
+
+
+def start_radius(n: int, robot_radius, radius: float = START_RADIUS):
+    """``radius``, or the least radius on which ``n`` robots fit one per arc
+    with the margin of :func:`evolution_start` (5 % beyond touching) when
+    ``radius`` is too small for them (C; 64 e-puck robots: 0.79 m)."""
+    if n < 3:
+        return radius
+    need = robot_radius * 1.05 / math.sin(math.pi / n)
+    return jnp.maximum(radius, need)
 
 
 def side_start(
@@ -66,6 +83,8 @@ def side_start(
 
     ``ceil(N/2)`` robots on the first side, the rest on the opposite one. Row
     spacing, position jitter (m) and heading jitter (rad) are choices (C).
+    More than ``ROW_MAX`` robots on a side stand in rows behind the first,
+    ``spacing`` m further out each.
     """
     if side not in ("long", "short"):
         raise ConfigError(f"side must be 'long' or 'short', got {side!r}")
@@ -73,10 +92,13 @@ def side_start(
     n_a = (n + 1) // 2
     idx = np.arange(n)
     on_a = idx < n_a
-    slot = np.where(on_a, idx, idx - n_a)
+    slot = np.where(on_a, idx, idx - n_a)  # place on its side
     count = np.where(on_a, n_a, n - n_a)
-    offset = (slot - (count - 1) / 2) * spacing  # along the row
+    row, slot = slot // ROW_MAX, slot % ROW_MAX
+    in_row = np.minimum(count - row * ROW_MAX, ROW_MAX)  # robots in that row
+    offset = (slot - (in_row - 1) / 2) * spacing  # along the row
     sign = np.where(on_a, -1.0, 1.0)  # side a below / left of the object
+    distance = distance + row * spacing  # further rows stand behind the first
     k_pos, k_head = jax.random.split(key)
     jit = jax.random.uniform(k_pos, (n, 2), minval=-jitter, maxval=jitter)
     if side == "long":  # rows parallel to the x axis (long axis), at y = -+distance

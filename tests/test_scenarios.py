@@ -31,6 +31,37 @@ def test_evolution_start_arcs_and_headings(n):
         scenarios.validate_scene(jax.tree_util.tree_map(lambda x: x[i], b), P, cfg)
 
 
+def test_64_robots_stand_on_a_wider_circle():
+    """More than 40 robots do not fit one per arc on 0.5 m: 64 stand on the
+    least circle that holds them, r * 1.05 / sin(pi / 64) = 0.792 m, apart."""
+    cfg = SimConfig(n_robots=64)
+    assert float(scenarios.start_radius(64, 0.037)) == pytest.approx(0.037 * 1.05 / math.sin(math.pi / 64), rel=1e-6)
+    assert float(scenarios.start_radius(40, 0.037)) == 0.5  # 40 still fit on the paper's circle
+    b = scenarios.evolution_start(jax.random.key(3), P, cfg)
+    np.testing.assert_allclose(np.linalg.norm(np.asarray(b.robot_pos), axis=-1), 0.792, atol=1e-3)
+    scenarios.validate_scene(b, P, cfg)
+
+
+@pytest.mark.parametrize("side", ["long", "short"])
+def test_side_rows_of_eight(side):
+    """A side holds rows of at most ROW_MAX = 8 robots, each further row
+    ``spacing`` (0.12 m) behind the last: 16 robots are one row of 8 a side,
+    0.12 m apart, 0.5 m out (the placement of 0.10); 64 are four rows a side,
+    0.5, 0.62, 0.74 and 0.86 m out, inside the 2.2 m arena."""
+    axis = 1 if side == "long" else 0
+    for n, rows in ((16, [0.5]), (64, [0.5, 0.62, 0.74, 0.86])):
+        cfg = SimConfig(n_robots=n, walls=True)
+        b = scenarios.side_start(jax.random.key(1), P, cfg, side, jitter=0.0, heading_jitter=0.0)
+        pos = np.asarray(b.robot_pos)
+        out, along = np.abs(pos[:, axis]), pos[:, 1 - axis]
+        np.testing.assert_allclose(np.unique(np.round(out, 4)), rows, atol=1e-5)
+        for d in rows:
+            row = np.sort(along[np.isclose(out, d) & (pos[:, axis] < 0)])
+            assert len(row) == 8
+            np.testing.assert_allclose(row, (np.arange(8) - 3.5) * 0.12, atol=1e-5)
+        scenarios.validate_scene(scenarios.side_start(jax.random.key(1), P, cfg, side), P, cfg)
+
+
 @pytest.mark.parametrize("side", ["long", "short"])
 def test_side_start_half_on_each_side(side):
     cfg = SimConfig(n_robots=6, walls=True)

@@ -19,7 +19,7 @@ import numpy as np
 
 from jaxtransport import config, policies, rollout, scenarios
 from jaxtransport.analysis import events
-from jaxtransport.config import MASS_PER_ROBOT, OBJECT_LENGTHS, ConfigError, SimConfig, default_params
+from jaxtransport.config import MASS_PER_ROBOT, OBJECT_LENGTHS, MAX_ROBOTS, ConfigError, SimConfig, default_params
 from jaxtransport.analysis.stats import wilson_interval
 from jaxtransport.struct import concat_trees
 
@@ -50,9 +50,9 @@ class Condition:
 def fig2a_conditions(groups=(3, 4, 5, 6), lengths=OBJECT_LENGTHS, mass_per_robot=MASS_PER_ROBOT) -> list[Condition]:
     """Group size x object length x mass (N * 150 g and N * 163.3 g): 16
     conditions for the paper's groups 3-6."""
-    bad = [n for n in groups if not 1 <= int(n) <= 16]
+    bad = [n for n in groups if not 1 <= int(n) <= MAX_ROBOTS]
     if bad:
-        raise ConfigError(f"group sizes must be in 1..16, got {bad}")
+        raise ConfigError(f"group sizes must be in 1..{MAX_ROBOTS}, got {bad}")
     return [Condition(int(n), float(L), float(n) * m) for n in groups for L in lengths for m in mass_per_robot]
 
 

@@ -12,7 +12,7 @@ import numpy as np
 
 from jaxtransport import policies, scenarios
 from jaxtransport.analysis.grid import FIG2A_STEPS, SUCCESS_DISTANCE, check_world
-from jaxtransport.config import ConfigError, SimConfig, default_params
+from jaxtransport.config import MAX_ROBOTS, ConfigError, SimConfig, default_params
 from jaxtransport.rollout import run_batch
 
 
@@ -28,8 +28,8 @@ class RenderConfig:
     walls: bool = True
 
     def validate(self) -> RenderConfig:
-        if not 1 <= self.n_robots <= 16:
-            raise ConfigError(f"--groups must be in 1..16, got {self.n_robots}")
+        if not 1 <= self.n_robots <= MAX_ROBOTS:
+            raise ConfigError(f"--groups must be in 1..{MAX_ROBOTS}, got {self.n_robots}")
         if self.side not in ("long", "short", "evolution"):
             raise ConfigError(f"--side must be long, short or evolution, got {self.side!r}")
         if not 0 <= self.robot < self.n_robots:

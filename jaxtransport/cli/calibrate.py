@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from jaxtransport.config import ConfigError
+from jaxtransport.config import MAX_ROBOTS, ConfigError
 from jaxtransport.cli.args import int_list, world_args, world_line
 
 
@@ -12,7 +12,7 @@ def add(sub) -> None:
     """The ``calibrate`` command's parser."""
     c = sub.add_parser("calibrate", help="run the calibration checks of MODEL.md section 6",
                        description="Scripted pushers against the paper's facts; exit 0 only when all pass.")
-    c.add_argument("--groups", type=int_list, default=(3, 4, 5, 6), help="group sizes for the force checks (2-16)")
+    c.add_argument("--groups", type=int_list, default=(3, 4, 5, 6), help="group sizes for the force checks (2-64)")
     c.add_argument("--world", action="append", metavar="NAME=VALUE", default=None,
                    help="run the checks in a changed world (a SimParams field, e.g. mu_contact=0.35, as evolve "
                    "--world takes it; repeatable): which of the paper's facts still hold there")
@@ -23,9 +23,9 @@ def add(sub) -> None:
 def run(a) -> int:
     from jaxtransport.analysis import calibration
 
-    bad = [n for n in a.groups if not 2 <= n <= 16]
+    bad = [n for n in a.groups if not 2 <= n <= MAX_ROBOTS]
     if bad:
-        raise ConfigError(f"--groups sizes must be in 2..16, got {bad}")
+        raise ConfigError(f"--groups sizes must be in 2..{MAX_ROBOTS}, got {bad}")
     world = world_args(a.world)
     checks = calibration.run_all(groups=a.groups, world=world)  # checks the world (ConfigError: exit 2)
     world = dict(sorted(world.items()))

@@ -32,7 +32,7 @@ def add(sub) -> None:
     c.add_argument("--generations", type=gen_range, default=(1000, 3000),
                    help="FIRST-LAST generations (0-based, LAST excluded; default 1000-3000; a shorter run: all)")
     c.add_argument("--stride", type=int, default=1, help="every K-th generation")
-    c.add_argument("--groups", type=int_list, default=(3, 4, 5, 6), help="group sizes (1-16)")
+    c.add_argument("--groups", type=int_list, default=(3, 4, 5, 6), help="group sizes (1-64)")
     c.add_argument("--trials", type=int, default=8, help="trials per group size per genotype")
     c.add_argument("--steps", type=int, default=FIG2A_STEPS, help=f"control steps per trial ({FIG2A_STEPS} = 180 s)")
     c.add_argument("--seed", type=int, default=1)

@@ -16,7 +16,7 @@ def add(sub) -> None:
                        description="Run one trial (Fig. 2a protocol by default) and draw it: trajectory, object "
                        "outlines, contacts, the IR and optic-flow readings of one robot (PNG), an animation (GIF), "
                        "and the full trace (trial.npz).")
-    r.add_argument("--groups", type=int, default=4, help="group size N (1-16)")
+    r.add_argument("--groups", type=int, default=4, help="group size N (1-64)")
     r.add_argument("--length", type=float, default=0.30, help="object length (m)")
     r.add_argument("--mass", type=float, default=None, help="object mass (kg; default N * 0.150)")
     r.add_argument("--side", choices=["long", "short", "evolution"], default="long", help="start placement")

@@ -19,6 +19,18 @@ def pyplot():
     return plt
 
 
+#: trajectory legends name each robot up to this group size; a larger group
+#: gets one entry for all its robots
+LEGEND_ROBOTS = 10
+
+
+def robot_label(i: int, n: int, first: int = 0) -> str | None:
+    """Legend label of robot ``i`` of ``n`` (numbered from ``first``)."""
+    if n <= LEGEND_ROBOTS:
+        return f"robot {i + first}"
+    return f"robots {first}-{n - 1 + first}" if i == 0 else None
+
+
 def save_figure(fig, path: str) -> None:
     """Write ``fig`` as a PNG to ``path`` atomically (a finished file or none)."""
     buf = io.BytesIO()
@@ -86,7 +98,7 @@ def trajectory(trace, params, path: str, trial: int = 0, title: str = "") -> Non
         pts = corners @ np.array([[c, s], [-s, c]]) + op[k]
         ax.add_patch(Polygon(pts, closed=True, fill=False, ec="0.3", alpha=0.25 + 0.75 * k / max(1, len(op) - 1)))
     for i in range(rp.shape[1]):
-        ax.plot(rp[:, i, 0], rp[:, i, 1], lw=1, color=f"C{i % 10}", label=f"robot {i + 1}")
+        ax.plot(rp[:, i, 0], rp[:, i, 1], lw=1, color=f"C{i % 10}", label=robot_label(i, rp.shape[1], first=1))
         for k, a in ((0, 0.4), (len(rp) - 1, 1.0)):
             ax.add_patch(Circle(rp[k, i], r, fill=False, ec=f"C{i % 10}", alpha=a))
             ax.plot([rp[k, i, 0], rp[k, i, 0] + r * np.cos(rt[k, i])], [rp[k, i, 1], rp[k, i, 1] + r * np.sin(rt[k, i])],

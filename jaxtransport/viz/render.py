@@ -13,7 +13,7 @@ import numpy as np
 
 from jaxtransport.analysis.recording import RenderConfig
 from jaxtransport.sensors import INPUT_NAMES
-from jaxtransport.viz.plots import pyplot, save_figure
+from jaxtransport.viz.plots import pyplot, robot_label, save_figure
 
 
 def _valid_steps(trace) -> int:
@@ -50,7 +50,7 @@ def save_png(trace, params, rc: RenderConfig, path: str, title: str = "") -> Non
                              alpha=0.2 + 0.8 * k / max(1, T - 1)))
     for i in range(rp.shape[1]):
         col = f"C{i % 10}"
-        ax.plot(rp[:, i, 0], rp[:, i, 1], lw=0.8, color=col, label=f"robot {i}")
+        ax.plot(rp[:, i, 0], rp[:, i, 1], lw=0.8, color=col, label=robot_label(i, rp.shape[1]))
         touch = trace.touch_object[:T, i]
         ax.plot(rp[touch, i, 0], rp[touch, i, 1], ".", ms=2, color=col)
         for k, alpha in ((0, 0.4), (T - 1, 1.0)):

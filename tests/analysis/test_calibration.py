@@ -14,6 +14,14 @@ def test_all_calibration_checks_pass():
     assert len(checks) >= 25
 
 
+@pytest.mark.slow
+def test_forces_add_for_32_and_64_robots():
+    """Groups up to 64: N robots side by side move 0.95 N F_r/(mu g) and
+    leave 1.05 N F_r/(mu g) still (MODEL.md section 6, check 4)."""
+    checks = [c for c in calibration.check_pushers(SimConfig(), groups=(32, 64)) if c.name.startswith("forces add")]
+    assert len(checks) == 4 and all(c.passed for c in checks), checks
+
+
 def test_pivot_constant():
     assert abs(calibration.PIVOT - 0.41421356) < 1e-6
 

@@ -33,10 +33,12 @@ def test_every_command_has_help(capsys):
 def test_bad_input_exit_code_2(capsys):
     assert main(["bench", "--robots", "0"]) == 2
     assert main(["calibrate", "--groups", "1,3"]) == 2
+    assert main(["calibrate", "--groups", "3,65"]) == 2
     assert main(["calibrate", "--world", "mu_contact"]) == 2
     assert main(["calibrate", "--world", "success_distance=3"]) == 2
     err = capsys.readouterr().err
-    assert err.count("jaxtransport: error:") == 4 and "\n" == err[-1]
+    assert err.count("jaxtransport: error:") == 5 and "\n" == err[-1]
+    assert "--groups sizes must be in 2..64, got [65]" in err
     assert "success_distance is set by each check" in err
     with pytest.raises(SystemExit) as e:
         main(["evolve", "--preset", "nope"])

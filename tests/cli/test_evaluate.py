@@ -137,6 +137,7 @@ def champ_genotype(run):
     (["evaluate", "two.json"], "165 genes, got an array of shape (2, 165)"),
     (["evaluate", "missing.npy"], "does not exist"),
     (["evaluate", "ok.npy", "--groups", "0,3"], "group sizes"),
+    (["evaluate", "ok.npy", "--groups", "3,65"], "group sizes must be in 1..64, got [65]"),
     (["evaluate", "ok.npy", "--trials", "0"], "trials"),
     (["evaluate", "ok.npy", "--world", "mu_contact=abc"], "NAME=VALUE"),
     (["evaluate", "ok.npy", "--world", "mu_contact"], "NAME=VALUE"),

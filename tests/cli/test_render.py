@@ -8,7 +8,7 @@ import pytest
 
 @pytest.mark.parametrize("argv, message", [
     (["render", "bad.json"], "bad.json is corrupt"),
-    (["render", "ok.npy", "--groups", "17"], "--groups"),
+    (["render", "ok.npy", "--groups", "65"], "--groups must be in 1..64"),
     (["render", "ok.npy", "--groups", "3", "--robot", "3"], "--robot"),
     (["render", "ok.npy", "--groups", "2", "--length", "-1"], "obj_length"),
     (["render", "ok.npy", "--groups", "2", "--world", "success_distance=3"], "success_distance is set per trial"),

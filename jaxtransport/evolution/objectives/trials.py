@@ -26,7 +26,7 @@ import jax
 import jax.numpy as jnp
 
 from jaxtransport import scenarios
-from jaxtransport.config import MASS_PER_ROBOT, OBJECT_LENGTHS, ConfigError, SimParams
+from jaxtransport.config import MASS_PER_ROBOT, OBJECT_LENGTHS, MAX_ROBOTS, ConfigError, SimParams
 from jaxtransport.fitness import fitness_components
 from jaxtransport.rollout import run_population
 
@@ -34,7 +34,7 @@ from jaxtransport.rollout import run_population
 #: ``config.OBJECT_LENGTHS`` and ``config.MASS_PER_ROBOT``).
 FIG2A_GROUPS = (3, 4, 5, 6)
 #: the largest group a trial set takes
-MAX_GROUP = 16
+MAX_GROUP = MAX_ROBOTS
 
 
 def _check_sizes(sizes, what: str) -> None:
