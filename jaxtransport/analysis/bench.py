@@ -216,9 +216,34 @@ def stage_profile(robots: int = 4, trials: int = 3000, steps: int = 20, sim: Sim
     return {k: (round(v, 1) if isinstance(v, float) else v) for k, v in out.items()}
 
 
+def chunk_trials(r: dict) -> int:
+    """Trials one device runs at once in the workload ``r`` (a
+    :func:`run_bench` result): its share of one chunk of genotypes."""
+    return max(1, r["trials_per_device"] // r["chunks"])
+
+
+def outside_step(r: dict, stages: dict) -> float:
+    """ns per env-step that the workload ``r`` spends outside the control
+    step: the bench figure per device (the devices run side by side) minus
+    ``stages["rollout_total"]`` (:func:`stage_profile` at the same trials per
+    device). It holds the generation loop, fitness, chunking, transfers and
+    whatever the devices cost each other when they run together (shared
+    caches and memory); so that the split adds up to the bench figure."""
+    split = r["n_devices"] if r["trials_per_device"] < r["trials_per_call"] else 1
+    return round(1e9 * split / r["env_steps_per_second"] - stages["rollout_total"], 1)
+
+
+def profiled(r: dict, robots: int, steps: int = 20) -> dict:
+    """:func:`stage_profile` of the workload ``r`` at its own chunk of trials
+    per device, with the ``outside_step`` row."""
+    st = stage_profile(robots=robots, trials=chunk_trials(r), steps=steps)
+    return {**st, "outside_step": outside_step(r, st)}
+
+
 #: the workloads of ``jaxtransport bench --markdown`` (docs/performance.md):
-#: (name, run_bench arguments); steps are cut to 100 per trial, which the
-#: per-step rate does not depend on (the step is the same at every step)
+#: (name, run_bench arguments); steps are cut to 100 per trial (fewer for
+#: the large groups), which the per-step rate does not depend on (the step
+#: is the same at every step)
 PERFORMANCE_WORKLOADS = (
     ("paper batch, 4 robots (one generation of 20 runs x 100 genotypes x 12 trials)",
      dict(runs=20, robots=4, genotypes=100, trials=12, steps=100)),
@@ -226,17 +251,25 @@ PERFORMANCE_WORKLOADS = (
      dict(runs=1, robots=4, genotypes=100, trials=12, steps=100)),
     ("paper batch, 16 robots (20 runs x 100 genotypes x 12 trials)",
      dict(runs=20, robots=16, genotypes=100, trials=12, steps=20)),
+    ("one run, 64 robots (100 genotypes x 12 trials)",
+     dict(runs=1, robots=64, genotypes=100, trials=12, steps=10)),
 )
+
+#: the stages of the per-stage split, in the order the tables list them
+STAGES = ("physics", "sensors", "random", "ctrnn", "rollout_total", "outside_step")
+STAGE_NAMES = {"physics": "physics (the substeps)", "sensors": "sensors (15 inputs)", "random": "random numbers",
+               "ctrnn": "controller (one CTRNN step)", "rollout_total": "the whole control step, as the rollout runs it",
+               "outside_step": "outside the step (loop, fitness, chunks, devices together)"}
 
 
 def performance_markdown(command: str = "jaxtransport bench --markdown docs/performance.md", log=None,
                          workloads=PERFORMANCE_WORKLOADS, eval_trials: int = 10, eval_groups=(3, 4, 5, 6),
-                         stage_trials: int = 3000) -> tuple[str, list[dict]]:
+                         stage_steps: int = 20) -> tuple[str, list[dict]]:
     """docs/performance.md: each workload of :data:`PERFORMANCE_WORKLOADS`
-    timed by :func:`run_bench`, the Fig. 2a grid by :func:`run_eval_bench`,
-    and the per-stage split of the 4-robot step (:func:`stage_profile`), as
-    one markdown page with the date, CPU model, device count and versions.
-    Returns ``(text, rows)``; ``log`` gets a line per finished workload."""
+    timed by :func:`run_bench` with its per-stage split (:func:`profiled`),
+    the Fig. 2a grid by :func:`run_eval_bench`, as one markdown page with the
+    date, CPU model, device count and versions. Returns ``(text, rows)``;
+    ``log`` gets a line per finished workload."""
     import datetime
 
     from jaxtransport import __version__
@@ -244,6 +277,7 @@ def performance_markdown(command: str = "jaxtransport bench --markdown docs/perf
     rows = []
     for name, kw in workloads:
         r = run_bench(**kw)
+        r["stages_ns_per_env_step"] = profiled(r, kw["robots"], stage_steps)
         rows.append({"workload": name, **r})
         if log:
             log(f"{name}: {r['env_steps_per_second']:,.0f} env-steps/s")
@@ -252,14 +286,15 @@ def performance_markdown(command: str = "jaxtransport bench --markdown docs/perf
                                    f"trials of {ev['steps']} steps, events recorded)"})
     if log:
         log(f"Fig. 2a grid: {ev['env_steps_per_second']:,.0f} env-steps/s")
-    st = stage_profile(robots=4, trials=stage_trials)
     dev = jax.devices()[0]
     lines = [
         "# Performance",
         "",
         f"Measured by `{command}` on {datetime.date.today().isoformat()}: the page is replaced, "
         "not appended, each time it is measured. One env-step is one 0.13 s control step of one whole trial "
-        "(all its robots' sensors, controllers and physics substeps); every figure is after compilation.",
+        "(all its robots' sensors, controllers and physics substeps); every figure is after compilation. "
+        "On a shared (virtual) CPU the same program can time 10-30 % apart from one process to the next: "
+        "compare figures from one page, or measure a change against its base in one run.",
         "",
         "| | |",
         "|---|---|",
@@ -276,15 +311,24 @@ def performance_markdown(command: str = "jaxtransport bench --markdown docs/perf
         secs = r.get("seconds_per_generation", r.get("seconds"))
         lines.append(f"| {r['workload']} | {robots} | {trials:,} | {r['steps']} | {r['env_steps_per_second']:,.0f} | "
                      f"{secs:.2f} | {r['compile_seconds']:.1f} |")
+    for r in rows:
+        st = r.get("stages_ns_per_env_step")
+        if not st:
+            continue
+        lines += [
+            "",
+            f"**{r['workload']}**: where the time of one env-step goes, ns per env-step of one device "
+            f"({r['n_devices']} device(s), {r['trials_per_device']:,} trials each in {r['chunks']} chunk(s); each "
+            f"stage timed alone on {st['stage_trials']:,} trials, one device):",
+            "",
+            "| stage | ns per env-step |",
+            "|---|---|",
+            *[f"| {STAGE_NAMES[k]} | {st[k]:,.0f} |" for k in STAGES],
+            f"| the bench figure per device (the whole step + outside it) | "
+            f"{st['rollout_total'] + st['outside_step']:,.0f} |",
+            f"| GA breeding (per genotype and generation) | {st['ga_ns_per_genotype']:,.0f} |",
+        ]
     lines += [
-        "",
-        f"Where the time of one 4-robot env-step goes (each stage timed alone on one device, "
-        f"{st['stage_trials']:,} trials, ns per env-step; `jaxtransport bench` prints the same split):",
-        "",
-        "| stage | ns per env-step |",
-        "|---|---|",
-        *[f"| {k} | {st[k]:,.0f} |" for k in ("physics", "sensors", "random", "ctrnn", "rollout_total")],
-        f"| GA breeding (per genotype and generation) | {st['ga_ns_per_genotype']:,.0f} |",
         "",
         "The paper's whole experiment is 20 runs x 3000 generations x 100 genotypes x 12 trials x 900 steps "
         f"= 6.5e10 env-steps: {6.48e10 / rows[0]['env_steps_per_second'] / 3600:.1f} hours at the first row's rate.",

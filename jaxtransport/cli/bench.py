@@ -23,7 +23,9 @@ def add(sub) -> None:
     b.add_argument("--steps", type=int, default=None, help="steps per trial (900; evaluate: 1384)")
     b.add_argument("--groups", type=int_list, default=(3, 4, 5, 6), help="evaluate: group sizes")
     b.add_argument("--no-stages", action="store_true", help="skip the per-stage split (physics, sensors, ...)")
-    b.add_argument("--stage-trials", type=int, default=3000, help="trials on one device for the per-stage split")
+    b.add_argument("--stage-trials", type=int, default=None,
+                   help="trials on one device for the per-stage split (default: the workload's own chunk per device, "
+                        "so that the split adds up to the bench figure)")
     b.add_argument("--json", action="store_true", help="print only the JSON line")
     b.add_argument("--markdown", metavar="FILE", default=None,
                    help="instead: run the standard workloads (4, 16 and 64 robots at the paper's batch, one run, "
@@ -61,13 +63,14 @@ def run(a) -> int:
         print(json.dumps(r))
         return 0
     trials, steps = a.trials or 12, a.steps or 900
-    if a.stage_trials < 1:
+    if a.stage_trials is not None and a.stage_trials < 1:
         raise ConfigError("--stage-trials must be >= 1")
     r = run_bench(runs=a.runs, robots=a.robots, genotypes=a.genotypes, trials=trials, steps=steps)
     if not a.no_stages:
-        from jaxtransport.analysis.bench import stage_profile
+        from jaxtransport.analysis.bench import chunk_trials, outside_step, stage_profile
 
-        r["stages_ns_per_env_step"] = stage_profile(robots=a.robots, trials=a.stage_trials)
+        st = stage_profile(robots=a.robots, trials=a.stage_trials or chunk_trials(r))
+        r["stages_ns_per_env_step"] = {**st, "outside_step": outside_step(r, st)}
     if not a.json:
         print(f"workload: {a.runs} runs x {a.genotypes} genotypes x {trials} trials = {r['trials_per_call']:,} "
               f"trials of {steps} steps, {a.robots} robots")
@@ -82,7 +85,7 @@ def run(a) -> int:
         st = r.get("stages_ns_per_env_step")
         if st:
             print(f"per stage, one device, {st['stage_trials']:,} trials (ns per env-step):")
-            for k in ("physics", "sensors", "random", "ctrnn", "rollout_total"):
+            for k in ("physics", "sensors", "random", "ctrnn", "rollout_total", "outside_step"):
                 print(f"  {k:<14} {st[k]:>9,.0f}")
             print(f"  {'ga':<14} {st['ga_ns_per_genotype']:>9,.0f} per genotype and generation")
     print(json.dumps(r))

@@ -27,6 +27,9 @@ def test_bench_prints_a_json_line(capsys):
     assert st["stage_trials"] == 8
     for key in ("physics", "sensors", "random", "ctrnn", "rollout_total", "ga_ns_per_genotype"):
         assert st[key] > 0
+    # the split adds up to the bench figure per device
+    per_device = 1e9 * (r["n_devices"] if r["trials_per_device"] < r["trials_per_call"] else 1)
+    assert st["rollout_total"] + st["outside_step"] == pytest.approx(per_device / r["env_steps_per_second"], abs=0.2)
     # (no comparison of the stages' times: timings are measured, never asserted;
     # on a loaded machine 8 trials give any order)
     assert main(["bench", "--runs", "1", "--genotypes", "2", "--trials", "2", "--steps", "3", "--json",
@@ -47,7 +50,11 @@ def test_bench_markdown_writes_one_replaced_page(tmp_path):
     from jaxtransport.analysis.bench import performance_markdown
 
     tiny = (("tiny", dict(runs=1, robots=2, genotypes=2, trials=2, steps=3)),)
-    text, rows = performance_markdown(command="cmd", workloads=tiny, eval_trials=1, eval_groups=(3,), stage_trials=2)
+    text, rows = performance_markdown(command="cmd", workloads=tiny, eval_trials=1, eval_groups=(3,), stage_steps=2)
     assert text.startswith("# Performance") and "`cmd`" in text and "| jax / jaxtransport |" in text
     assert "| tiny | 2 | 4 | 3 |" in text and len(rows) == 2 and rows[0]["env_steps"] == 12
-    assert "| physics |" in text and "hours at the first row's rate" in text
+    assert "| physics (the substeps) |" in text and "hours at the first row's rate" in text
+    # the per-stage split of the workload adds up to its bench figure per device
+    st = rows[0]["stages_ns_per_env_step"]
+    assert "| outside the step (loop, fitness, chunks, devices together) |" in text
+    assert f"| the bench figure per device (the whole step + outside it) | {st['rollout_total'] + st['outside_step']:,.0f} |" in text
