@@ -28,8 +28,8 @@ def add(sub) -> None:
                         "so that the split adds up to the bench figure)")
     b.add_argument("--json", action="store_true", help="print only the JSON line")
     b.add_argument("--markdown", metavar="FILE", default=None,
-                   help="instead: run the standard workloads (4, 16 and 64 robots at the paper's batch, one run, "
-                        "the Fig. 2a grid) and write FILE (e.g. docs/performance.md), replaced, not appended")
+                   help="instead: run the standard workloads (4 robots at the paper's batch and in one run, 16 "
+                        "robots at the paper's batch, 64 in one run, the Fig. 2a grid) and write FILE (e.g. docs/performance.md), replaced, not appended")
     b.set_defaults(func=run)
 
 

@@ -23,8 +23,9 @@ def test_fig2a_conditions_are_the_papers_grid():
     assert sorted({c.length for c in six}) == [0.3, 0.4]
     with pytest.raises(ConfigError):
         grid.fig2a_conditions((0, 3))
-    with pytest.raises(ConfigError):
-        grid.fig2a_conditions((17,))
+    assert len(grid.fig2a_conditions((64,))) == 4  # groups up to 64 (config.MAX_ROBOTS)
+    with pytest.raises(ConfigError, match=r"1\.\.64, got \[65\]"):
+        grid.fig2a_conditions((65,))
 
 def test_grid_total_sums_trials_and_counts_conditions_at_the_target():
     conds = grid.fig2a_conditions((3,))[:3]

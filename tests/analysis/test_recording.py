@@ -11,7 +11,7 @@ from jaxtransport.config import ConfigError
 
 
 @pytest.mark.parametrize("changes, message", [
-    (dict(n_robots=17), "--groups must be in 1..16"),
+    (dict(n_robots=65), "--groups must be in 1..64"),
     (dict(side="top"), "--side must be"),
     (dict(n_robots=3, robot=3), "--robot must be in 0..2"),
     (dict(steps=0), "--steps"),

@@ -5,8 +5,8 @@ import pytest
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["calibrate", "--groups", "1,3"], "--groups sizes must be in 2..16, got [1]"),
-    (["calibrate", "--groups", "17"], "--groups sizes must be in 2..16"),
+    (["calibrate", "--groups", "1,3"], "--groups sizes must be in 2..64, got [1]"),
+    (["calibrate", "--groups", "65"], "--groups sizes must be in 2..64, got [65]"),
     (["calibrate", "--world", "obj_mass=1"], "obj_mass is set"),
     (["calibrate", "--world", "mu_contact=-1"], "mu_contact must be non-negative"),
 ])

@@ -138,7 +138,7 @@ def test_paper_groups_scale_mass_and_f1_to_the_reference_group():
 @pytest.mark.parametrize("changes, message", [
     (dict(paper_groups=(2, 4)), "paper trials \\(3\\) must be a multiple of the 2 paper_groups"),
     (dict(paper_groups=(4, 4), paper_trials=4, trials=8), "paper_groups must be distinct"),
-    (dict(paper_groups=(0,)), "paper_groups must be distinct sizes in 1..16"),
+    (dict(paper_groups=(0,)), "paper_groups must be distinct sizes in 1..64"),
     (dict(trial_set="fig2a", paper_trials=0, obj_length=0.3, obj_mass=0.6, paper_groups=(4,)),
      "paper_groups applies to trial_set mixed only"),
 ])
@@ -160,7 +160,7 @@ def test_bad_mixed_configs_are_refused(changes, message):
     (dict(trial_set="fig3"), "unknown trial_set"),
     (dict(trials=7), "grid trials \\(7\\) must be a multiple of the 2 group sizes"),
     (dict(group_sizes=(3, 3)), "distinct"),
-    (dict(group_sizes=(0, 4)), "distinct sizes in 1..16"),
+    (dict(group_sizes=(0, 4)), "distinct sizes in 1..64"),
     (dict(trial_set="paper"), "group_sizes apply to trial_set fig2a or mixed only"),
     (dict(obj_mass=0.9), "do not apply"),
     (dict(init_from="x", algorithm="openai-es", n_elite=8, n_parents=60), "init_from"),
