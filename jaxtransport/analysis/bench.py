@@ -293,8 +293,9 @@ def performance_markdown(command: str = "jaxtransport bench --markdown docs/perf
         f"Measured by `{command}` on {datetime.date.today().isoformat()}: the page is replaced, "
         "not appended, each time it is measured. One env-step is one 0.13 s control step of one whole trial "
         "(all its robots' sensors, controllers and physics substeps); every figure is after compilation. "
-        "On a shared (virtual) CPU the same program can time 10-30 % apart from one process to the next: "
-        "compare figures from one page, or measure a change against its base in one run.",
+        "On a shared (virtual) CPU the same program can time 10-30 % apart from one process to the next, and "
+        "a stage timed alone can run slower than in its workload (so the row outside the step can come out "
+        "negative): compare figures from one page, or measure a change against its base in one run.",
         "",
         "| | |",
         "|---|---|",
