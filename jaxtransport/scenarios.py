@@ -14,6 +14,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxtransport.config import ConfigError, SimConfig, SimParams
+from jaxtransport.world.geometry import box_disc_contact_xy
 from jaxtransport.world.bodies import Bodies, make_bodies
 
 START_RADIUS = 0.5  # m (S): robots on a circle around the object centre
@@ -161,10 +162,8 @@ def validate_scene(b: Bodies, params: SimParams, cfg: SimConfig, tol: float = 1e
     c, s = np.cos(oth), np.sin(oth)
     dx, dy = pos[..., 0] - opos[..., 0], pos[..., 1] - opos[..., 1]
     lx, ly = c * dx + s * dy, -s * dx + c * dy
-    qx, qy = np.clip(lx, -hx, hx), np.clip(ly, -hy, hy)
-    dist = np.hypot(lx - qx, ly - qy)
-    inside = r + np.minimum(hx - np.abs(lx), hy - np.abs(ly))
-    pen = np.where(dist > 1e-9, r - dist, inside)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        _, _, pen = box_disc_contact_xy(lx, ly, hx, hy, r, xp=np)
     if np.any(pen > tol):
         i = int(np.argmax(pen.reshape(-1)) % cfg.n_robots)
         raise ConfigError(f"robot {i} overlaps the object by {1000 * pen.max():.1f} mm")

@@ -233,10 +233,10 @@ def outside_step(r: dict, stages: dict) -> float:
     return round(1e9 * split / r["env_steps_per_second"] - stages["rollout_total"], 1)
 
 
-def profiled(r: dict, robots: int, steps: int = 20) -> dict:
+def profiled(r: dict, robots: int, steps: int = 20, trials: int | None = None) -> dict:
     """:func:`stage_profile` of the workload ``r`` at its own chunk of trials
-    per device, with the ``outside_step`` row."""
-    st = stage_profile(robots=robots, trials=chunk_trials(r), steps=steps)
+    per device (or ``trials``), with the ``outside_step`` row."""
+    st = stage_profile(robots=robots, trials=trials or chunk_trials(r), steps=steps)
     return {**st, "outside_step": outside_step(r, st)}
 
 

@@ -9,9 +9,8 @@ champion.json is :func:`jaxtransport.io.champion.select_champion`.
 
 from __future__ import annotations
 
-from functools import partial
-
 import dataclasses
+from functools import partial
 
 import jax
 import jax.numpy as jnp

@@ -29,7 +29,8 @@ def add(sub) -> None:
     b.add_argument("--json", action="store_true", help="print only the JSON line")
     b.add_argument("--markdown", metavar="FILE", default=None,
                    help="instead: run the standard workloads (4 robots at the paper's batch and in one run, 16 "
-                        "robots at the paper's batch, 64 in one run, the Fig. 2a grid) and write FILE (e.g. docs/performance.md), replaced, not appended")
+                        "robots at the paper's batch, 64 in one run, the Fig. 2a grid) and write FILE "
+                        "(e.g. docs/performance.md), replaced, not appended")
     b.set_defaults(func=run)
 
 
@@ -67,10 +68,9 @@ def run(a) -> int:
         raise ConfigError("--stage-trials must be >= 1")
     r = run_bench(runs=a.runs, robots=a.robots, genotypes=a.genotypes, trials=trials, steps=steps)
     if not a.no_stages:
-        from jaxtransport.analysis.bench import chunk_trials, outside_step, stage_profile
+        from jaxtransport.analysis.bench import profiled
 
-        st = stage_profile(robots=a.robots, trials=a.stage_trials or chunk_trials(r))
-        r["stages_ns_per_env_step"] = {**st, "outside_step": outside_step(r, st)}
+        r["stages_ns_per_env_step"] = profiled(r, a.robots, trials=a.stage_trials)
     if not a.json:
         print(f"workload: {a.runs} runs x {a.genotypes} genotypes x {trials} trials = {r['trials_per_call']:,} "
               f"trials of {steps} steps, {a.robots} robots")
@@ -85,7 +85,9 @@ def run(a) -> int:
         st = r.get("stages_ns_per_env_step")
         if st:
             print(f"per stage, one device, {st['stage_trials']:,} trials (ns per env-step):")
-            for k in ("physics", "sensors", "random", "ctrnn", "rollout_total", "outside_step"):
+            from jaxtransport.analysis.bench import STAGES
+
+            for k in STAGES:
                 print(f"  {k:<14} {st[k]:>9,.0f}")
             print(f"  {'ga':<14} {st['ga_ns_per_genotype']:>9,.0f} per genotype and generation")
     print(json.dumps(r))

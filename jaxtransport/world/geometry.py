@@ -129,22 +129,23 @@ def rotate_xy(x, y, c, s):
     return c * x - s * y, s * x + c * y
 
 
-def box_disc_contact_xy(lx, ly, hx, hy, radius):
+def box_disc_contact_xy(lx, ly, hx, hy, radius, xp=jnp):
     """:func:`box_disc_contact` on components: a disc at (lx, ly) in the frame
     of a box with half extents (hx, hy). Returns ``(nx, ny, pen)``: the unit
     normal from the box to the disc (box frame) and the penetration depth (m,
-    negative = gap); a centre inside the box leaves through the nearest face."""
-    qx = jnp.clip(lx, -hx, hx)
-    qy = jnp.clip(ly, -hy, hy)
+    negative = gap); a centre inside the box leaves through the nearest face.
+    ``xp``: the array module (numpy checks a scene on the host without jax)."""
+    qx = xp.clip(lx, -hx, hx)
+    qy = xp.clip(ly, -hy, hy)
     dx, dy = lx - qx, ly - qy
-    dist = jnp.sqrt(dx * dx + dy * dy)
+    dist = xp.sqrt(dx * dx + dy * dy)
     outside = dist > EPS
-    inv = 1.0 / jnp.maximum(dist, EPS)
-    depth_x, depth_y = hx - jnp.abs(lx), hy - jnp.abs(ly)
+    inv = 1.0 / xp.maximum(dist, EPS)
+    depth_x, depth_y = hx - xp.abs(lx), hy - xp.abs(ly)
     use_x = depth_x < depth_y
-    sx = jnp.where(lx >= 0, 1.0, -1.0)
-    sy = jnp.where(ly >= 0, 1.0, -1.0)
-    nx = jnp.where(outside, dx * inv, jnp.where(use_x, sx, 0.0))
-    ny = jnp.where(outside, dy * inv, jnp.where(use_x, 0.0, sy))
-    pen = jnp.where(outside, radius - dist, radius + jnp.minimum(depth_x, depth_y))
+    sx = xp.where(lx >= 0, 1.0, -1.0)
+    sy = xp.where(ly >= 0, 1.0, -1.0)
+    nx = xp.where(outside, dx * inv, xp.where(use_x, sx, 0.0))
+    ny = xp.where(outside, dy * inv, xp.where(use_x, 0.0, sy))
+    pen = xp.where(outside, radius - dist, radius + xp.minimum(depth_x, depth_y))
     return nx, ny, pen
