@@ -114,6 +114,11 @@ class SimConfig:
     #: backs off or drives along it, and every brief touch it forces counts
     #: towards the repositioning events of the non-static test.
     counter_rule: str = "pushing"
+    #: the object's footprint (:class:`jaxtransport.world.shapes.Shape`:
+    #: a disc, a convex polygon or convex parts); None (default): the
+    #: paper's cuboid, its length and width the traced ``obj_length`` and
+    #: ``obj_width``
+    shape: object = None
 
     def validate(self) -> "SimConfig":
         checks = [
@@ -129,6 +134,8 @@ class SimConfig:
             (self.counter_rule in COUNTER_RULES,
              f"counter_rule must be one of {', '.join(COUNTER_RULES)}, got {self.counter_rule!r}"),
         ]
+        checks.append((self.shape is None or hasattr(self.shape, "parts"),
+                       f"shape must be None or a Shape, got {type(self.shape).__name__}"))
         for ok, msg in checks:
             if not ok:
                 raise ConfigError(msg)

@@ -94,7 +94,7 @@ def freeze(done, new, old):
 def contacts(w: World, params: SimParams, cfg: SimConfig):
     """(touch_object (N, *B), touch_robot (N, N, *B)) within CONTACT_DISTANCE."""
     so, co = sincos(w.oth)
-    _, _, pen = robot_object_contact(w.rx, w.ry, w.ox, w.oy, co, so, params)
+    _, _, pen = robot_object_contact(w.rx, w.ry, w.ox, w.oy, co, so, params, cfg.shape)
     touch_obj = pen > -CONTACT_DISTANCE
     n = cfg.n_robots
     _, _, dist = robot_robot_distance(w.rx, w.ry)
@@ -117,7 +117,7 @@ def counter_push(w: World, speed, params: SimParams, cfg: SimConfig) -> SimParam
     hs, hc = sincos(w.rth)
     if cfg.counter_rule == "pushing":
         so, co = sincos(w.oth)
-        nx, ny, pen = robot_object_contact(w.rx, w.ry, w.ox, w.oy, co, so, params)
+        nx, ny, pen = robot_object_contact(w.rx, w.ry, w.ox, w.oy, co, so, params, cfg.shape)
         into = -(hc * nx + hs * ny)  # cos of heading vs the normal into the object
         touch = (pen > -CONTACT_DISTANCE) & (into >= np.cos(np.radians(PUSH_CONE_DEG))) & (speed[0] + speed[1] > 0)
     else:  # "touching": the graph of 0.8.12, so that its results regenerate to the bit

@@ -14,6 +14,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from jaxtransport.config import ConfigError, SimConfig, SimParams
+from jaxtransport.world import shapes
 from jaxtransport.world.geometry import box_disc_contact_xy
 from jaxtransport.world.bodies import Bodies, make_bodies
 
@@ -48,6 +49,8 @@ def evolution_start(key: jax.Array, params: SimParams, cfg: SimConfig, radius: f
     """
     n = cfg.n_robots
     radius = start_radius(n, params.robot_radius, radius)
+    if cfg.shape is not None:  # an object reaching farther: the circle clears it
+        radius = jnp.maximum(radius, clear_distance(cfg.shape, params.robot_radius))
     k_arc, k_head, k_obj = jax.random.split(key, 3)
     arc = 2 * jnp.pi / n
     margin = jnp.arcsin(jnp.minimum(params.robot_radius * 1.05 / radius, 1.0))
@@ -55,7 +58,7 @@ def evolution_start(key: jax.Array, params: SimParams, cfg: SimConfig, radius: f
     ang = jnp.arange(n) * arc + margin + u * jnp.maximum(arc - 2 * margin, 0.0)
     pos = radius * jnp.stack([jnp.cos(ang), jnp.sin(ang)], -1)
     heading = ang + jnp.pi + jax.random.uniform(k_head, (n,), minval=-HEADING_SPREAD, maxval=HEADING_SPREAD)
-    obj_theta = jax.random.uniform(k_obj, (), minval=0.0, maxval=jnp.pi)
+    obj_theta = jax.random.uniform(k_obj, (), minval=0.0, maxval=jnp.pi if cfg.shape is None else 2 * jnp.pi)
     return make_bodies(pos, heading, jnp.zeros(2), obj_theta, cfg)
 
 
@@ -67,6 +70,12 @@ def start_radius(n: int, robot_radius, radius: float = START_RADIUS):
         return radius
     need = robot_radius * 1.05 / math.sin(math.pi / n)
     return jnp.maximum(radius, need)
+
+
+def clear_distance(shape, robot_radius, margin: float = 0.05):
+    """The least distance from a shape's mass centre at which a robot clears
+    it in every direction (m): its reach, a robot radius and ``margin``."""
+    return shape.bounding_radius + robot_radius + margin
 
 
 def side_start(
@@ -86,6 +95,11 @@ def side_start(
     spacing, position jitter (m) and heading jitter (rad) are choices (C).
     More than ``ROW_MAX`` robots on a side stand in rows behind the first,
     ``spacing`` m further out each.
+
+    An object of another shape (``cfg.shape``) starts turned so that its
+    principal axis lies along x: its "long sides" are then the faces across
+    that axis, its "short sides" the faces at its ends (the cuboid's own
+    meaning), and the rows stand at least :func:`clear_distance` from it.
     """
     if side not in ("long", "short"):
         raise ConfigError(f"side must be 'long' or 'short', got {side!r}")
@@ -99,6 +113,10 @@ def side_start(
     in_row = np.minimum(count - row * ROW_MAX, ROW_MAX)  # robots in that row
     offset = (slot - (in_row - 1) / 2) * spacing  # along the row
     sign = np.where(on_a, -1.0, 1.0)  # side a below / left of the object
+    obj_theta = 0.0
+    if cfg.shape is not None:
+        obj_theta = -cfg.shape.principal_angle
+        distance = jnp.maximum(distance, clear_distance(cfg.shape, params.robot_radius, 0.02 + jitter))
     distance = distance + row * spacing  # further rows stand behind the first
     k_pos, k_head = jax.random.split(key)
     jit = jax.random.uniform(k_pos, (n, 2), minval=-jitter, maxval=jitter)
@@ -109,7 +127,7 @@ def side_start(
         pos = jnp.stack([jnp.asarray(sign * distance), jnp.asarray(offset)], -1)
         heading = jnp.where(jnp.asarray(on_a), 0.0, jnp.pi)
     heading = heading + jax.random.uniform(k_head, (n,), minval=-heading_jitter, maxval=heading_jitter)
-    return make_bodies(pos + jit, heading, jnp.zeros(2), 0.0, cfg)
+    return make_bodies(pos + jit, heading, jnp.zeros(2), obj_theta, cfg)
 
 
 def single_start(params: SimParams, cfg: SimConfig, distance: float = 0.2) -> Bodies:
@@ -163,7 +181,10 @@ def validate_scene(b: Bodies, params: SimParams, cfg: SimConfig, tol: float = 1e
     dx, dy = pos[..., 0] - opos[..., 0], pos[..., 1] - opos[..., 1]
     lx, ly = c * dx + s * dy, -s * dx + c * dy
     with np.errstate(divide="ignore", invalid="ignore"):
-        _, _, pen = box_disc_contact_xy(lx, ly, hx, hy, r, xp=np)
+        if cfg.shape is None:
+            _, _, pen = box_disc_contact_xy(lx, ly, hx, hy, r, xp=np)
+        else:
+            pen = np.max(shapes.disc_contact(cfg.shape, lx, ly, r, np)[2], 0)
     if np.any(pen > tol):
         i = int(np.argmax(pen.reshape(-1)) % cfg.n_robots)
         raise ConfigError(f"robot {i} overlaps the object by {1000 * pen.max():.1f} mm")
@@ -178,7 +199,10 @@ def validate_scene(b: Bodies, params: SimParams, cfg: SimConfig, tol: float = 1e
         a = float(params.arena_half)
         if np.any(np.abs(pos) > a - r + tol):
             raise ConfigError(f"a robot lies outside the {2 * a:.2f} m arena")
-        sx, sy = np.array([1.0, -1.0, -1.0, 1.0]) * hx, np.array([1.0, 1.0, -1.0, -1.0]) * hy
+        if cfg.shape is None:
+            sx, sy = np.array([1.0, -1.0, -1.0, 1.0]) * hx, np.array([1.0, 1.0, -1.0, -1.0]) * hy
+        else:
+            sx, sy = np.concatenate(cfg.shape.outline).T
         cx = opos[..., 0] + c * sx - s * sy
         cy = opos[..., 1] + s * sx + c * sy
         if np.any(np.abs(cx) > a + tol) or np.any(np.abs(cy) > a + tol):

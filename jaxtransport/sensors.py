@@ -16,6 +16,7 @@ from jaxtransport.config import SimConfig, SimParams
 from jaxtransport.world.bodies import World
 from jaxtransport.world.contacts import corners_xy
 from jaxtransport.world.fastmath import atan2, fold, sincos
+from jaxtransport.world import shapes
 from jaxtransport.world.geometry import EPS
 
 #: IR sensor heading offsets (rad), MODEL.md section 2 (e-puck layout).
@@ -68,8 +69,11 @@ def ir_distances(w: World, params: SimParams, cfg: SimConfig) -> jnp.ndarray:
     px, py = w.rx[None] + r * dx, w.ry[None] + r * dy  # on the body surface
     so, co = sincos(w.oth)
     qx, qy = px - w.ox, py - w.oy
-    t = _ray_box(co * qx + so * qy, -so * qx + co * qy, co * dx + so * dy, -so * dx + co * dy,
-                 params.obj_length / 2, params.obj_width / 2)
+    lox, loy, ldx, ldy = co * qx + so * qy, -so * qx + co * qy, co * dx + so * dy, -so * dx + co * dy
+    if cfg.shape is None:
+        t = _ray_box(lox, loy, ldx, ldy, params.obj_length / 2, params.obj_width / 2)
+    else:
+        t = shapes.ray_distance(cfg.shape, lox, loy, ldx, ldy, jnp)
     n = cfg.n_robots
     if n > 1:
         # ray k of robot i against disc j: with D = p_j - p_i and e = D . d_k,
@@ -111,21 +115,34 @@ def camera_readings(w: World, params: SimParams, cfg: SimConfig) -> jnp.ndarray:
     spanned by its corners; angles are measured from the direction to the
     object centre so the interval never wraps. A robot inside the box sees
     nothing (it cannot be there once contacts are resolved).
+
+    Any other shape (``cfg.shape``) is seen the same way: the interval of
+    all its vertices (a connected footprint seen from outside its convex
+    hull spans one interval); a disc spans ``asin(R / distance)`` either side
+    of its centre.
     """
     so, co = sincos(w.oth)
-    _, _, cx, cy = corners_xy(w.ox, w.oy, co, so, params)  # (4, *B)
     ux, uy = w.ox - w.rx, w.oy - w.ry  # (N, *B) robot -> object centre
     phi_c = _wrap(atan2(uy, ux) - w.rth)
-    kx, ky = cx[:, None] - w.rx[None], cy[:, None] - w.ry[None]  # (4, N, *B)
-    # corner angles relative to the centre direction: atan2(u x k, u . k)
-    rel = atan2(ux * ky - uy * kx, ux * kx + uy * ky)
-    lo, hi = phi_c + fold(rel, jnp.minimum), phi_c + fold(rel, jnp.maximum)
+    if cfg.shape is not None and cfg.shape.is_disc:
+        dist = jnp.sqrt(ux * ux + uy * uy)
+        half = jnp.arcsin(jnp.clip(cfg.shape.radius / jnp.maximum(dist, EPS), 0.0, 1.0))
+        lo, hi = phi_c - half, phi_c + half
+    else:
+        _, _, cx, cy = corners_xy(w.ox, w.oy, co, so, params, cfg.shape)  # (K, *B)
+        kx, ky = cx[:, None] - w.rx[None], cy[:, None] - w.ry[None]  # (K, N, *B)
+        # corner angles relative to the centre direction: atan2(u x k, u . k)
+        rel = atan2(ux * ky - uy * kx, ux * kx + uy * ky)
+        lo, hi = phi_c + fold(rel, jnp.minimum), phi_c + fold(rel, jnp.maximum)
     f = params.camera_fov
     third = f / 3
     secs = ((f / 6, f / 2), (-f / 6, f / 6), (-f / 2, -f / 6))  # left, centre, right (counter-clockwise positive)
     cover = jnp.stack([jnp.clip(jnp.minimum(hi, s_hi) - jnp.maximum(lo, s_lo), 0.0, None) for s_lo, s_hi in secs])
     lx, ly = co * -ux + so * -uy, -so * -ux + co * -uy
-    inside = (jnp.abs(lx) < params.obj_length / 2) & (jnp.abs(ly) < params.obj_width / 2)
+    if cfg.shape is None:
+        inside = (jnp.abs(lx) < params.obj_length / 2) & (jnp.abs(ly) < params.obj_width / 2)
+    else:
+        inside = shapes.inside(cfg.shape, lx, ly, jnp)
     return jnp.where(inside[None], 0.0, cover / third)
 
 

@@ -19,8 +19,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from jaxtransport.config import MASS_PER_ROBOT, SimConfig, check_world, default_params, noiseless
+from jaxtransport.config import MASS_PER_ROBOT, ConfigError, SimConfig, check_world, default_params, noiseless
 from jaxtransport import policies, scenarios
+from jaxtransport.world import shapes as shapes_
 from jaxtransport.rollout import run_batch
 from jaxtransport.struct import stack_trees
 
@@ -223,13 +224,19 @@ def check_optic_flow(base: SimConfig, world: dict | None = None) -> list[Check]:
 
 
 def check_random_scenes(base: SimConfig, n_scenes: int = 64, steps: int = 200, n_robots: int = 6,
-                        world: dict | None = None) -> list[Check]:
+                        world: dict | None = None, shape=None) -> list[Check]:
     """Check 6: random scenes in a walled arena under random commands stay
-    finite with penetration <= 3 mm; nothing leaves the arena."""
-    cfg = base.replace(n_robots=n_robots, walls=True)
-    params = _params(world, success_distance=100.0, obj_mass=0.3)
+    finite with penetration <= 3 mm; nothing leaves the arena. With a
+    ``shape`` the object is that shape and the robots start clear of it."""
+    cfg = base.replace(n_robots=n_robots, walls=True, shape=shape)
+    if shape is None:
+        params = _params(world, success_distance=100.0, obj_mass=0.3)
+        lo = 0.25
+    else:
+        params = shape_params(shape, world, success_distance=100.0, obj_mass=0.3)
+        lo = shape.bounding_radius + float(params.robot_radius) + 0.01
     keys = jax.random.split(jax.random.key(1), n_scenes)
-    radius = jax.random.uniform(jax.random.key(2), (n_scenes,), minval=0.25, maxval=0.6)
+    radius = jax.random.uniform(jax.random.key(2), (n_scenes,), minval=lo, maxval=max(0.6, lo + 0.2))
     bodies = jax.vmap(lambda k, rad: scenarios.evolution_start(k, params, cfg, rad))(keys, radius)
     _, tr = run_batch(keys, bodies, jnp.zeros(2), params, cfg, policies.RANDOM, steps, record=True)
     finite = bool(np.all(np.isfinite(np.asarray(tr.robot_pos)))) and bool(np.all(np.isfinite(np.asarray(tr.obj_pos))))
@@ -250,3 +257,159 @@ def run_all(base: SimConfig | None = None, groups=(3, 4, 5, 6), world: dict | No
     world = check_world(world, by="by each check") if world else None
     return (check_pushers(base, groups, world) + check_chains(base, world) + check_thresholds(base, world)
             + check_optic_flow(base, world) + check_random_scenes(base, world=world))
+
+
+# --- objects of other shapes (jaxtransport calibrate --object SPEC) -------
+
+#: a shape's least moving forces may differ from the reference integral by
+#: this much (C): the ellipsoidal limit surface, its caps from the footprint
+#: (world/ground.py), against the exact distributed Coulomb friction
+SHAPE_TOLERANCE = 0.08
+
+
+def shape_params(shape, world: dict | None = None, **protocol):
+    """:func:`default_params` for an object of ``shape``: its size along and
+    across its principal axis in ``obj_length`` / ``obj_width`` (labels;
+    the physics reads the shape)."""
+    length, width = shapes_.size(shape)
+    return default_params(obj_length=length, obj_width=width, **protocol, **(world or {}))
+
+
+def push_cases(shape) -> list[tuple[str, tuple, tuple]]:
+    """The probe pushes of a shape's threshold checks, in its own frame:
+    ``(label, point (m), direction)``. Through the mass centre across and
+    along the principal axis (exactly mu M g for every footprint), across
+    the axis at both of its ends (the end push that turns the object; a
+    disc: the rim push that spins it), and along the axis at the side's
+    farthest point."""
+    c, s = np.cos(shape.principal_angle), np.sin(shape.principal_angle)
+    u, v = np.array([c, s]), np.array([-s, c])
+    pts = np.concatenate(shape.outline)
+    pu, pv = pts @ u, pts @ v
+
+    def extreme(score):
+        return tuple(float(x) for x in pts[int(np.argmax(score + 1e-6 * (pu + pv)))])
+
+    cases = [("through the mass centre, across its axis", (0.0, 0.0), tuple(v)),
+             ("through the mass centre, along its axis", (0.0, 0.0), tuple(u)),
+             ("at the far end of its axis, across", extreme(pu), tuple(v))]
+    if not shape.is_disc:
+        cases.append(("at the near end of its axis, across", extreme(-pu), tuple(v)))
+        cases.append(("at its farthest side point, along its axis", extreme(pv), tuple(u)))
+    return cases
+
+
+def least_forces(base: SimConfig, shape, mass: float, cases, factors: np.ndarray, steps: int = 40,
+                 world: dict | None = None) -> list[float]:
+    """The least steady force (x mu_o M g, from ``factors``) that moves an
+    object of ``shape`` for each ``(label, point, direction)`` of ``cases``
+    (object frame): one batch of every case x factor; moved = > 1 mm or >
+    0.1 deg in ``steps`` control steps. NaN where none moves it."""
+    cfg = base.replace(n_robots=1, walls=False, shape=shape)
+    p0 = noiseless(shape_params(shape, world, obj_mass=mass, success_distance=100.0))
+    mg = float(p0.mu_object * p0.obj_mass * p0.gravity)
+    f = np.tile(np.asarray(factors, np.float64), len(cases))
+    dirs = np.repeat(np.array([np.asarray(d, np.float64) / np.linalg.norm(d) for _, _, d in cases]), len(factors), 0)
+    points = np.repeat(np.array([p for _, p, _ in cases], np.float64), len(factors), 0)
+    k = f.size
+    params = jax.tree_util.tree_map(lambda x: jnp.broadcast_to(x, (k,) + x.shape), p0)
+    params = params.replace(ext_force=jnp.asarray(dirs * (f * mg)[:, None], jnp.float32),
+                            ext_point=jnp.asarray(points, jnp.float32))
+    far = scenarios.make_bodies([[50.0, 50.0]], [0.0], jnp.zeros(2), 0.0, cfg)  # the robot out of the way
+    keys = jax.random.split(jax.random.key(0), k)
+    final, _ = run_batch(keys, stack_trees([far] * k), jnp.zeros(2), params, cfg, policies.CONSTANT, steps,
+                         params_batched=True)
+    d = np.linalg.norm(np.asarray(final.bodies.obj_pos), axis=-1)
+    moved = ((d > 1e-3) | (np.degrees(np.abs(np.asarray(final.bodies.obj_theta))) > 0.1)).reshape(len(cases), -1)
+    return [float(factors[np.argmax(m)]) if m.any() else float("nan") for m in moved]
+
+
+def column_line(shape, robot_radius: float):
+    """Where a column of robots pushes a shape straight through its mass
+    centre: ``(u, t)``, the unit direction from the mass centre out to the
+    face (shape frame) and the distance (m) at which a robot on that line
+    just touches the footprint. The face is the nearest one whose foot of
+    the perpendicular from the mass centre lies on it, with nothing of the
+    shape in the way (a disc: along -y)."""
+    r = float(robot_radius)
+
+    def touching(u):  # bisection for the distance where a robot on the ray just touches
+        lo, hi = 0.0, shape.bounding_radius + r + 0.01
+        for _ in range(60):
+            mid = (lo + hi) / 2
+            pen = np.max(shapes_.disc_contact(shape, np.array(mid * u[0]), np.array(mid * u[1]), r, np)[2])
+            lo, hi = (mid, hi) if pen > 0 else (lo, mid)
+        return hi
+
+    if shape.is_disc:
+        u = np.array([0.0, -1.0])
+        return u, touching(u)
+    best = None
+    for poly in shape.parts:
+        for ax, ay, bx, by, nx, ny, d in shapes_._edges(list(poly)):
+            e = np.array([bx - ax, by - ay])
+            length = np.linalg.norm(e)
+            t = -np.dot(np.array([ax, ay]), e) / length  # the foot of the perpendicular, along the edge
+            if d <= 0 or t <= 1e-6 or t >= length - 1e-6:
+                continue
+            u = np.array([nx, ny])
+            dist = touching(u)
+            if abs(dist - (d + r)) < 1e-6 and (best is None or d < best[2]):  # no other part in the way
+                best = (u, dist, d)
+    if best is None:
+        raise ConfigError(f"{shape.spec}: no face of this shape takes a robot pushing straight through its mass centre")
+    return best[0], best[1]
+
+
+def _column(shape, n: int, mass: float, world: dict | None):
+    """``n`` robots in a column behind each other on the line of
+    :func:`column_line`, the first 1 mm off the face, all heading through
+    the mass centre: a chain whose forces add straight through the centre,
+    for any shape."""
+    params = noiseless(shape_params(shape, world, obj_mass=mass, success_distance=100.0))
+    cfg = SimConfig(n_robots=n, shape=shape)
+    u, edge = column_line(shape, params.robot_radius)
+    dist = edge + 0.001 + _pitch(params) * np.arange(n)
+    pos = dist[:, None] * u[None]
+    heading = np.full(n, np.arctan2(-u[1], -u[0]))
+    return params, scenarios.explicit_start(pos, heading, params, cfg)
+
+
+def check_shape(base: SimConfig, shape, groups=(2, 3, 4), world: dict | None = None, mass: float = 0.6,
+                factors: np.ndarray | None = None) -> list[Check]:
+    """The calibration of an object of another shape (``jaxtransport
+    calibrate --object SPEC``):
+
+    * least moving forces of :func:`push_cases` within
+      ``SHAPE_TOLERANCE`` of the independent reference integral
+      (:func:`jaxtransport.analysis.friction.least_force`); through the mass
+      centre, within 2 % of mu M g;
+    * forces add: ``n`` robots in a column straight through the mass centre
+      (:func:`_column`) move 0.95 n and leave 1.05 n robots' worth still;
+    * random scenes in the walled arena stay finite, overlap <= 3 mm, inside.
+    """
+    from jaxtransport.analysis import friction
+
+    base = base.replace(shape=shape)
+    factors = np.round(np.arange(0.30, 1.10001, 0.005), 4) if factors is None else factors
+    cases = push_cases(shape)
+    measured = least_forces(base, shape, mass, cases, factors, world=world)
+    checks = []
+    for (label, point, direction), m in zip(cases, measured):
+        through = np.allclose(point, 0.0)
+        ref = 1.0 if through else friction.least_force(shape, point, direction)
+        tol = 0.02 if through else SHAPE_TOLERANCE
+        checks.append(Check(f"least force {label} (x mu m g)", m, f"{ref:.3f} +- {100 * tol:.0f}%",
+                            bool(abs(m / ref - 1.0) <= tol)))
+    p = shape_params(shape, world)
+    unit = float(p.push_force / (p.mu_object * p.gravity))
+    jobs, names = [], []
+    for n in groups:
+        light, heavy = 0.95 * n * unit, 1.05 * n * unit
+        jobs += [_column(shape, n, light, world), _column(shape, n, heavy, world)]
+        names += [(f"forces add: a column of {n} moves {light:.3f} kg (m)", ">= 0.5"),
+                  (f"forces add: a column of {n} leaves {heavy:.3f} kg still (m)", "< 0.01")]
+    for (d, _), (name, req) in zip(_push_many(jobs, base), names):
+        ok = d >= 0.5 if req == ">= 0.5" else d < 0.01
+        checks.append(Check(name, d, req, bool(ok)))
+    return checks + check_random_scenes(base, world=world, shape=shape)

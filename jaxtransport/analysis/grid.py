@@ -22,6 +22,7 @@ from jaxtransport.analysis import events
 from jaxtransport.config import MASS_PER_ROBOT, OBJECT_LENGTHS, MAX_ROBOTS, ConfigError, SimConfig, default_params
 from jaxtransport.analysis.stats import wilson_interval
 from jaxtransport.struct import concat_trees
+from jaxtransport.world import shapes
 
 FIG2A_STEPS = 1384  # 180 s of 0.13 s control steps (S)
 SUCCESS_DISTANCE = 1.0  # m (S)
@@ -36,23 +37,41 @@ class Condition:
     """One cell of the Fig. 2a grid."""
 
     n_robots: int
-    length: float  # m
+    length: float  # m (another shape: its length along its principal axis)
     mass: float  # kg
+    #: the object's shape spec (``jaxtransport.world.shapes``); "": the paper's cuboid
+    object: str = ""
+
+    @property
+    def shape(self):
+        from jaxtransport.world import shapes
+
+        return shapes.from_spec(self.object) if self.object else None
 
     @property
     def label(self) -> str:
-        return f"{self.n_robots} robots / {100 * self.length:.0f} cm / {1000 * self.mass:.0f} g"
+        what = f"{100 * self.length:.0f} cm" if not self.object else self.shape.name
+        return f"{self.n_robots} robots / {what} / {1000 * self.mass:.0f} g"
 
     def as_dict(self) -> dict:
-        return {"n_robots": self.n_robots, "length": self.length, "mass": round(self.mass, 6), "label": self.label}
+        d = {"n_robots": self.n_robots, "length": self.length, "mass": round(self.mass, 6), "label": self.label}
+        return {**d, "object": self.object} if self.object else d
 
 
-def fig2a_conditions(groups=(3, 4, 5, 6), lengths=OBJECT_LENGTHS, mass_per_robot=MASS_PER_ROBOT) -> list[Condition]:
+def fig2a_conditions(groups=(3, 4, 5, 6), lengths=OBJECT_LENGTHS, mass_per_robot=MASS_PER_ROBOT,
+                     shape=None) -> list[Condition]:
     """Group size x object length x mass (N * 150 g and N * 163.3 g): 16
-    conditions for the paper's groups 3-6."""
+    conditions for the paper's groups 3-6. With a ``shape`` (another
+    object, :mod:`jaxtransport.world.shapes`) that one object replaces the
+    lengths: group size x mass."""
     bad = [n for n in groups if not 1 <= int(n) <= MAX_ROBOTS]
     if bad:
         raise ConfigError(f"group sizes must be in 1..{MAX_ROBOTS}, got {bad}")
+    if shape is not None:
+        from jaxtransport.world import shapes
+
+        length = round(shapes.size(shape)[0], 6)
+        return [Condition(int(n), length, float(n) * m, shape.spec) for n in groups for m in mass_per_robot]
     return [Condition(int(n), float(L), float(n) * m) for n in groups for L in lengths for m in mass_per_robot]
 
 
@@ -105,7 +124,7 @@ class ConditionResult:
 
     @classmethod
     def from_dict(cls, d: dict) -> ConditionResult:
-        c = Condition(int(d["n_robots"]), float(d["length"]), float(d["mass"]))
+        c = Condition(int(d["n_robots"]), float(d["length"]), float(d["mass"]), d.get("object", ""))
         return cls(c, int(d["trials"]), int(d["successes"]), int(d["successes_long"]), int(d["trials_long"]),
                    d["mean_time_s"], float(d["mean_displacement"]), d["detachments_per_trial"],
                    d.get("stalemates"), d.get("circling"))  # absent before 0.7 and 0.8.2
@@ -171,11 +190,17 @@ def grid_batch(conditions: list[Condition], trials: int, seed: int, sim: SimConf
     sensitivity study: the calibrated model is the default)."""
     world = check_world(world)
     n = conditions[0].n_robots
-    cfg = sim.replace(n_robots=n, walls=True)
+    shape = conditions[0].shape
+    if any(c.object != conditions[0].object for c in conditions):
+        raise ConfigError("one batch of conditions takes one object shape")
+    if shape is not None and "obj_width" in world:
+        raise ConfigError("obj_width is set by the object's shape, not by a world override")
+    size = {} if shape is None else {"obj_width": shapes.size(shape)[1]}
+    cfg = sim.replace(n_robots=n, walls=True, shape=shape)
     n_long = (trials + 1) // 2
     keys, bodies, params, is_long = [], [], [], []
     for c in conditions:
-        p = default_params(obj_length=c.length, obj_mass=c.mass, success_distance=SUCCESS_DISTANCE, **world)
+        p = default_params(obj_length=c.length, obj_mass=c.mass, success_distance=SUCCESS_DISTANCE, **size, **world)
         k_trial, b = _condition_starts(jax.random.key(seed), p, cfg, trials, n_long, round(c.length * 1000),
                                        round(c.mass * 1e6))
         scenarios.validate_scene(b, p, cfg)
@@ -250,6 +275,7 @@ def evaluate_grid(
     progress=None,
     policy=policies.CTRNN,
     world: dict | None = None,
+    shape=None,
 ) -> list[ConditionResult]:
     """The Fig. 2a protocol for one genotype: every condition of
     ``fig2a_conditions(groups)`` with ``trials`` trials (walled 2.2 m arena,
@@ -258,14 +284,17 @@ def evaluate_grid(
     chunk and dropped). ``progress(n_done_trials)`` is called after each chunk.
     ``genotype`` is any ``policy``'s parameters (default: a CTRNN genotype).
     ``world`` overrides SimParams fields other than the object's and the
-    success distance (e.g. ``{"mu_contact": 0.3}``; :func:`check_world`)."""
+    success distance (e.g. ``{"mu_contact": 0.3}``; :func:`check_world`).
+    ``shape``: another object (:mod:`jaxtransport.world.shapes`) in place of
+    the cuboids of ``lengths``; its stalemates are not counted (they need a
+    cuboid's faces)."""
     if trials < 1:
         raise ConfigError(f"trials must be >= 1, got {trials}")
     if steps < 1:
         raise ConfigError(f"steps must be >= 1, got {steps}")
     genotype = jnp.asarray(policies.check_theta(policy, genotype))
     sim = sim or SimConfig()
-    conds = fig2a_conditions(groups, lengths, mass_per_robot)
+    conds = fig2a_conditions(groups, lengths, mass_per_robot, shape)
     results = []
     # each group size is a small batch: rather than splitting each across the
     # devices, the group sizes run side by side, one device each
@@ -288,9 +317,10 @@ def evaluate_grid(
                 det[start:start + m] = events.detachment_events(
                     trace.touch_object, trace.touch_robot, trace.obj_pos, valid)
                 path[start:start + m] = events.path_length(trace.obj_pos, valid, final.obj_start)
-                opposed[start:start + m] = events.opposite_faces(
-                    trace.touch_object[:, -1], trace.robot_pos[:, -1], trace.obj_pos[:, -1], trace.obj_theta[:, -1],
-                    lengths_n[start:start + m], width)
+                if shape is None:
+                    opposed[start:start + m] = events.opposite_faces(
+                        trace.touch_object[:, -1], trace.robot_pos[:, -1], trace.obj_pos[:, -1],
+                        trace.obj_theta[:, -1], lengths_n[start:start + m], width)
             if progress is not None:
                 progress(final.steps.shape[0])
 
@@ -314,7 +344,7 @@ def evaluate_grid(
                 mean_time_s=float(t[sl][d].mean()) if d.any() else None,
                 mean_displacement=float(disp[sl].mean()),
                 detachments=float(det[sl].mean()) if record_events else None,
-                stalemates=int((opposed[sl] & ~d).sum()) if record_events else None,
+                stalemates=int((opposed[sl] & ~d).sum()) if record_events and shape is None else None,
                 circling=int(((path[sl] >= SUCCESS_DISTANCE) & ~d).sum()) if record_events else None,
             ))
     return results

@@ -14,6 +14,7 @@ from jaxtransport import policies, scenarios
 from jaxtransport.analysis.grid import FIG2A_STEPS, SUCCESS_DISTANCE, check_world
 from jaxtransport.config import MAX_ROBOTS, ConfigError, SimConfig, default_params
 from jaxtransport.rollout import run_batch
+from jaxtransport.world import shapes
 
 
 @dataclasses.dataclass(frozen=True)
@@ -26,6 +27,16 @@ class RenderConfig:
     steps: int = FIG2A_STEPS
     robot: int = 0  # whose sensors are plotted
     walls: bool = True
+    #: the object's shape spec (``--object``; :func:`jaxtransport.world.shapes.parse`); None: the cuboid
+    #: ``length`` x 6 cm
+    object: str | None = None
+
+    @property
+    def shape(self):
+        """The object's :class:`~jaxtransport.world.shapes.Shape` (None: the cuboid)."""
+        from jaxtransport.world import shapes
+
+        return shapes.from_spec(self.object)
 
     def validate(self) -> RenderConfig:
         if not 1 <= self.n_robots <= MAX_ROBOTS:
@@ -36,6 +47,7 @@ class RenderConfig:
             raise ConfigError(f"--robot must be in 0..{self.n_robots - 1}, got {self.robot}")
         if self.steps < 1:
             raise ConfigError("--steps must be >= 1")
+        _ = self.shape  # a bad shape: ConfigError
         return self
 
     @property
@@ -50,9 +62,10 @@ def record_trial(genotype, rc: RenderConfig, sim: SimConfig | None = None, polic
     :func:`jaxtransport.analysis.grid.evaluate_grid`."""
     rc.validate()
     theta = jnp.asarray(policies.check_theta(policy, genotype))
-    cfg = (sim or SimConfig()).replace(n_robots=rc.n_robots, walls=rc.walls)
-    p = default_params(obj_length=rc.length, obj_mass=rc.obj_mass, success_distance=SUCCESS_DISTANCE,
-                       **check_world(world))
+    shape = rc.shape
+    cfg = (sim or SimConfig()).replace(n_robots=rc.n_robots, walls=rc.walls, shape=shape)
+    size = dict(obj_length=rc.length) if shape is None else dict(zip(("obj_length", "obj_width"), shapes.size(shape)))
+    p = default_params(**size, obj_mass=rc.obj_mass, success_distance=SUCCESS_DISTANCE, **check_world(world))
     k_trial, k_pose = jax.random.split(jax.random.key(rc.seed))
     if rc.side == "evolution":
         b = scenarios.evolution_start(k_pose, p, cfg)

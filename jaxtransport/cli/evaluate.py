@@ -6,8 +6,8 @@ from __future__ import annotations
 import json
 
 from jaxtransport.config import ConfigError
-from jaxtransport.cli.args import (controller_args, int_list, out_dir, progress_bar, result_meta, world_args,
-                                   world_line)
+from jaxtransport.cli.args import (OBJECT_HELP, controller_args, int_list, out_dir, progress_bar, result_meta,
+                                   world_args, world_line)
 
 
 def add(sub) -> None:
@@ -22,6 +22,9 @@ def add(sub) -> None:
     e.add_argument("--trials", type=int, default=10, help="trials per condition")
     e.add_argument("--groups", type=int_list, default=(3, 4, 5, 6), help="group sizes, e.g. 3,4,5,6 or 3-16")
     e.add_argument("--steps", type=int, default=FIG2A_STEPS, help=f"control steps per trial ({FIG2A_STEPS} = 180 s)")
+    e.add_argument("--object", default=None, metavar="SPEC",
+                   help=OBJECT_HELP + "; replaces the grid's 30 and 40 cm cuboids (box:L,W: that cuboid); the long "
+                   "and short sides are the faces across and at the ends of its principal axis")
     e.add_argument("--no-events", action="store_true",
                    help="skip the detachment, stalemate and circling counts (no traces; faster)")
     controller_args(e, "evaluation", "every condition")
@@ -36,20 +39,33 @@ def run(a) -> int:
     from jaxtransport.io.sources import load_controller
     from jaxtransport.sensors import sensor_mask
 
+    from jaxtransport.config import OBJECT_LENGTHS
+    from jaxtransport.world import shapes
+
+    shape = shapes.parse(a.object) if a.object else None  # ConfigError (exit 2): a bad shape
+    lengths = OBJECT_LENGTHS
+    if a.object and shape is None:  # box:L,W: the paper's cuboid at that length, or another width as a polygon
+        length, width = shapes.box_size(a.object)
+        lengths = (length,)
+        if abs(width - 0.06) > 1e-9:
+            shape = shapes.parse(a.object, box_as_polygon=True)
     genotype, desc, disabled, world, policy = load_controller(a.source, tuple(a.disable_sensor or ()),
                                                               world_args(a.world))
-    conds = fig2a_conditions(a.groups)
+    conds = fig2a_conditions(a.groups, lengths, shape=shape)
     if a.trials < 1 or a.steps < 1:
         raise ConfigError("--trials and --steps must be >= 1")
     out = out_dir(a, a.source, "evaluation", "evaluation.json")
     if not a.json:
         print(f"genotype: {desc}")
+        if shape is not None:
+            print(f"object: {shape.describe()}")
         print(f"{len(conds)} conditions x {a.trials} trials x {a.steps} steps -> {out}/")
         if world:
             print(world_line(world))
     bar = progress_bar(len(conds) * a.trials, "trial", not a.no_progress and not a.json)
     t0 = time.time()
-    results = evaluate_grid(genotype, groups=a.groups, trials=a.trials, seed=a.seed, steps=a.steps,
+    results = evaluate_grid(genotype, groups=a.groups, trials=a.trials, seed=a.seed, steps=a.steps, lengths=lengths,
+                            shape=shape,
                             record_events=not a.no_events, progress=bar.update if bar else None,
                             mask=sensor_mask(disabled) if disabled else None, world=world, policy=policy)
     wall = time.time() - t0
@@ -57,6 +73,7 @@ def run(a) -> int:
         bar.close()
     meta = result_meta(a, a.source, desc, genotype, trials=a.trials, steps=a.steps, groups=list(a.groups),
                  wall_seconds=round(wall, 2), disable_sensors=list(disabled), world=world,
+                 object=shape.spec if shape is not None else (a.object or None),
                  protocol="Fig. 2a: walled 2.2 m arena, half the trials at the long sides, half at the short sides, "
                           "success when the object moved 1 m")
     names = write_evaluation(out, results, meta)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import os
 
-from jaxtransport.cli.args import controller_args, out_dir, result_meta, world_args, world_line
+from jaxtransport.cli.args import OBJECT_HELP, controller_args, out_dir, result_meta, world_args, world_line
 
 
 def add(sub) -> None:
@@ -17,7 +17,8 @@ def add(sub) -> None:
                        "outlines, contacts, the IR and optic-flow readings of one robot (PNG), an animation (GIF), "
                        "and the full trace (trial.npz).")
     r.add_argument("--groups", type=int, default=4, help="group size N (1-64)")
-    r.add_argument("--length", type=float, default=0.30, help="object length (m)")
+    r.add_argument("--length", type=float, default=0.30, help="object length (m) of the paper's cuboid")
+    r.add_argument("--object", default=None, metavar="SPEC", help=OBJECT_HELP)
     r.add_argument("--mass", type=float, default=None, help="object mass (kg; default N * 0.150)")
     r.add_argument("--side", choices=["long", "short", "evolution"], default="long", help="start placement")
     r.add_argument("--steps", type=int, default=FIG2A_STEPS, help="control steps (the trial stops at 1 m)")
@@ -38,8 +39,12 @@ def run(a) -> int:
 
     genotype, desc, disabled, world, policy = load_controller(a.source, tuple(a.disable_sensor or ()),
                                                               world_args(a.world))
-    rc = RenderConfig(n_robots=a.groups, length=a.length, mass=a.mass, side=a.side, seed=a.seed,
-                             steps=a.steps, robot=a.robot, walls=not a.no_walls).validate()
+    from jaxtransport.world import shapes
+
+    shape = shapes.parse(a.object) if a.object else None
+    length = shapes.box_size(a.object)[0] if a.object and shape is None else a.length
+    rc = RenderConfig(n_robots=a.groups, length=length, mass=a.mass, side=a.side, seed=a.seed, steps=a.steps,
+                      robot=a.robot, walls=not a.no_walls, object=shape.spec if shape else None).validate()
     params, final, trace = record_trial(genotype, rc, mask=sensor_mask(disabled) if disabled else None, world=world,
                                         policy=policy)
     out = out_dir(a, a.source, "render", "trial.json")
@@ -62,7 +67,8 @@ def run(a) -> int:
         print(f"genotype: {desc}")
         if world:
             print(world_line(world))
-        print(f"{rc.n_robots} robots, {100 * rc.length:.0f} cm / {1000 * rc.obj_mass:.0f} g, {rc.side} start, seed "
+        what = f"{100 * rc.length:.0f} cm" if shape is None else shape.name
+        print(f"{rc.n_robots} robots, {what} / {1000 * rc.obj_mass:.0f} g, {rc.side} start, seed "
               f"{rc.seed}: object moved {disp:.3f} m in {int(final.steps) * float(params.dt):.1f} s"
               f" ({'success' if bool(final.done) else 'no success'})")
         print(f"wrote {out}/: {' '.join(names)}")

@@ -79,9 +79,10 @@ def fitness_curves(stats: np.ndarray, path: str, title: str = "") -> None:
     plt.close(fig)
 
 
-def trajectory(trace, params, path: str, trial: int = 0, title: str = "") -> None:
+def trajectory(trace, params, path: str, trial: int = 0, title: str = "", shape=None) -> None:
     """Top-down plot of one recorded trial: object outline every few seconds,
-    robot paths, start and end poses. ``trace`` from ``run_batch(record=True)``."""
+    robot paths, start and end poses. ``trace`` from ``run_batch(record=True)``;
+    ``shape``: the object's (``SimConfig.shape``; None: the cuboid)."""
     plt = pyplot()
     from matplotlib.patches import Circle, Polygon
 
@@ -90,13 +91,14 @@ def trajectory(trace, params, path: str, trial: int = 0, title: str = "") -> Non
     rp = np.asarray(trace.robot_pos[trial])
     rt = np.asarray(trace.robot_theta[trial])
     L, W, r = float(params.obj_length), float(params.obj_width), float(params.robot_radius)
-    corners = np.array([[L, W], [-L, W], [-L, -W], [L, -W]]) / 2
+    corners = [np.array([[L, W], [-L, W], [-L, -W], [L, -W]]) / 2] if shape is None else shape.outline
     fig, ax = plt.subplots(figsize=(5.5, 5.5))
     every = max(1, len(op) // 10)
     for k in list(range(0, len(op), every)) + [len(op) - 1]:
         c, s = np.cos(ot[k]), np.sin(ot[k])
-        pts = corners @ np.array([[c, s], [-s, c]]) + op[k]
-        ax.add_patch(Polygon(pts, closed=True, fill=False, ec="0.3", alpha=0.25 + 0.75 * k / max(1, len(op) - 1)))
+        for part in corners:
+            pts = np.asarray(part) @ np.array([[c, s], [-s, c]]) + op[k]
+            ax.add_patch(Polygon(pts, closed=True, fill=False, ec="0.3", alpha=0.25 + 0.75 * k / max(1, len(op) - 1)))
     for i in range(rp.shape[1]):
         ax.plot(rp[:, i, 0], rp[:, i, 1], lw=1, color=f"C{i % 10}", label=robot_label(i, rp.shape[1], first=1))
         for k, a in ((0, 0.4), (len(rp) - 1, 1.0)):

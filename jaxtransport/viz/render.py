@@ -28,6 +28,15 @@ def _box(pos, theta, L, W):
     return corners @ np.array([[c, s], [-s, c]]) + pos
 
 
+def outlines(pos, theta, L, W, shape=None) -> list:
+    """The object's outline at a pose, one (V, 2) world array per convex
+    part: the cuboid's rectangle, or a ``shape``'s parts (a disc as a polygon)."""
+    if shape is None:
+        return [_box(pos, theta, L, W)]
+    c, s = np.cos(theta), np.sin(theta)
+    return [np.asarray(p) @ np.array([[c, s], [-s, c]]) + pos for p in shape.outline]
+
+
 def save_png(trace, params, rc: RenderConfig, path: str, title: str = "") -> None:
     """Top-down trajectory (object outlines over time, robot paths, headings,
     contact points) next to the chosen robot's IR and optic-flow readings."""
@@ -45,9 +54,10 @@ def save_png(trace, params, rc: RenderConfig, path: str, title: str = "") -> Non
     if rc.walls:
         ax.add_patch(Rectangle((-a, -a), 2 * a, 2 * a, fill=False, ec="k", lw=1.5))
     every = max(1, T // 12)
+    shape = rc.shape
     for k in [*range(0, T, every), T - 1]:
-        ax.add_patch(Polygon(_box(op[k], ot[k], L, W), closed=True, fill=False, ec="0.3",
-                             alpha=0.2 + 0.8 * k / max(1, T - 1)))
+        for part in outlines(op[k], ot[k], L, W, shape):
+            ax.add_patch(Polygon(part, closed=True, fill=False, ec="0.3", alpha=0.2 + 0.8 * k / max(1, T - 1)))
     for i in range(rp.shape[1]):
         col = f"C{i % 10}"
         ax.plot(rp[:, i, 0], rp[:, i, 1], lw=0.8, color=col, label=robot_label(i, rp.shape[1]))
@@ -66,7 +76,8 @@ def save_png(trace, params, rc: RenderConfig, path: str, title: str = "") -> Non
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
     disp = float(np.linalg.norm(op[-1] - op[0]))
-    ax.set_title(title or f"{rc.n_robots} robots, {100 * L:.0f} cm / {1000 * float(params.obj_mass):.0f} g, "
+    what = f"{100 * L:.0f} cm" if shape is None else shape.name
+    ax.set_title(title or f"{rc.n_robots} robots, {what} / {1000 * float(params.obj_mass):.0f} g, "
                  f"seed {rc.seed}: {disp:.2f} m in {T * dt:.0f} s", fontsize=9)
     ax.legend(fontsize=6, loc="upper right")
     ax.grid(alpha=0.3)
@@ -115,8 +126,10 @@ def save_gif(trace, params, rc: RenderConfig, path: str, frames: int = 90, fps: 
     ax.set_ylabel("y (m)")
     if rc.walls:
         ax.add_patch(Rectangle((-a, -a), 2 * a, 2 * a, fill=False, ec="k", lw=1.5))
-    box = Polygon(_box(trace.obj_pos[0], trace.obj_theta[0], L, W), closed=True, fc="0.75", ec="k")
-    ax.add_patch(box)
+    shape = rc.shape
+    parts = [Polygon(p, closed=True, fc="0.75", ec="k") for p in outlines(trace.obj_pos[0], trace.obj_theta[0], L, W, shape)]
+    for part in parts:
+        ax.add_patch(part)
     path_line, = ax.plot([], [], "k--", lw=0.8)
     discs, heads = [], []
     for i in range(rc.n_robots):
@@ -134,7 +147,8 @@ def save_gif(trace, params, rc: RenderConfig, path: str, frames: int = 90, fps: 
     fig.tight_layout()
 
     def draw(k):
-        box.set_xy(_box(trace.obj_pos[k], trace.obj_theta[k], L, W))
+        for part, xy in zip(parts, outlines(trace.obj_pos[k], trace.obj_theta[k], L, W, shape)):
+            part.set_xy(xy)
         path_line.set_data(trace.obj_pos[: k + 1, 0], trace.obj_pos[: k + 1, 1])
         for i in range(rc.n_robots):
             p, th = trace.robot_pos[k, i], trace.robot_theta[k, i]
@@ -146,7 +160,7 @@ def save_gif(trace, params, rc: RenderConfig, path: str, frames: int = 90, fps: 
             bar.set_height(v)
         disp = float(np.linalg.norm(trace.obj_pos[k] - trace.obj_pos[0]))
         title.set_text(f"t = {(k + 1) * dt:5.1f} s, object moved {disp:.2f} m")
-        return [box, path_line, title, *discs, *heads, *bars]
+        return [*parts, path_line, title, *discs, *heads, *bars]
 
     anim = animation.FuncAnimation(fig, draw, frames=idx, blit=False)
     tmp = f"{path}.tmp-{os.getpid()}.gif"

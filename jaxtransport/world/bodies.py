@@ -86,15 +86,18 @@ def impulse_shapes(cfg: SimConfig) -> dict:
     (ellipse: Fx, Fy, torque in the world frame; points: x and y of every
     footprint point in the object frame)."""
     n = cfg.n_robots
-    shapes = dict(wl=(n,), wr=(n,), lat=(n,), ro_n=(n,), ro_t=(n,))
+    sh = cfg.shape
+    ro = (n,) if sh is None else (max(1, len(sh.parts)), n)  # a shape: one contact per part
+    shapes = dict(wl=(n,), wr=(n,), lat=(n,), ro_n=ro, ro_t=ro)
     if n > 1:
         shapes.update(rr_n=(n, n), rr_t=(n, n))
     if cfg.walls:
-        shapes.update(rw_n=(4, n), rw_t=(4, n), ow_n=(4, 4), ow_t=(4, 4))
+        corners = 4 if sh is None else (1 if sh.is_disc else len(sh.vertices))
+        shapes.update(rw_n=(4, n), rw_t=(4, n), ow_n=(4, corners), ow_t=(4, corners))
     if cfg.ground == "ellipse":
         shapes.update(g=(3,))
     else:
-        k = cfg.friction_nx * cfg.friction_ny
+        k = cfg.friction_nx * cfg.friction_ny if sh is None else len(sh.points[0])
         shapes.update(gx=(k,), gy=(k,))
     return shapes
 

@@ -13,6 +13,11 @@ entry (i, j) is the impulse on robot j from its contact with i. The two
 entries of a pair compute the same impulse with opposite normals, so every
 robot sums its column and no scatter is needed; the diagonal is a gap of 1 m
 that never closes.
+
+An object of another shape (``SimConfig.shape``) has one robot-object
+contact per convex part: those arrays gain a leading part axis (P, N, *B),
+and its wall contacts run over its vertices (a disc: the point of the rim
+nearest each wall).
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ from typing import NamedTuple
 
 import jax.numpy as jnp
 
+from jaxtransport.world import shapes
 from jaxtransport.world.geometry import box_disc_contact_xy, rotate_xy
 from jaxtransport.world.fastmath import lead_sum
 from jaxtransport.world.mass import Mass, Vel, clamp_acc, push_object
@@ -50,18 +56,29 @@ class RobotObject(NamedTuple):
     kt: jnp.ndarray
 
 
-def robot_object_contact(rx, ry, ox, oy, co, so, params):
+def robot_object_parts(rx, ry, ox, oy, co, so, params, shape=None):
     """World normal (object -> robot) and penetration (m) of every robot
-    against the object footprint: ``(nx, ny, pen)``, each (N, *B)."""
+    against the object footprint: ``(nx, ny, pen)``, each (N, *B) for the
+    cuboid, (P, N, *B) for a ``shape`` of P parts (a disc: 1)."""
     dx, dy = rx - ox, ry - oy
     lx, ly = co * dx + so * dy, -so * dx + co * dy
-    nlx, nly, pen = box_disc_contact_xy(lx, ly, params.obj_length / 2, params.obj_width / 2, params.robot_radius)
+    if shape is None:
+        nlx, nly, pen = box_disc_contact_xy(lx, ly, params.obj_length / 2, params.obj_width / 2, params.robot_radius)
+    else:
+        nlx, nly, pen = shapes.disc_contact(shape, lx, ly, params.robot_radius, jnp)
     nx, ny = rotate_xy(nlx, nly, co, so)
     return nx, ny, pen
 
 
-def prepare_robot_object(rx, ry, ox, oy, co, so, params, m: Mass, h) -> RobotObject:
-    nx, ny, pen = robot_object_contact(rx, ry, ox, oy, co, so, params)
+def robot_object_contact(rx, ry, ox, oy, co, so, params, shape=None):
+    """:func:`robot_object_parts` reduced to the deepest part: ``(nx, ny,
+    pen)``, each (N, *B), whatever the shape (what sensors and events read)."""
+    nx, ny, pen = robot_object_parts(rx, ry, ox, oy, co, so, params, shape)
+    return (nx, ny, pen) if shape is None else shapes.nearest_part(nx, ny, pen, jnp)
+
+
+def prepare_robot_object(rx, ry, ox, oy, co, so, params, m: Mass, h, shape=None) -> RobotObject:
+    nx, ny, pen = robot_object_parts(rx, ry, ox, oy, co, so, params, shape)
     ax, ay = rx - m.r * nx - ox, ry - m.r * ny - oy
     cn = ax * ny - ay * nx  # arm x normal
     ct = ax * nx + ay * ny  # arm x tangent, tangent = perp(normal)
@@ -74,6 +91,8 @@ def _apply_ro(v: Vel, dn, dt, c: RobotObject, m: Mass) -> Vel:
     px = dn * c.nx - dt * c.ny  # on the robot; tangent = (-ny, nx)
     py = dn * c.ny + dt * c.nx
     v = push_object(v, -px, -py, c.ax, c.ay, m)
+    if px.ndim > v.vx.ndim:  # a shape of several parts: each robot sums its parts' impulses
+        px, py, dt = lead_sum(px), lead_sum(py), lead_sum(dt)
     return v._replace(vx=v.vx + px * m.inv_m, vy=v.vy + py * m.inv_m, w=v.w - m.r * dt * m.inv_i)
 
 
@@ -152,36 +171,67 @@ def solve_robot_robot(v: Vel, acc, c: RobotRobot, params, m: Mass):
 
 class Walls(NamedTuple):
     rtgt: jnp.ndarray  # (4, N, *B) m/s, robots against walls
-    cax: jnp.ndarray  # (4, *B) m, corner arms
+    cax: jnp.ndarray  # (4, *B) m, corner arms (a shape: (4 walls, K, *B))
     cay: jnp.ndarray
     otgt: jnp.ndarray  # (4 walls, 4 corners, *B) m/s
     okn: jnp.ndarray  # (4, 4, *B) kg
     okt: jnp.ndarray
 
 
-def corners_xy(ox, oy, co, so, params):
-    """World corners of the object footprint: (x, y), each (4, *B)."""
-    hx, hy = params.obj_length / 2, params.obj_width / 2
-    cx = jnp.stack([sx * hx * co - sy * hy * so for sx, sy in CORNERS])
-    cy = jnp.stack([sx * hx * so + sy * hy * co for sx, sy in CORNERS])
+def corners_xy(ox, oy, co, so, params, shape=None):
+    """World corners of the object footprint: (x, y), each (4, *B) for the
+    cuboid; every vertex of a polygon ``shape`` (K, *B)."""
+    if shape is None:
+        hx, hy = params.obj_length / 2, params.obj_width / 2
+        cx = jnp.stack([sx * hx * co - sy * hy * so for sx, sy in CORNERS])
+        cy = jnp.stack([sx * hx * so + sy * hy * co for sx, sy in CORNERS])
+    else:
+        cx = jnp.stack([x * co - y * so for x, y in shape.vertices.tolist()])
+        cy = jnp.stack([x * so + y * co for x, y in shape.vertices.tolist()])
     return cx, cy, ox + cx, oy + cy
 
 
-def wall_penetrations(rx, ry, ox, oy, co, so, params):
-    """Robots (4, N, *B) and object corners (4, 4, *B) against the walls (m)."""
-    _, _, px, py = corners_xy(ox, oy, co, so, params)
+def wall_arms(ox, oy, co, so, params, shape=None):
+    """The object's points that can touch each wall, as arms from its centre:
+    (cax, cay), each (4, *B) for the cuboid (its corners, the same for every
+    wall), (4 walls, K, *B) for a ``shape`` (a disc: K = 1, the rim point
+    farthest out towards that wall)."""
+    if shape is None:
+        cax, cay, _, _ = corners_xy(ox, oy, co, so, params)
+        return cax, cay
+    if shape.is_disc:
+        one = jnp.ones_like(co)
+        return (jnp.stack([(shape.radius * sx * one)[None] for sx, _ in WALLS]),
+                jnp.stack([(shape.radius * sy * one)[None] for _, sy in WALLS]))
+    cax, cay, _, _ = corners_xy(ox, oy, co, so, params, shape)
+    return jnp.stack([cax] * 4), jnp.stack([cay] * 4)
+
+
+def _per_wall(arm, k: int, batch_ndim: int):
+    """Wall ``k``'s arms: the cuboid's (4, *B) serve every wall."""
+    return arm[k] if arm.ndim == batch_ndim + 2 else arm
+
+
+def wall_penetrations(rx, ry, ox, oy, co, so, params, shape=None):
+    """Robots (4, N, *B) and object corners (4, K, *B) against the walls (m)."""
+    cax, cay = wall_arms(ox, oy, co, so, params, shape)
+    b = jnp.ndim(co)
     a = params.arena_half
     rpen = jnp.stack([sx * rx + sy * ry + params.robot_radius - a for sx, sy in WALLS])
-    open_ = jnp.stack([sx * px + sy * py - a for sx, sy in WALLS])
+    open_ = jnp.stack([sx * (ox + _per_wall(cax, k, b)) + sy * (oy + _per_wall(cay, k, b)) - a
+                       for k, (sx, sy) in enumerate(WALLS)])
     return rpen, open_
 
 
-def prepare_walls(rx, ry, ox, oy, co, so, params, m: Mass, h) -> Walls:
-    cax, cay, _, _ = corners_xy(ox, oy, co, so, params)
-    rpen, open_ = wall_penetrations(rx, ry, ox, oy, co, so, params)
+def prepare_walls(rx, ry, ox, oy, co, so, params, m: Mass, h, shape=None) -> Walls:
+    cax, cay = wall_arms(ox, oy, co, so, params, shape)
+    rpen, open_ = wall_penetrations(rx, ry, ox, oy, co, so, params, shape)
+    b = jnp.ndim(co)
     # wall normal into the arena n = -s, tangent perp(n)
-    cn = jnp.stack([cay * sx - cax * sy for sx, sy in WALLS])  # arm x n, n = -s
-    ct = jnp.stack([-(cax * sx + cay * sy) for sx, sy in WALLS])  # arm x perp(n)
+    cn = jnp.stack([_per_wall(cay, k, b) * sx - _per_wall(cax, k, b) * sy
+                    for k, (sx, sy) in enumerate(WALLS)])  # arm x n, n = -s
+    ct = jnp.stack([-(_per_wall(cax, k, b) * sx + _per_wall(cay, k, b) * sy)
+                    for k, (sx, sy) in enumerate(WALLS)])  # arm x perp(n)
     return Walls(
         rtgt=normal_target(rpen, params, h),
         cax=cax,
@@ -203,9 +253,11 @@ def _apply_rw(v: Vel, dn, dt, m: Mass) -> Vel:
 
 
 def _apply_ow(v: Vel, dn, dt, c: Walls, m: Mass) -> Vel:
+    b = v.Vx.ndim
     for k, (sx, sy) in enumerate(WALLS):
         nx, ny = -sx, -sy
-        v = push_object(v, dn[k] * nx - dt[k] * ny, dn[k] * ny + dt[k] * nx, c.cax, c.cay, m)
+        v = push_object(v, dn[k] * nx - dt[k] * ny, dn[k] * ny + dt[k] * nx, _per_wall(c.cax, k, b),
+                        _per_wall(c.cay, k, b), m)
     return v
 
 
@@ -224,11 +276,12 @@ def solve_walls(v: Vel, acc, c: Walls, params, m: Mass):
     acc["rw_t"], dt = clamp_acc(acc["rw_t"], -vt / (m.inv_m + m.r * m.r * m.inv_i), -fmax, fmax)
     v = _apply_rw(v, dn, dt, m)
     # object corners against walls
-    cvx = v.Vx - v.W * c.cay  # (4, *B)
+    cvx = v.Vx - v.W * c.cay  # (4, *B), or (4 walls, K, *B) for a shape
     cvy = v.Vy + v.W * c.cax
-    vn = jnp.stack([-sx * cvx - sy * cvy for sx, sy in WALLS])
+    b = v.Vx.ndim
+    vn = jnp.stack([-sx * _per_wall(cvx, k, b) - sy * _per_wall(cvy, k, b) for k, (sx, sy) in enumerate(WALLS)])
     acc["ow_n"], dn = clamp_acc(acc["ow_n"], (c.otgt - vn) * c.okn, 0.0, jnp.inf)
-    vt = jnp.stack([sy * cvx - sx * cvy for sx, sy in WALLS])
+    vt = jnp.stack([sy * _per_wall(cvx, k, b) - sx * _per_wall(cvy, k, b) for k, (sx, sy) in enumerate(WALLS)])
     fmax = params.mu_contact * acc["ow_n"]
     acc["ow_t"], dt = clamp_acc(acc["ow_t"], -vt * c.okt, -fmax, fmax)
     return _apply_ow(v, dn, dt, c, m), acc

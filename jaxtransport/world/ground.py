@@ -43,9 +43,14 @@ from jaxtransport.world.fastmath import lead_sum
 from jaxtransport.world.mass import Mass, Vel
 
 
-def limits(params, h):
-    """Impulse caps of the ellipse for one substep of ``h`` s: (A, Bt), N s and N m s."""
+def limits(params, h, shape=None):
+    """Impulse caps of the ellipse for one substep of ``h`` s: (A, Bt), N s
+    and N m s. For a ``shape`` the torque cap is ``ground_torque * 2 * mean
+    |r| * A`` (its footprint's load-weighted mean distance from the mass
+    centre; for a thin bar 2 mean |r| = L / 2, the cuboid's formula)."""
     f = params.mu_object * params.obj_mass * params.gravity * h
+    if shape is not None:
+        return f, f * params.ground_torque * 2.0 * shape.mean_radius
     return f, f * params.ground_torque * params.obj_length / 2
 
 
@@ -117,20 +122,34 @@ class Points:
     """Per-substep geometry of the point model (world-frame arms, 2x2 inverse
     point masses), built by :func:`prepare_points`."""
 
-    def __init__(self, ax, ay, i11, i12, i22, cap, co, so):
+    def __init__(self, ax, ay, i11, i12, i22, cap, co, so, per_point=False):
         self.ax, self.ay, self.i11, self.i12, self.i22, self.cap, self.co, self.so = ax, ay, i11, i12, i22, cap, co, so
+        self.per_point = per_point  # cap (K, ...): each point its own share of the load
 
 
-def prepare_points(co, so, params, m: Mass, h, nx: int, ny: int) -> Points:
-    gx, gy = grid(params, nx, ny)  # (K,) or (K, *B) with per-trial sizes
-    pad = (1,) * (co.ndim - (gx.ndim - 1))
-    gx, gy = gx.reshape(gx.shape[:1] + pad + gx.shape[1:]), gy.reshape(gy.shape[:1] + pad + gy.shape[1:])
+def prepare_points(co, so, params, m: Mass, h, nx: int, ny: int, shape=None) -> Points:
+    """The point model's geometry for this substep: the cuboid's
+    ``nx x ny`` grid with equal shares, or a ``shape``'s footprint points
+    with their shares of the load (:attr:`jaxtransport.world.shapes.Shape.points`)."""
+    if shape is not None:
+        x, y, w = shape.points
+        pad = (1,) * co.ndim
+        gx = jnp.asarray(x, jnp.float32).reshape((-1,) + pad)
+        gy = jnp.asarray(y, jnp.float32).reshape((-1,) + pad)
+        share = jnp.asarray(w, jnp.float32).reshape((-1,) + pad)
+    else:
+        gx, gy = grid(params, nx, ny)  # (K,) or (K, *B) with per-trial sizes
+        pad = (1,) * (co.ndim - (gx.ndim - 1))
+        gx, gy = gx.reshape(gx.shape[:1] + pad + gx.shape[1:]), gy.reshape(gy.shape[:1] + pad + gy.shape[1:])
     ax, ay = co * gx - so * gy, so * gx + co * gy  # (K, *B)
     # point velocity = V + W perp(a), perp(a) = (-ay, ax); K = I/M + perp(a) perp(a)^T / I
     k11 = m.inv_M + ay * ay * m.inv_I
     k22 = m.inv_M + ax * ax * m.inv_I
     k12 = -ax * ay * m.inv_I
     det = k11 * k22 - k12 * k12
+    if shape is not None:
+        cap = params.mu_object * params.obj_mass * params.gravity * h * share
+        return Points(ax, ay, k22 / det, -k12 / det, k11 / det, cap, co, so, per_point=True)
     cap = params.mu_object * params.obj_mass * params.gravity * h / (nx * ny)
     return Points(ax, ay, k22 / det, -k12 / det, k11 / det, cap, co, so)
 
@@ -162,7 +181,7 @@ def solve_points(v: Vel, acc, c: Points, m: Mass, sweeps: int):
         nx_ = ox - (c.i11[i] * vkx + c.i12[i] * vky)
         ny_ = oy - (c.i12[i] * vkx + c.i22[i] * vky)
         norm = jnp.sqrt(nx_ * nx_ + ny_ * ny_ + 1e-30)
-        f = jnp.minimum(1.0, c.cap / norm)
+        f = jnp.minimum(1.0, (c.cap[i] if c.per_point else c.cap) / norm)
         nx_, ny_ = nx_ * f, ny_ * f
         dx, dy = nx_ - ox, ny_ - oy
         Vx, Vy = Vx + dx * m.inv_M, Vy + dy * m.inv_M

@@ -16,20 +16,20 @@ class Mass(NamedTuple):
     inv_m: jnp.ndarray  # robot
     inv_i: jnp.ndarray  # robot, a uniform disc: I = m r^2 / 2
     inv_M: jnp.ndarray  # object
-    inv_I: jnp.ndarray  # object, a uniform cuboid footprint: I = M (L^2 + W^2) / 12
+    inv_I: jnp.ndarray  # object: a uniform cuboid footprint I = M (L^2 + W^2) / 12, or a Shape's
 
 
-def mass(params) -> Mass:
+def mass(params, shape=None) -> Mass:
+    """The inverse masses of ``params``; the object's inertia is the cuboid's,
+    or for a ``shape`` (``SimConfig.shape``) M times its footprint's I / M."""
     r = params.robot_radius
     m = params.robot_mass
     M = params.obj_mass
-    return Mass(
-        r=r,
-        inv_m=1.0 / m,
-        inv_i=1.0 / (0.5 * m * r * r),
-        inv_M=1.0 / M,
-        inv_I=12.0 / (M * (params.obj_length**2 + params.obj_width**2)),
-    )
+    if shape is None:
+        inv_I = 12.0 / (M * (params.obj_length**2 + params.obj_width**2))
+    else:
+        inv_I = 1.0 / (M * shape.gyration2)
+    return Mass(r=r, inv_m=1.0 / m, inv_i=1.0 / (0.5 * m * r * r), inv_M=1.0 / M, inv_I=inv_I)
 
 
 class Vel(NamedTuple):

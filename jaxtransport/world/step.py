@@ -29,7 +29,7 @@ def substep(wd: World, cmd_l, cmd_r, params: SimParams, cfg: SimConfig) -> World
     """Advance one physics substep. ``cmd_l``, ``cmd_r``: (N, *B) commanded
     wheel speeds (m/s). ``params`` leaves are scalars or (*B,) (per trial)."""
     h = params.dt / cfg.substeps
-    m = mass(params)
+    m = mass(params, cfg.shape)
     n = cfg.n_robots
     so, co = sincos(wd.oth)
     hs, hc = sincos(wd.rth)
@@ -41,13 +41,13 @@ def substep(wd: World, cmd_l, cmd_r, params: SimParams, cfg: SimConfig) -> World
     v = v._replace(Vx=v.Vx + fx * h * m.inv_M, Vy=v.Vy + fy * h * m.inv_M, W=v.W + (ax * fy - ay * fx) * h * m.inv_I)
 
     dr = drive.prepare(hc, hs, params, m, h)
-    ro = contacts.prepare_robot_object(wd.rx, wd.ry, wd.ox, wd.oy, co, so, params, m, h)
+    ro = contacts.prepare_robot_object(wd.rx, wd.ry, wd.ox, wd.oy, co, so, params, m, h, cfg.shape)
     rr = contacts.prepare_robot_robot(wd.rx, wd.ry, params, m, h) if n > 1 else None
-    wl = contacts.prepare_walls(wd.rx, wd.ry, wd.ox, wd.oy, co, so, params, m, h) if cfg.walls else None
+    wl = contacts.prepare_walls(wd.rx, wd.ry, wd.ox, wd.oy, co, so, params, m, h, cfg.shape) if cfg.walls else None
     if cfg.ground == "ellipse":
-        caps = ground.limits(params, h)
+        caps = ground.limits(params, h, cfg.shape)
     else:
-        pts = ground.prepare_points(co, so, params, m, h, cfg.friction_nx, cfg.friction_ny)
+        pts = ground.prepare_points(co, so, params, m, h, cfg.friction_nx, cfg.friction_ny, cfg.shape)
 
     acc = wd.impulses
     v = drive.warm(v, acc, dr, m)
@@ -115,7 +115,7 @@ def penetration(wd: World, params: SimParams, cfg: SimConfig) -> jnp.ndarray:
     """Deepest overlap (m) between any two bodies or a body and a wall, (*B,)
     (<= 0: none)."""
     so, co = sincos(wd.oth)
-    _, _, pen = contacts.robot_object_contact(wd.rx, wd.ry, wd.ox, wd.oy, co, so, params)
+    _, _, pen = contacts.robot_object_contact(wd.rx, wd.ry, wd.ox, wd.oy, co, so, params, cfg.shape)
     worst = jnp.max(pen, 0)
     n = cfg.n_robots
     if n > 1:
@@ -123,6 +123,6 @@ def penetration(wd: World, params: SimParams, cfg: SimConfig) -> jnp.ndarray:
         eye = jnp.eye(n, dtype=bool).reshape((n, n) + (1,) * (wd.rx.ndim - 1))
         worst = jnp.maximum(worst, jnp.max(jnp.where(eye, -jnp.inf, 2 * params.robot_radius - dist), (0, 1)))
     if cfg.walls:
-        rpen, open_ = contacts.wall_penetrations(wd.rx, wd.ry, wd.ox, wd.oy, co, so, params)
+        rpen, open_ = contacts.wall_penetrations(wd.rx, wd.ry, wd.ox, wd.oy, co, so, params, cfg.shape)
         worst = jnp.maximum(worst, jnp.maximum(jnp.max(rpen, (0, 1)), jnp.max(open_, (0, 1))))
     return worst
