@@ -12,8 +12,11 @@ Run directory layout (all files written atomically):
   bonus term of the objective, the best genotype's and the mean
   (``best_table1``, ``mean_table1``; ``engine.stats_columns``)
 * ``best_genotypes.npy``  (runs, generations, genes) best genotype of every generation (165 genes: the CTRNN)
-* ``checkpoint.npz`` populations (the ES: its mean and optimiser state) and
-  generation counter, every K generations
+* ``checkpoint.npz`` populations (the ES: its mean and optimiser state),
+  generation counter and the fitness statistics, every K generations; the
+  best genotypes are not repeated there (since 0.12: they are
+  ``best_genotypes.npy``, written first), so a long run's daily commit
+  stays small
 * ``populations/gen-GGGGG.npz`` with ``keep_every`` K > 0: the state after
   generation G (entries as the checkpoint's, and ``done``), every K
   generations; ``init_from = "DIR@G"`` starts a new evolution from one
@@ -126,7 +129,8 @@ def load_checkpoint(run_dir: str, cfg: EvoConfig) -> RunState:
     try:
         with np.load(path) as z:
             z = {k: z[k] for k in z.files}
-        done, stats, best = int(z["done"]), z["stats"], z["best"]
+        done, stats = int(z["done"]), z["stats"]
+        best = z["best"] if "best" in z else _best_history(run_dir, done)
         # written before the fitness components (3 columns) or the bonus terms were recorded: NaN there
         width = len(stats_columns(cfg))
         if stats.ndim == 3 and stats.shape[2] < width:
@@ -142,6 +146,20 @@ def load_checkpoint(run_dir: str, cfg: EvoConfig) -> RunState:
     return RunState(state, done, stats, best)
 
 
+
+
+def _best_history(run_dir: str, done: int) -> np.ndarray:
+    """The best genotypes of the first ``done`` generations from
+    ``best_genotypes.npy`` (written before the checkpoint, so it may hold
+    generations past it: those are dropped)."""
+    path = os.path.join(run_dir, "best_genotypes.npy")
+    try:
+        best = np.load(path)
+    except FileNotFoundError:
+        raise ConfigError(f"{run_dir} has a checkpoint but no best_genotypes.npy") from None
+    if best.ndim != 3 or best.shape[1] < done:
+        raise ConfigError(f"{path} holds {best.shape[1] if best.ndim == 3 else 0} generations, the checkpoint {done}")
+    return best[:, :done]
 
 
 def kept_path(run_dir: str, generation: int) -> str:
@@ -189,13 +207,11 @@ def load_kept(run_dir: str, cfg: EvoConfig, generation: int):
 
 
 def write_outputs(run_dir: str, cfg: EvoConfig, st: RunState, plot: bool = True) -> None:
-    """Checkpoint, statistics CSV, best genotypes and the fitness plot (atomic)."""
+    """Best genotypes, checkpoint, statistics CSV and the fitness plot (each
+    atomic; the best genotypes first, so a checkpoint never runs ahead of them)."""
     state = _state_arrays(st.state, cfg)
-    atomic_write(
-        os.path.join(run_dir, "checkpoint.npz"),
-        npz_bytes(**state, done=np.asarray(st.done), stats=st.stats, best=st.best),
-    )
     atomic_write(os.path.join(run_dir, "best_genotypes.npy"), npy_bytes(st.best))
+    atomic_write(os.path.join(run_dir, "checkpoint.npz"), npz_bytes(**state, done=np.asarray(st.done), stats=st.stats))
     if cfg.hooks.keeps(st.done):
         os.makedirs(os.path.join(run_dir, "populations"), exist_ok=True)
         atomic_write(kept_path(run_dir, st.done), npz_bytes(**state, done=np.asarray(st.done)))

@@ -181,9 +181,11 @@ class Shape:
         [0, pi)): the Fig. 2a "long sides" are the faces across it."""
         x, y, w = self.points
         sxx, syy, sxy = (w * x * x).sum(), (w * y * y).sum(), (w * x * y).sum()
-        if abs(sxy) < 1e-12 and abs(sxx - syy) < 1e-12:
-            return 0.0
-        return float(np.mod(0.5 * np.arctan2(2 * sxy, sxx - syy), np.pi))
+        scale = sxx + syy
+        if abs(sxy) < 1e-9 * scale:  # symmetric about x or y (sampling rounding aside)
+            return 0.0 if sxx >= syy - 1e-9 * scale else math.pi / 2
+        angle = float(np.mod(0.5 * np.arctan2(2 * sxy, sxx - syy), np.pi))
+        return 0.0 if angle > math.pi - 1e-9 else angle
 
     @functools.cached_property
     def extents(self) -> tuple:
@@ -400,12 +402,13 @@ def _from_json(path: str) -> Shape:
 
 
 def from_spec(spec: str | None) -> Shape | None:
-    """:func:`parse`, and for a recorded ``json:{...}`` spec (as results
-    store it) the shape it names."""
+    """The shape of a recorded :attr:`Shape.spec` (as results store it): a
+    ``json:{...}`` spec names its parts, a ``box:`` spec is that rectangle
+    as a polygon (a recorded spec is always a Shape's)."""
     if spec is not None and spec.startswith("json:"):
         d = json.loads(spec[5:])
         return make_shape(d["parts"], spec=spec, mass_centre=d.get("mass_centre"))
-    return parse(spec)
+    return parse(spec, box_as_polygon=True)
 
 
 # --- geometry on arrays (jax.numpy or numpy), batch-minor ------------------
