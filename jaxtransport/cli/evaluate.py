@@ -51,6 +51,8 @@ def run(a) -> int:
             shape = shapes.parse(a.object, box_as_polygon=True)
     genotype, desc, disabled, world, policy = load_controller(a.source, tuple(a.disable_sensor or ()),
                                                               world_args(a.world))
+    if shape is not None and "obj_width" in world:
+        raise ConfigError("obj_width is set by the object's shape, not by a world override")
     conds = fig2a_conditions(a.groups, lengths, shape=shape)
     if a.trials < 1 or a.steps < 1:
         raise ConfigError("--trials and --steps must be >= 1")

@@ -45,7 +45,11 @@ _EVO_FLAGS = {
     "--es-optimizer": ("es_optimizer", str, "openai-es: adam (default) or sgd"),
     "--trial-set": ("trial_set", str, "paper (MODEL.md section 4, default); fig2a: a named deviation, every "
                     "generation's trials drawn from the Fig. 2a grid (group sizes, objects, start sides); mixed: "
-                    "--paper-trials of the paper's trials, the rest from the grid"),
+                    "--paper-trials of the paper's trials, the rest from the grid; shapes: the paper's trials "
+                    "around each of --objects"),
+    "--objects": ("objects", lambda t: tuple(t.split()), "--trial-set shapes: the objects, shape specs "
+                  "separated by spaces (as evaluate --object takes them; box:0.3,0.06 is the paper's cuboid), e.g. "
+                  "\"box:0.3,0.06 disc:0.1 l-shape:0.3,0.2,0.06\"; the trials are split evenly over them"),
     "--group-sizes": ("group_sizes", int_list, "--trial-set fig2a/mixed: group sizes of the grid trials, split "
                       "evenly (default 3-6)"),
     "--paper-trials": ("paper_trials", int, "--trial-set mixed: how many of --trials are the paper's (--robots "

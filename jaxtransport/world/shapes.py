@@ -13,7 +13,7 @@ centroid and polar moment of the union of the parts, exact polygon formulas;
 a disc R: I = M R^2 / 2); or, for an asymmetric load, an explicit mass centre
 (``mass_centre``): the inertia is then the uniform footprint's moved to that
 centre (parallel axes), and the ground pressure is the linear field over the
-footprint whose load centre is the mass centre (MODEL.md section 9).
+footprint whose load centre is the mass centre (docs/MODEL.md section 10).
 
 Ground friction for any shape is distributed over footprint points
 (:attr:`Shape.points`): the cells of a square grid clipped to the footprint,

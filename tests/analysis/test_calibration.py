@@ -22,6 +22,41 @@ def test_forces_add_for_32_and_64_robots():
     assert len(checks) == 4 and all(c.passed for c in checks), checks
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("spec", ["disc:0.1", "l-shape:0.3,0.2,0.06"])
+def test_shape_calibration_passes(spec):
+    """A disc (analytic: mu M g through the centre, the rim push against the
+    reference) and an L (convex parts, a concave corner): every check of
+    ``calibrate --object`` passes (MODEL.md section 10)."""
+    from jaxtransport.world import shapes
+
+    checks = calibration.check_shape(SimConfig(), shapes.parse(spec), groups=(2, 3))
+    failed = [c for c in checks if not c.passed]
+    assert not failed, "\n".join(f"{c.name}: {c.measured} (required {c.required})" for c in failed)
+    assert sum(c.name.startswith("least force") for c in checks) == (3 if spec.startswith("disc") else 5)
+
+
+def test_shape_push_cases_and_columns():
+    """The probe pushes of a shape lie on its outline (or at its mass
+    centre), and a column's first robot just touches a face straight
+    through the mass centre."""
+    import numpy as np
+
+    from jaxtransport.world import shapes
+
+    for spec in ("disc:0.1", "t-shape:0.3,0.2,0.06", "cross:0.3,0.06", "polygon:0.2,0;-0.1,0.15;-0.1,-0.12"):
+        s = shapes.parse(spec)
+        for label, point, direction in calibration.push_cases(s):
+            if "mass centre" in label:
+                assert point == (0.0, 0.0)
+            else:
+                _, _, pen = shapes.disc_contact(s, np.array([point[0]]), np.array([point[1]]), 0.0, np)
+                assert abs(float(np.max(pen))) < 1e-9, (spec, label)  # on the boundary
+        u, t = calibration.column_line(s, 0.037)
+        _, _, pen = shapes.disc_contact(s, np.array([t * u[0]]), np.array([t * u[1]]), 0.037, np)
+        assert abs(float(np.max(pen))) < 1e-6 and abs(np.linalg.norm(u) - 1) < 1e-12
+
+
 def test_pivot_constant():
     assert abs(calibration.PIVOT - 0.41421356) < 1e-6
 

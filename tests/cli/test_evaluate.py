@@ -145,6 +145,9 @@ def champ_genotype(run):
     (["evaluate", "ok.npy", "--world", "mu_contact=-0.1"], "mu_contact must be non-negative"),
     (["evaluate", "ok.npy", "--world", "obj_mass=0.1"], "obj_mass is set per trial by the protocol"),
     (["evaluate", "ok.npy", "--world", "ext_force=1"], "only scalar world parameters"),
+    (["evaluate", "ok.npy", "--object", "polygon:0,0;1,0;1,1;0.9,0.2;0,1"], "not convex"),
+    (["evaluate", "ok.npy", "--object", "polygon:0,0;1,0;1,0;0,1"], "repeated vertices"),
+    (["evaluate", "ok.npy", "--object", "disc:0.1", "--world", "obj_width=0.1"], "obj_width is set by the object"),
 ])
 def test_evaluate_refuses_bad_input(genotype_files, refused, argv, message):
     refused(argv, message)
@@ -263,3 +266,23 @@ def test_a_run_evolved_in_a_changed_world_is_evaluated_in_it(tmp_path, capsys, m
     # the summary names the world
     assert main(["summary", "w"]) == 0
     assert "(world: motor_noise=0.05, mu_contact=0.35)" in capsys.readouterr().out
+
+
+@pytest.mark.slow
+def test_evaluate_and_render_another_shape(genotype_files, capsys):
+    """--object: the grid on an L (group size x mass, the shape recorded in
+    the result and rebuilt from it), a disc rendered with its outline."""
+    from jaxtransport.analysis.grid import ConditionResult
+    from jaxtransport.world import shapes
+
+    assert main(["evaluate", "ok.npy", "--object", "l-shape:0.3,0.2,0.06", "--groups", "3", "--trials", "2",
+                 "--steps", "20", "--no-events", "--no-progress", "--out", "ev", "--json"]) == 0
+    d = json.loads(_out(capsys))
+    assert d["object"] == "l-shape:0.3,0.2,0.06" and len(d["conditions"]) == 2
+    c = ConditionResult.from_dict(d["conditions"][0])
+    assert c.condition.label == "3 robots / l-shape / 450 g"
+    assert c.condition.shape == shapes.parse("l-shape:0.3,0.2,0.06")
+    assert main(["render", "ok.npy", "--object", "disc:0.1", "--groups", "2", "--steps", "20", "--no-gif",
+                 "--out", "r", "--json"]) == 0
+    info = json.loads(_out(capsys))
+    assert info["render"]["object"] == "disc:0.1" and os.path.getsize("r/render.png") > 0

@@ -14,6 +14,9 @@ import pytest
     (["render", "ok.npy", "--groups", "2", "--world", "success_distance=3"], "success_distance is set per trial"),
     (["render", "ok.npy", "--groups", "2", "--world", "mu_contact=x"], "NAME=VALUE"),
     (["render", "packaged:nope"], "unknown packaged controller 'nope'"),
+    (["render", "ok.npy", "--object", "polygon:0,0;0,1;1,0"], "clockwise"),
+    (["render", "ok.npy", "--object", "l-shape:0.3,0.2"], "l-shape takes 3 numbers"),
+    (["render", "ok.npy", "--object", "disc:1.3", "--side", "short"], "the 2.20 m arena"),
 ])
 def test_render_refuses_bad_input(genotype_files, refused, argv, message):
     refused(argv, message)

@@ -4,7 +4,8 @@ An :class:`Objective` is three small static (frozen, hashable) parts:
 
 * a **trial set** (:mod:`.trials`): which scenes every genotype plays in a
   generation: the paper's (:class:`PaperTrials`), the Fig. 2a grid
-  (:class:`Fig2aTrials`) or a mix (:class:`MixedTrials`);
+  (:class:`Fig2aTrials`), a mix (:class:`MixedTrials`) or objects of
+  several shapes (:class:`ShapesTrials`);
 * an **aggregate** (:mod:`.aggregate`): the fitness components of a
   genotype from those of its trials: the paper's mean (:class:`Mean`) or the
   mean over its worst trials (:class:`WorstTrials`);
@@ -30,9 +31,9 @@ from jaxtransport.config import ConfigError
 from jaxtransport.evolution.objectives.aggregate import Mean, WorstTrials, worst_trials_mean
 from jaxtransport.evolution.objectives.bonus import Table1Contrast
 from jaxtransport.evolution.objectives.trials import (FIG2A_GROUPS, Fig2aTrials, MixedTrials, PaperTrials,
-                                                      grid_trials)
+                                                      ShapesTrials, grid_trials)
 
-__all__ = ["Objective", "PaperTrials", "Fig2aTrials", "MixedTrials", "Mean", "WorstTrials", "Table1Contrast",
+__all__ = ["Objective", "PaperTrials", "Fig2aTrials", "MixedTrials", "ShapesTrials", "Mean", "WorstTrials", "Table1Contrast",
            "FIG2A_GROUPS", "grid_trials", "worst_trials_mean", "register", "from_legacy", "LEGACY_FIELDS"]
 
 #: registered parts by their config.json name
@@ -51,7 +52,7 @@ def register(kind: str, cls: type) -> type:
     return cls
 
 
-for _cls in (PaperTrials, Fig2aTrials, MixedTrials):
+for _cls in (PaperTrials, Fig2aTrials, MixedTrials, ShapesTrials):
     register("trials", _cls)
 for _cls in (Mean, WorstTrials):
     register("aggregate", _cls)
@@ -139,7 +140,7 @@ class Objective:
         out = dict(LEGACY_FIELDS)
         t, a = self.trials, self.aggregate
         out["trial_set"] = t.name
-        for k in ("group_sizes", "paper_trials", "paper_groups"):
+        for k in ("group_sizes", "paper_trials", "paper_groups", "objects"):
             if hasattr(t, k):
                 out[k] = getattr(t, k)
         if isinstance(a, WorstTrials):
@@ -152,7 +153,7 @@ class Objective:
 
 #: The flat names of the built-in objectives' choices (the CLI's flags and
 #: config.json before 0.10), with the paper's values.
-LEGACY_FIELDS = {"trial_set": "paper", "group_sizes": (), "paper_trials": 0, "paper_groups": (),
+LEGACY_FIELDS = {"trial_set": "paper", "group_sizes": (), "paper_trials": 0, "paper_groups": (), "objects": (),
                  "fitness_worst": 1.0, "fitness_mean_share": 0.0, "table1_trials": 0, "table1_weight": 0.5,
                  "table1_gate": 0.0, "table1_cap": 0.0}
 
@@ -166,7 +167,14 @@ def from_legacy(d: dict, base: Objective | None = None) -> Objective:
         raise ConfigError(f"unknown objective field(s): {', '.join(unknown)}")
     v = {**(base or Objective()).legacy(), **{k: tuple(x) if isinstance(x, list) else x for k, x in d.items()}}
     kind = v["trial_set"]
-    if kind == "paper":
+    if v["objects"] and kind != "shapes":
+        raise ConfigError("objects apply to trial_set shapes only")
+    if kind == "shapes":
+        for k in ("group_sizes", "paper_trials", "paper_groups"):
+            if v[k]:
+                raise ConfigError(f"{k} applies to trial_set fig2a or mixed, not shapes")
+        trials = ShapesTrials(tuple(v["objects"]))
+    elif kind == "paper":
         if v["group_sizes"]:
             raise ConfigError("group_sizes apply to trial_set fig2a or mixed only")
         if v["paper_trials"]:

@@ -12,9 +12,10 @@ A trial set is a small frozen (hashable, static) object with
 * ``to_json()``: its fields (``name`` first), read back by
   :func:`jaxtransport.evolution.objectives.trial_set_from_json`.
 
-The paper's (:class:`PaperTrials`, MODEL.md section 4) and two named
+The paper's (:class:`PaperTrials`, MODEL.md section 4) and three named
 deviations are here: :class:`Fig2aTrials` (every trial drawn from the Fig. 2a
-grid) and :class:`MixedTrials` (some of the paper's, the rest from the grid).
+grid), :class:`MixedTrials` (some of the paper's, the rest from the grid) and
+:class:`ShapesTrials` (the paper's trials around objects of several shapes).
 """
 
 from __future__ import annotations
@@ -233,3 +234,69 @@ class MixedTrials:
     def to_json(self) -> dict:
         return {"name": self.name, "paper_trials": self.paper_trials, "paper_groups": list(self.paper_groups),
                 "group_sizes": list(self.group_sizes)}
+
+
+def object_params(spec: str, params: SimParams):
+    """(shape, params) of an object spec (:func:`jaxtransport.world.shapes.parse`):
+    ``box:L,W`` is the paper's cuboid of that size (shape None), any other
+    spec a :class:`~jaxtransport.world.shapes.Shape` whose size the params
+    name (``obj_length`` / ``obj_width``, labels only)."""
+    from jaxtransport.world import shapes
+
+    shape = shapes.parse(spec)
+    if shape is None:
+        length, width = shapes.box_size(spec)
+    else:
+        length, width = shapes.size(shape)
+    return shape, params.replace(obj_length=jnp.asarray(length, jnp.float32), obj_width=jnp.asarray(width, jnp.float32))
+
+
+@dataclasses.dataclass(frozen=True)
+class ShapesTrials:
+    """A named deviation, beyond the paper: the paper's trials (``n_robots``
+    on a circle around the object, the boundless plane, ``obj_mass``) split
+    evenly over the objects ``objects`` (shape specs, e.g. ``disc:0.1``,
+    ``l-shape:0.3,0.2,0.06``, ``box:0.3,0.06`` for the paper's cuboid): one
+    compiled rollout per shape. The trials of object ``i`` draw their keys
+    from ``fold_in(key, 1000 + i)``."""
+
+    objects: tuple[str, ...] = ()
+    name = "shapes"
+
+    def validate(self, cfg) -> None:
+        if not self.objects:
+            raise ConfigError("trial_set shapes needs objects (--objects \"SPEC SPEC ...\")")
+        if len(set(self.objects)) != len(self.objects):
+            raise ConfigError(f"trial_set shapes: objects must be distinct, got {list(self.objects)}")
+        for spec in self.objects:
+            object_params(spec, cfg.sim_params())  # a bad shape: ConfigError
+        if cfg.trials % len(self.objects):
+            raise ConfigError(f"trial_set shapes: the trials ({cfg.trials}) must be a multiple of the "
+                              f"{len(self.objects)} objects")
+
+    def groups(self, cfg) -> tuple[int, ...]:
+        return (cfg.n_robots,)
+
+    def grid_trials(self, cfg) -> int:
+        return 0
+
+    def components(self, key, pop, params, cfg) -> jnp.ndarray:
+        mask = cfg.input_mask()
+        per = cfg.trials // len(self.objects)
+        comps = []
+        for i, spec in enumerate(self.objects):
+            shape, p = object_params(spec, params)
+            sim = cfg.sim_config().replace(shape=shape)
+            keys = jax.random.split(jax.random.fold_in(key, 1000 + i), per)
+            bodies = jax.vmap(lambda k, p=p, sim=sim: scenarios.evolution_start(k, p, sim))(keys)
+            final = run_population(keys, bodies, pop, p, sim, cfg.policy(), cfg.steps, mask, share=cfg.runs)
+            comps.append(fitness_components(final, cfg.steps))
+        return jnp.concatenate(comps, -2)
+
+    def describe(self, cfg) -> str:
+        return (f"trial set shapes (a deviation from the paper): {cfg.n_robots} robots, "
+                f"{cfg.trials // len(self.objects)} trials around each of {', '.join(self.objects)}, "
+                f"{1000 * cfg.obj_mass:.0f} g")
+
+    def to_json(self) -> dict:
+        return {"name": self.name, "objects": list(self.objects)}

@@ -179,3 +179,37 @@ def test_default_fig2a_groups_and_json_round_trip():
     # a config.json written before "mixed" existed reads back (paper_trials 0)
     old = {k: v for k, v in FIG2A.flat().items() if k != "paper_trials"}
     assert E.EvoConfig.from_json(old) == FIG2A
+
+
+SHAPES = E.EvoConfig(runs=1, generations=1, population=3, trials=4, steps=12, n_elite=1, n_parents=2).replace(
+    trial_set="shapes", objects=("box:0.3,0.06", "disc:0.1"))
+
+
+def test_shapes_trials_round_trip_and_refusals():
+    cfg = SHAPES.validate()
+    assert cfg.objective.trials.to_json() == {"name": "shapes", "objects": ["box:0.3,0.06", "disc:0.1"]}
+    assert E.EvoConfig.from_json(json.loads(json.dumps(cfg.to_json()))) == cfg
+    assert "2 trials around each of box:0.3,0.06, disc:0.1" in cfg.objective.trials.describe(cfg)
+    for changes, words in [(dict(trials=3), "multiple of the 2 objects"),
+                           (dict(objects=("disc:0.1", "disc:0.1")), "distinct"),
+                           (dict(objects=("polygon:0,0;0,1;1,0",)), "clockwise"),
+                           (dict(objects=()), "needs objects")]:
+        with pytest.raises(ConfigError, match=words):
+            SHAPES.replace(**changes).validate()
+    with pytest.raises(ConfigError, match="objects apply to trial_set shapes only"):
+        E.EvoConfig().replace(objects=("disc:0.1",)).validate()
+
+
+def test_shapes_trials_score_each_object_with_its_own_trials():
+    """The cuboid's share of a shapes trial set is the paper's trial around
+    that cuboid; the disc's its own trials (other keys, another shape)."""
+    cfg = SHAPES.validate()
+    pop = jax.random.uniform(jax.random.key(0), (3, 165))
+    comps = np.asarray(cfg.objective.trials.components(jax.random.key(1), pop, cfg.sim_params(), cfg))
+    assert comps.shape == (3, 4, 3) and np.all(np.isfinite(comps))
+    # the first object's trials are PaperTrials' trials with the keys fold_in(key, 1000)
+    paper = cfg.replace(trial_set="paper", objects=(), trials=2)
+    ref = np.asarray(paper.objective.trials.components(jax.random.fold_in(jax.random.key(1), 1000), pop,
+                                                      paper.sim_params(), paper))
+    np.testing.assert_allclose(comps[:, :2], ref, rtol=1e-6, atol=1e-6)
+    assert not np.allclose(comps[:, 2:], comps[:, :2])
