@@ -60,6 +60,27 @@ def _later_rounds(sel, i: int, cc: ChampionConfig) -> dict:
     return out
 
 
+#: what pooled run directories may differ in (their protocol is the rest of config.json)
+POOLABLE = ("runs", "seed", "generations", "checkpoint_every", "keep_every", "init_from", "init_generations")
+
+
+def check_one_protocol(dirs: list[str]) -> None:
+    """Refuse to pool run directories evolved with different protocols: every
+    field of their config.json but :data:`POOLABLE` (how many runs, their
+    seed and length, checkpoints, where they started) must agree; a
+    directory without config.json (a bare history) is not checked."""
+    from jaxtransport.io.rundir import config_diff, load_config
+
+    cfgs = [(d, load_config(d)) for d in dirs if os.path.exists(os.path.join(d, "config.json"))]
+    for d, cfg in cfgs[1:]:
+        diff = config_diff(cfgs[0][1], cfg, ignore=POOLABLE)
+        if diff:
+            a, b = cfgs[0][1].flat(), cfg.flat()
+            what = ", ".join(f"{k} {a.get(k, '?')} vs {b.get(k, '?')}" for k in diff[:3])
+            raise ConfigError(f"{d} was evolved with another protocol than {cfgs[0][0]} ({what}): pool runs of one "
+                              "protocol")
+
+
 def select_champion(run_dir: str | list[str], cc: ChampionConfig, sim: SimConfig | None = None,
                     overwrite: bool = False, progress=None, log=print, out_dir: str | None = None,
                     ranges: list[tuple[int, int] | None] | None = None) -> dict:
@@ -110,6 +131,7 @@ def select_champion(run_dir: str | list[str], cc: ChampionConfig, sim: SimConfig
         if run_policy(d) is not policy:
             raise ConfigError(f"{d} evolved the controller {run_policy(d).name}, {dirs[0]} {policy.name}: pool runs "
                               "of one controller")
+    check_one_protocol(dirs)  # the rest of the protocol (after the sensors, world and controller, named above)
     if world:
         log(f"evolved in a changed world: {world_text(world)} (the candidates are evaluated in it)")
     cand, genos, fitness = [], [], []  # cand: (directory index, run, generation)

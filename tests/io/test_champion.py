@@ -100,6 +100,12 @@ def test_champion_pooled_over_run_directories(tmp_path, capsys):
     (tmp_path / "s1" / "config.json").write_text(json.dumps(cfg))
     with pytest.raises(ConfigError, match="one sensor set"):
         io_champion.select_champion([a, b], cc, out_dir=str(tmp_path / "y"))
+    cfg["config"]["disable_sensors"] = []
+    cfg["config"]["trials"] = 3  # another protocol: refused before anything is evaluated
+    (tmp_path / "s1" / "config.json").write_text(json.dumps(cfg))
+    with pytest.raises(ConfigError, match=r"another protocol than .*\(trials 2 vs 3\): pool runs of one protocol"):
+        io_champion.select_champion([a, b], cc, out_dir=str(tmp_path / "z"))
+    assert not os.path.exists(tmp_path / "z")
     from jaxtransport.cli import main
     assert main(["champion", a, b, "--no-progress"]) == 2
     assert "needs --out" in capsys.readouterr().err

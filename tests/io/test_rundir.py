@@ -72,3 +72,32 @@ def test_config_diff_names_flat_fields_and_an_objective_part_without_them():
         name = "median"
 
     assert R.config_diff(base, base.replace(objective=O.Objective(aggregate=Median()))) == ["objective"]
+
+
+def test_the_checkpoint_does_not_repeat_the_best_genotypes(tmp_path):
+    """best_genotypes.npy holds the history once; the checkpoint reads it
+    back (a best-genotype file written ahead of a checkpoint is cut to it),
+    and a checkpoint of before 0.12 with its own copy still loads."""
+    cfg = E.EvoConfig(runs=2, generations=4, population=3, trials=1, steps=5, n_elite=1, n_parents=2).validate()
+    d = str(tmp_path / "run")
+    R.prepare_run_dir(d, cfg)
+    rng = np.random.default_rng(0)
+    best = rng.uniform(size=(2, 3, cfg.n_genes)).astype(np.float32)
+    stats = rng.uniform(size=(2, 3, len(E.stats_columns(cfg)))).astype(np.float32)
+    pops = rng.uniform(size=(2, 3, cfg.n_genes)).astype(np.float32)
+    R.write_outputs(d, cfg, R.RunState(pops, 3, stats, best), plot=False)
+    with np.load(os.path.join(d, "checkpoint.npz")) as z:
+        assert "best" not in z.files and int(z["done"]) == 3
+    st = R.load_checkpoint(d, cfg)
+    np.testing.assert_array_equal(st.best, best)
+    np.testing.assert_array_equal(st.stats, stats)
+    # a crash after best_genotypes.npy and before the checkpoint: one generation ahead
+    np.save(os.path.join(d, "best_genotypes.npy"), np.concatenate([best, best[:, :1]], 1))
+    np.testing.assert_array_equal(R.load_checkpoint(d, cfg).best, best)
+    np.save(os.path.join(d, "best_genotypes.npy"), best[:, :2])
+    with pytest.raises(ConfigError, match="holds 2 generations, the checkpoint 3"):
+        R.load_checkpoint(d, cfg)
+    # the format of before 0.12: the checkpoint carries its own copy
+    z = dict(np.load(os.path.join(d, "checkpoint.npz")))
+    np.savez(os.path.join(d, "checkpoint.npz"), **z, best=best)
+    np.testing.assert_array_equal(R.load_checkpoint(d, cfg).best, best)
