@@ -40,11 +40,19 @@ def write_json(path: str, obj) -> None:
 
 
 def write_csv(path: str, header: list[str], rows: list[list]) -> None:
+    """A CSV file (atomic): floats to 6 significant digits, a field with a
+    comma or a quote quoted (an object spec such as ``box:0.3,0.06``)."""
+    import csv
+    import io
+
     def fmt(v):
         return f"{v:.6g}" if isinstance(v, float) else str(v)
 
-    lines = [",".join(header)] + [",".join(fmt(v) for v in row) for row in rows]
-    atomic_write(path, ("\n".join(lines) + "\n").encode())
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(header)
+    w.writerows([fmt(v) for v in row] for row in rows)
+    atomic_write(path, buf.getvalue().encode())
 
 
 def read_json(path: str):

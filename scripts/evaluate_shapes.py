@@ -37,7 +37,8 @@ OBJECTS = {
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0], formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("sources", nargs="*", default=["packaged:paper", "packaged:best"],
                     help="controllers (as evaluate's SOURCE; default: packaged:paper packaged:best)")
     ap.add_argument("--objects", default=",".join(OBJECTS),
@@ -91,7 +92,7 @@ def main(argv=None) -> int:
             print(f"{src:<16} {name:<14} {t.successes:>4}/{t.trials:<4} {100 * t.rate:5.1f}%  "
                   f"({t.at_target} of {t.conditions} conditions at >= 80 %)", flush=True)
             for r in res:
-                rows.append({"source": src, "genotype": desc, "object": name, "spec": spec, **r.as_dict()})
+                rows.append({**r.as_dict(), "source": src, "genotype": desc, "object": name, "spec": spec})
     write_csv(os.path.join(a.out, "shapes.csv"),
               ["source", "object", "spec", "n_robots", "mass", "trials", "successes", "success_rate", "ci_low",
                "ci_high", "mean_displacement"],

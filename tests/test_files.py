@@ -37,3 +37,14 @@ def test_check_settings_names_the_keys_that_differ():
         check_settings({"trials": 10, "seed": 1}, {**settings, "missing": 1}, "x", "y")
     with pytest.raises(ConfigError, match="not a result of this kind"):
         check_settings([1, 2], settings, "x", "y")
+
+
+def test_csv_quotes_a_field_with_a_comma(tmp_path):
+    import csv
+
+    from jaxtransport.files import write_csv
+
+    p = str(tmp_path / "t.csv")
+    write_csv(p, ["object", "rate"], [["box:0.3,0.06", 0.123456789], ["disc:0.1", 1]])
+    assert open(p).read() == 'object,rate\n"box:0.3,0.06",0.123457\ndisc:0.1,1\n'
+    assert list(csv.reader(open(p)))[1] == ["box:0.3,0.06", "0.123457"]

@@ -31,6 +31,20 @@ def test_sweep_mass_writes_one_row_per_condition(tmp_path, capsys):
     assert sweep(["--masses", "-0.1", "--out", str(tmp_path / "bad")]) == 2
     assert "masses and lengths must be > 0" in capsys.readouterr().err
 
+def test_evaluate_shapes_writes_a_row_per_object_and_condition(tmp_path, capsys):
+    shapes = script_main("evaluate_shapes")
+    out = str(tmp_path / "shapes")
+    args = ["packaged:paper", "--objects", "disc,L", "--groups", "3", "--trials", "1", "--steps", "10", "--out", out]
+    assert shapes(args) == 0
+    d = json.load(open(os.path.join(out, "shapes.json")))
+    assert [(s["object"], s["trials"]) for s in d["summary"]] == [("disc", 2), ("L", 2)]
+    assert {c["object"] for c in d["conditions"]} == {"disc", "L"} and d["objects"]["L"] == "l-shape:0.3,0.2,0.06"
+    assert "evaluate_shapes.py" in d["command"] and os.path.getsize(os.path.join(out, "shapes.png")) > 0
+    assert len(open(os.path.join(out, "shapes.csv")).read().splitlines()) == 1 + 4
+    assert shapes(args) == 2  # a finished result is kept
+    assert shapes(["--objects", "blob", "--out", str(tmp_path / "bad")]) == 2
+    assert "unknown blob" in capsys.readouterr().err
+
 def test_custom_controller_is_a_policy_the_grid_runs(tmp_path):
     controller = script_main("custom_controller")
     out = str(tmp_path / "custom")

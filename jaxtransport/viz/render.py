@@ -127,7 +127,8 @@ def save_gif(trace, params, rc: RenderConfig, path: str, frames: int = 90, fps: 
     if rc.walls:
         ax.add_patch(Rectangle((-a, -a), 2 * a, 2 * a, fill=False, ec="k", lw=1.5))
     shape = rc.shape
-    parts = [Polygon(p, closed=True, fc="0.75", ec="k") for p in outlines(trace.obj_pos[0], trace.obj_theta[0], L, W, shape)]
+    parts = [Polygon(p, closed=True, fc="0.75", ec="k")
+             for p in outlines(trace.obj_pos[0], trace.obj_theta[0], L, W, shape)]
     for part in parts:
         ax.add_patch(part)
     path_line, = ax.plot([], [], "k--", lw=0.8)

@@ -67,7 +67,8 @@ def _area_centroid_inertia(poly: np.ndarray):
 
 def _check_convex(poly: np.ndarray, label: str) -> None:
     if poly.ndim != 2 or poly.shape[1] != 2 or poly.shape[0] < 3:
-        raise ConfigError(f"{label}: a polygon needs at least 3 vertices (x, y), got {poly.shape[0] if poly.ndim == 2 else 0}")
+        got = poly.shape[0] if poly.ndim == 2 else 0
+        raise ConfigError(f"{label}: a polygon needs at least 3 vertices (x, y), got {got}")
     if not np.all(np.isfinite(poly)):
         raise ConfigError(f"{label}: vertices must be finite numbers")
     e = np.roll(poly, -1, 0) - poly
@@ -83,10 +84,12 @@ def _check_convex(poly: np.ndarray, label: str) -> None:
         raise ConfigError(f"{label}: vertices are clockwise; give them counter-clockwise")
     tol = 1e-9 * scale * scale
     if np.any(turn < -tol):
-        raise ConfigError(f"{label}: not convex (a concave corner at vertex {(int(np.argmin(turn)) + 1) % len(poly) + 1}); "
+        at = (int(np.argmin(turn)) + 1) % len(poly) + 1
+        raise ConfigError(f"{label}: not convex (a concave corner at vertex {at}); "
                           "give a concave shape as convex parts (a JSON file of parts)")
     if np.any(np.abs(turn) <= tol):
-        raise ConfigError(f"{label}: three vertices in a line (vertex {(int(np.argmin(np.abs(turn))) + 1) % len(poly) + 1} is on an edge)")
+        at = (int(np.argmin(np.abs(turn))) + 1) % len(poly) + 1
+        raise ConfigError(f"{label}: three vertices in a line (vertex {at} is on an edge)")
 
 
 def _overlap(a: np.ndarray, b: np.ndarray, tol: float) -> bool:
@@ -298,7 +301,8 @@ def _compound_parts(kind: str, text: str, label: str) -> list:
         a, t = _args(kind, text, 2, label)
         if t >= a:
             raise ConfigError(f"{label}: the thickness T must be less than the span A")
-        return [_rect(-a / 2, -t / 2, a / 2, t / 2), _rect(-t / 2, t / 2, t / 2, a / 2), _rect(-t / 2, -a / 2, t / 2, -t / 2)]
+        return [_rect(-a / 2, -t / 2, a / 2, t / 2), _rect(-t / 2, t / 2, t / 2, a / 2),
+                _rect(-t / 2, -a / 2, t / 2, -t / 2)]
     if kind == "stub-bar":  # a bar L x W, a stub S long and T wide on one long face, at its end
         L, W, S, T = _args(kind, text, 4, label)
         if T >= L:
@@ -353,8 +357,9 @@ def parse(spec: str | None, box_as_polygon: bool = False) -> Shape | None:
     kind = kind.strip().lower()
     label = f"--object {spec}"
     if not sep or kind not in KINDS or kind == "json":
-        raise ConfigError(f"--object: expected KIND:NUMBERS with KIND one of {', '.join(k for k in KINDS if k != 'json')}"
-                          f", or a JSON file of parts; got {spec!r}")
+        kinds = ", ".join(k for k in KINDS if k != "json")
+        raise ConfigError(f"--object: expected KIND:NUMBERS with KIND one of {kinds}, or a JSON file of parts; "
+                          f"got {spec!r}")
     if kind == "box":
         length, width = box_size(spec)
         if box_as_polygon:
