@@ -96,12 +96,14 @@ def least_force(shape: shapes_.Shape, point, direction, samples: int = SAMPLES) 
     step = 0.05
     fbest = float(r.min())
     rng = np.random.default_rng(0)
-    while step > 1e-5:  # local refinement: random directions around the best, shrinking
+    for _ in range(400):  # local refinement: random directions around the best, shrinking
+        if step <= 1e-5:
+            break
         cand = best + step * rng.standard_normal((24, 3))
         cand = cand / np.linalg.norm(cand, axis=1, keepdims=True)
         rc = _ratio(cand, wrench, xs, ys, w)
         k = int(np.argmin(rc))
-        if rc[k] < fbest - 1e-12:
+        if rc[k] < fbest * (1 - 1e-7):  # a real gain; a crawl by rounding shrinks the step
             best, fbest = cand[k], float(rc[k])
         else:
             step *= 0.5
