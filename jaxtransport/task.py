@@ -39,6 +39,7 @@ class TransportState:
 
     env: EnvState  # the shared step's state (world, optic flow, start, steps used, done)
     seeds: jnp.ndarray  # (2, 1) uint32 noise stream of the trial
+    u: jnp.ndarray  # (k, N, 1) the uniform numbers of control step t (drawn once, read by observe and step)
     obj_start: jnp.ndarray  # (2,)
     t: jnp.ndarray  # () int32 control steps run (the noise counter)
     fitness: jnp.ndarray  # () F(t)
@@ -107,8 +108,10 @@ class TransportTask:
         trial, no batch axis), its noise drawn from ``noise_key``: the trial
         ``run_trial(noise_key, bodies, ...)`` runs."""
         world = to_world(jax.tree_util.tree_map(lambda x: x[None], bodies), self.cfg)
-        ps = TransportState(env=env.reset(world), seeds=noise.trial_seeds(noise_key[None]),
-                            obj_start=bodies.obj_pos, t=jnp.zeros((), jnp.int32), fitness=jnp.zeros(()))
+        seeds = noise.trial_seeds(noise_key[None])
+        t = jnp.zeros((), jnp.int32)
+        ps = TransportState(env=env.reset(world), seeds=seeds, u=self._noise(seeds, t), obj_start=bodies.obj_pos,
+                            t=t, fitness=jnp.zeros(()))
         f = self._components(ps)
         ps = ps.replace(fitness=f[0] + f[1] - f[2])
         zero = jnp.zeros(())
@@ -119,7 +122,8 @@ class TransportTask:
         is 1.0 at success or at the step limit (``metrics["success"]``: at success)."""
         n = self.cfg.n_robots
         cmd = action.reshape(n, 2).T[..., None]  # (2, N, 1), clipped by the step
-        ps = ps.replace(env=env.step(ps.env, cmd, self._noise(ps), self.params, self.cfg), t=ps.t + 1)
+        t = ps.t + 1
+        ps = ps.replace(env=env.step(ps.env, cmd, ps.u, self.params, self.cfg), t=t, u=self._noise(ps.seeds, t))
         f = self._components(ps)
         fit = f[0] + f[1] - f[2]
         success = ps.env.done[0].astype(jnp.float32)
@@ -128,12 +132,12 @@ class TransportTask:
         ps = ps.replace(fitness=fit)
         return ps, self._observe(ps), reward, done, {"f1": f[0], "f2": f[1], "f3": f[2], "success": success}
 
-    def _noise(self, ps: TransportState) -> jnp.ndarray:
-        """The uniform numbers of control step ``ps.t`` (those ``rollout.simulate`` draws)."""
-        return env.noise_at(ps.seeds, ps.t, self.cfg.n_robots)
+    def _noise(self, seeds: jnp.ndarray, t: jnp.ndarray) -> jnp.ndarray:
+        """The uniform numbers of control step ``t`` (those ``rollout.simulate`` draws)."""
+        return env.noise_at(seeds, t, self.cfg.n_robots)
 
     def _observe(self, ps: TransportState) -> jnp.ndarray:
-        x = env.observe(ps.env, self._noise(ps), self.params, self.cfg, self.mask)
+        x = env.observe(ps.env, ps.u, self.params, self.cfg, self.mask)
         return x[..., 0].T.reshape(-1)  # (15, N, 1) -> robot-major (15 N,)
 
     def _components(self, ps: TransportState) -> jnp.ndarray:
