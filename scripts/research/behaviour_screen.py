@@ -176,7 +176,7 @@ def main(argv=None) -> int:
     from jaxtransport.analysis.grid import evaluate_grid, total
     from jaxtransport.config import ConfigError
     from jaxtransport.files import check_settings, prepare_out, read_json, write_csv, write_json
-    from jaxtransport.io.sources import load_run_history, run_disabled_sensors, run_world
+    from jaxtransport.io.sources import load_run_history, run_disabled_sensors, run_policy, run_world
     from jaxtransport.sensors import sensor_mask
 
     try:
@@ -189,7 +189,7 @@ def main(argv=None) -> int:
 
             n_conditions = len(fig2a_conditions(a.grid_groups))  # checks the group sizes
         runs_arg = None if a.runs is None else [int(x) for x in a.runs.split(",")]
-        plan = []  # (run_dir, run, generation, genotype, fitness, mask, world)
+        plan = []  # (run_dir, run, generation, genotype, fitness, mask, world, policy)
         for d in a.run_dir:
             best, stats = load_run_history(d)
             n_runs, n_gen = best.shape[:2]
@@ -202,9 +202,10 @@ def main(argv=None) -> int:
             disabled = run_disabled_sensors(d)
             mask = sensor_mask(disabled) if disabled else None
             world = run_world(d)
+            policy = run_policy(d)  # the controller the run evolved (a CTRNN, or another policy's genes)
             for r in runs:
                 for g in range(first, last + 1, a.stride):
-                    plan.append((d, r, g, best[r, g], float(stats[r, g, 0]), mask, world))
+                    plan.append((d, r, g, best[r, g], float(stats[r, g, 0]), mask, world, policy))
         settings = {"run_dirs": a.run_dir, "generations": list(a.generations) if a.generations else None,
                     "stride": a.stride, "runs": runs_arg, "trials": a.trials, "grid_trials": a.grid_trials,
                     "grid_groups": list(a.grid_groups),
@@ -234,19 +235,19 @@ def main(argv=None) -> int:
 
         bar = tqdm(total=len(plan), unit="genotype", dynamic_ncols=True)
     rows = []
-    for d, r, g, genotype, fit, mask, world in plan:
+    for d, r, g, genotype, fit, mask, world, policy in plan:
         if (d, r, g) in done:
             rows.append(done[(d, r, g)])
             if bar:
                 bar.update(1)
             continue
-        tests = behaviour.single_robot_tests(genotype, trials=a.trials, seed=a.seed, mask=mask, world=world,
-                                             hand=a.hand)
+        tests = behaviour.single_robot_tests(genotype, trials=a.trials, seed=a.seed, policy=policy, mask=mask,
+                                             world=world, hand=a.hand)
         row = screen_row(d, r, g, fit, behaviour.summarize(tests))
         row["fig2b_order"], row["table1_pattern"] = flags(row, a.margin, a.none)
         if a.grid_trials:
             grid = evaluate_grid(genotype, groups=a.grid_groups, trials=a.grid_trials, seed=a.seed,
-                                 record_events=False, mask=mask, world=world)
+                                 record_events=False, policy=policy, mask=mask, world=world)
             overall = total(grid)
             row["fig2a_success"], row["fig2a_conditions_80"] = overall.rate, overall.at_target
         rows.append(row)

@@ -156,6 +156,17 @@ def test_another_controller_evolves_resumes_bit_exactly_and_is_evaluated(tmp_pat
     if controller[1] == "mlp":
         assert main(["behaviour", "full", "--trials", "1", "--grid-trials", "0", "--no-progress", "--json"]) == 0
         assert len(json.loads(capsys.readouterr().out.strip().splitlines()[-1])["summary"]) == 5
+        # the research screen runs the run's own controller (it assumed a CTRNN's 165 genes before)
+        from jaxtransport import policies
+        from jaxtransport.analysis import behaviour
+        from tests._scripts import script
+
+        assert script("behaviour_screen")["main"](["full", "--generations", "2-2", "--trials", "1",
+                                                   "--out", "screen", "--no-progress"]) == 0
+        row = json.load(open(os.path.join("screen", "screen.json")))["rows"][0]
+        best = np.load(os.path.join("full", "best_genotypes.npy"))[0, 2]
+        want = behaviour.summarize(behaviour.single_robot_tests(best, trials=1, policy=policies.controller("mlp", 8)))
+        assert [row[f"{w['test']}_contact_s"] for w in want] == [w["contact_s_mean"] for w in want]
         # a genotype of another controller's length is refused by its gene count
         np.save("ctrnn.npy", np.full(165, 0.5))
         assert main(["evolve", *TINY, *controller, "--generations", "1", "--init-from", "ctrnn.npy",
