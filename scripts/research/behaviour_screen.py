@@ -277,8 +277,10 @@ def main(argv=None) -> int:
     print("first long face, events per trial (means over the screened genotypes):")
     for t in TESTS:
         v = np.array([row[f"{t}_first_long"] for row in rows])
-        h = np.array([row[f"{t}_head_on"] for row in rows])
-        print(f"  {t:<11} {v.mean():.2f} (range {v.min():.2f}-{v.max():.2f}); head-on {100 * np.nanmean(h):.0f} %")
+        h = np.array([np.nan if row[f"{t}_head_on"] is None else row[f"{t}_head_on"] for row in rows], float)
+        h = h[~np.isnan(h)]  # nan or None: no contact in that test to be head-on
+        head_on = f"{100 * h.mean():.0f} %" if h.size else "no events"
+        print(f"  {t:<11} {v.mean():.2f} (range {v.min():.2f}-{v.max():.2f}); head-on {head_on}")
     if a.grid_trials:
         v = np.array([row["fig2a_success"] for row in rows])
         best = rows[int(np.argmax(v))]
