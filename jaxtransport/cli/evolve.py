@@ -286,6 +286,6 @@ def run(a) -> int:
             print(f"stopped ({stop.signal}) at the checkpoint at generation {summary['generations']} of "
                   f"{summary['target_generations']}; continue with: jaxtransport evolve --resume {run_dir}")
         kept = " populations/" if cfg.hooks.keep_every else ""
-        print(f"wrote {run_dir}/: config.json stats.csv best_genotypes.npy checkpoint.npz{kept} fitness.png "
-              "summary.json")
+        best = "best_genotypes-run00.npy" if cfg.runs == 1 else f"best_genotypes-run00..{cfg.runs - 1:02d}.npy"
+        print(f"wrote {run_dir}/: config.json stats.csv {best} checkpoint.npz{kept} fitness.png summary.json")
     return 0

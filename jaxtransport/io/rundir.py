@@ -11,12 +11,16 @@ Run directory layout (all files written atomically):
   averaged over the population (one row per run and generation); then, per
   bonus term of the objective, the best genotype's and the mean
   (``best_table1``, ``mean_table1``; ``engine.stats_columns``)
-* ``best_genotypes.npy``  (runs, generations, genes) best genotype of every generation (165 genes: the CTRNN)
+* ``best_genotypes-runKK.npy``  (generations, genes) for run KK: the best
+  genotype of every generation (165 genes: the CTRNN). One file per run, so
+  that a 3000-generation history stays ~2 MB a file; read them all with
+  :func:`read_best`. A directory written before 0.13 holds one
+  ``best_genotypes.npy`` of shape (runs, generations, genes) instead: it
+  still loads, and resuming it writes the per-run files in its place
 * ``checkpoint.npz`` populations (the ES: its mean and optimiser state),
   generation counter and the fitness statistics, every K generations; the
-  best genotypes are not repeated there (since 0.12: they are
-  ``best_genotypes.npy``, written first), so a long run's daily commit
-  stays small
+  best genotypes are not repeated there (since 0.12: they are the files
+  above, written first), so a long run's daily commit stays small
 * ``populations/gen-GGGGG.npz`` with ``keep_every`` K > 0: the state after
   generation G (entries as the checkpoint's, and ``done``), every K
   generations; ``init_from = "DIR@G"`` starts a new evolution from one
@@ -39,7 +43,7 @@ from jaxtransport import parallel
 from jaxtransport.config import ConfigError
 from jaxtransport.evolution import engine, objectives
 from jaxtransport.evolution.engine import STATS_COLUMNS, EvoConfig, stats_columns
-from jaxtransport.files import atomic_write, npy_bytes, npz_bytes
+from jaxtransport.files import atomic_write, load_npy, npy_bytes, npz_bytes
 
 FORMAT_VERSION = 1
 
@@ -148,17 +152,80 @@ def load_checkpoint(run_dir: str, cfg: EvoConfig) -> RunState:
 
 
 
-def _best_history(run_dir: str, done: int) -> np.ndarray:
-    """The best genotypes of the first ``done`` generations from
-    ``best_genotypes.npy`` (written before the checkpoint, so it may hold
-    generations past it: those are dropped)."""
-    path = os.path.join(run_dir, "best_genotypes.npy")
+#: the best-genotype history of a run directory written before 0.13 (all runs in one file)
+BEST_SINGLE = "best_genotypes.npy"
+
+
+def best_path(run_dir: str, run: int) -> str:
+    """Where ``run_dir`` keeps run ``run``'s best genotype of every generation."""
+    return os.path.join(run_dir, f"best_genotypes-run{run:02d}.npy")
+
+
+def best_files(run_dir: str) -> list[str]:
+    """The per-run best-genotype files of ``run_dir``, in run order (checked to be runs 0..R-1)."""
     try:
-        best = np.load(path)
-    except FileNotFoundError:
-        raise ConfigError(f"{run_dir} has a checkpoint but no best_genotypes.npy") from None
-    if best.ndim != 3 or best.shape[1] < done:
-        raise ConfigError(f"{path} holds {best.shape[1] if best.ndim == 3 else 0} generations, the checkpoint {done}")
+        names = os.listdir(run_dir)
+    except OSError:
+        return []
+    runs = {}
+    for n in names:
+        stem = n[len("best_genotypes-run"):-len(".npy")]
+        if n.startswith("best_genotypes-run") and n.endswith(".npy") and stem.isdigit():
+            runs[int(stem)] = os.path.join(run_dir, n)
+    if runs and sorted(runs) != list(range(len(runs))):
+        raise ConfigError(f"{run_dir} holds the best genotypes of runs {sorted(runs)}, not 0..{len(runs) - 1}")
+    return [runs[r] for r in range(len(runs))]
+
+
+def has_best(run_dir: str) -> bool:
+    """Whether ``run_dir`` holds a best-genotype history (either form)."""
+    return bool(best_files(run_dir)) or os.path.exists(os.path.join(run_dir, BEST_SINGLE))
+
+
+def read_best(run_dir: str) -> np.ndarray:
+    """``(runs, generations, genes)``: the best genotype of every generation
+    of every run of ``run_dir``, from its per-run files or, for a directory
+    written before 0.13, its one ``best_genotypes.npy``. The per-run files
+    are written one after another, so after a crash between two of them the
+    runs may differ in length: all are cut to the shortest (the checkpoint is
+    written after the last, so it never runs past it)."""
+    files = best_files(run_dir)
+    if not files:
+        path = os.path.join(run_dir, BEST_SINGLE)
+        if not os.path.exists(path):
+            raise ConfigError(f"{run_dir} holds no best genotypes (best_genotypes-run00.npy ...): not a run directory")
+        best = load_npy(path)
+        if best.ndim != 3:
+            raise ConfigError(f"{path} has shape {best.shape}, not (runs, generations, genes)")
+        return best
+    parts = [load_npy(f) for f in files]
+    for f, b in zip(files, parts):
+        if b.ndim != 2 or b.shape[1] != parts[0].shape[1]:
+            raise ConfigError(f"{f} has shape {b.shape}, not (generations, {parts[0].shape[1]})")
+    g = min(b.shape[0] for b in parts)
+    return np.stack([b[:g] for b in parts])
+
+
+def write_best(run_dir: str, best: np.ndarray) -> None:
+    """Write the best-genotype history ``(runs, generations, genes)`` as one
+    file per run (each atomic), and remove a pre-0.13 ``best_genotypes.npy``
+    it replaces."""
+    for r in range(best.shape[0]):
+        atomic_write(best_path(run_dir, r), npy_bytes(best[r]))
+    single = os.path.join(run_dir, BEST_SINGLE)
+    if os.path.exists(single):
+        os.remove(single)
+
+
+def _best_history(run_dir: str, done: int) -> np.ndarray:
+    """The best genotypes of the first ``done`` generations (written before
+    the checkpoint, so the files may hold generations past it: those are
+    dropped)."""
+    if not has_best(run_dir):
+        raise ConfigError(f"{run_dir} has a checkpoint but no best genotypes (best_genotypes-run00.npy ...)")
+    best = read_best(run_dir)
+    if best.shape[1] < done:
+        raise ConfigError(f"the best genotypes of {run_dir} hold {best.shape[1]} generations, the checkpoint {done}")
     return best[:, :done]
 
 
@@ -210,7 +277,7 @@ def write_outputs(run_dir: str, cfg: EvoConfig, st: RunState, plot: bool = True)
     """Best genotypes, checkpoint, statistics CSV and the fitness plot (each
     atomic; the best genotypes first, so a checkpoint never runs ahead of them)."""
     state = _state_arrays(st.state, cfg)
-    atomic_write(os.path.join(run_dir, "best_genotypes.npy"), npy_bytes(st.best))
+    write_best(run_dir, st.best)
     atomic_write(os.path.join(run_dir, "checkpoint.npz"), npz_bytes(**state, done=np.asarray(st.done), stats=st.stats))
     if cfg.hooks.keeps(st.done):
         os.makedirs(os.path.join(run_dir, "populations"), exist_ok=True)
@@ -244,8 +311,10 @@ def prepare_run_dir(run_dir: str, cfg: EvoConfig, overwrite: bool = False) -> No
     if os.path.exists(os.path.join(run_dir, "config.json")) and not overwrite:
         raise ConfigError(f"{run_dir} already holds a run; use --resume {run_dir} or --overwrite")
     os.makedirs(run_dir, exist_ok=True)
-    for name in ("checkpoint.npz", "summary.json", "stats.csv", "best_genotypes.npy", "fitness.png",
-                 "init_populations.npy"):
+    old = ["checkpoint.npz", "summary.json", "stats.csv", BEST_SINGLE, "fitness.png", "init_populations.npy"]
+    if overwrite:
+        old += [os.path.basename(f) for f in best_files(run_dir)]
+    for name in old:
         if overwrite and os.path.exists(os.path.join(run_dir, name)):
             os.remove(os.path.join(run_dir, name))
     if overwrite:  # the kept populations of the run replaced

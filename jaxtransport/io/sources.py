@@ -17,9 +17,9 @@ from jaxtransport.config import ConfigError, world_text
 from jaxtransport.ctrnn import check_genotype
 from jaxtransport.evolution import engine, ga, strategy
 from jaxtransport.evolution.engine import EvoConfig, STATS_COLUMNS
-from jaxtransport.files import load_npy, read_genotype_file, read_json, write_json
+from jaxtransport.files import read_genotype_file, read_json, write_json
 from jaxtransport.io.controllers import _controller_of, _evolved_in, _world_dict, describe_champion, is_selected, packaged_champion, packaged_name
-from jaxtransport.io.rundir import load_checkpoint, load_config, load_kept, load_stats
+from jaxtransport.io.rundir import has_best, load_checkpoint, load_config, load_kept, load_stats, read_best
 from jaxtransport.sensors import SENSOR_SLICES
 
 
@@ -311,16 +311,15 @@ def load_controller(source: str | None = None, disable: tuple[str, ...] = (),
 def load_run_history(run_dir: str) -> tuple[np.ndarray, np.ndarray]:
     """``(best genotypes (R, G, genes), stats (R, G, 3))`` of a run directory, checked against each other
     and against its controller's gene count."""
-    path = os.path.join(run_dir, "best_genotypes.npy")
-    if not os.path.exists(path):
-        raise ConfigError(f"{run_dir} is not a run directory (no best_genotypes.npy)")
-    best = load_npy(path)
+    if not has_best(run_dir):
+        raise ConfigError(f"{run_dir} is not a run directory (no best_genotypes-run00.npy ...)")
+    best = read_best(run_dir)
     try:
         stats = load_stats(run_dir)
     except (OSError, ValueError) as e:
         raise ConfigError(f"{run_dir}: cannot read stats.csv ({e})") from None
-    if best.ndim != 3 or best.shape[:2] != stats.shape[:2] or best.shape[2] != run_policy(run_dir).n_genes:
-        raise ConfigError(f"{path} does not match stats.csv ({best.shape} vs {stats.shape})")
+    if best.shape[:2] != stats.shape[:2] or best.shape[2] != run_policy(run_dir).n_genes:
+        raise ConfigError(f"the best genotypes of {run_dir} do not match stats.csv ({best.shape} vs {stats.shape})")
     return best, stats
 
 

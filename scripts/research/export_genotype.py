@@ -23,7 +23,7 @@ from jaxtransport.io.sources import export_genotype
 
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("run_dir", help="run directory (its best_genotypes.npy and stats.csv)")
+    p.add_argument("run_dir", help="run directory (its best genotypes and stats.csv)")
     p.add_argument("--run", type=int, default=0, help="which run (default 0)")
     p.add_argument("--generation", type=int, required=True, help="which generation's best genotype")
     p.add_argument("--out", default=None,

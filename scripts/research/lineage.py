@@ -3,7 +3,7 @@
 
 Every genotype is attributed to the lineage (source run directory) of its
 nearest row of the run's ``init_populations.npy`` (Euclidean distance over the
-165 genes): the best genotype of every generation (``best_genotypes.npy``), the
+165 genes): the best genotype of every generation (``best_genotypes-runKK.npy``), the
 last checkpointed population and, with ``--champion``, a selected champion.
 Mutation moves a descendant away from its ancestor but, on average, no closer
 to another lineage, so the nearest lineage stays the ancestor's; uniform
@@ -32,7 +32,7 @@ import sys
 import numpy as np
 
 from jaxtransport.config import ConfigError
-from jaxtransport.io.rundir import load_checkpoint, load_config
+from jaxtransport.io.rundir import load_checkpoint, load_config, read_best
 from jaxtransport.io.sources import init_sources, pool_shares
 from jaxtransport.files import atomic_write, read_json, write_csv
 from jaxtransport.viz import plots
@@ -109,7 +109,7 @@ def main(argv=None) -> int:
         if len(sources) < 2:
             raise ConfigError(f"{a.run_dir} did not start from pooled populations (--init-from A,B,...)")
         init = np.load(os.path.join(a.run_dir, "init_populations.npy"))
-        best = np.load(os.path.join(a.run_dir, "best_genotypes.npy"))
+        best = read_best(a.run_dir)
         st = load_checkpoint(a.run_dir, cfg)
         champ = read_json(os.path.join(a.champion, "champion.json")) if a.champion else None
         src = None if champ is None else champ.get("provenance", {}).get("run_dir")

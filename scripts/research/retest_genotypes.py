@@ -78,7 +78,7 @@ def table(rows: list[dict], run_dir: str) -> list[str]:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("run_dir", help="run directory (its best_genotypes.npy, stats.csv and config.json)")
+    p.add_argument("run_dir", help="run directory (its best genotypes, stats.csv and config.json)")
     p.add_argument("--genotypes", required=True, help="RUN:GENERATION,... e.g. 0:480,0:520")
     p.add_argument("--out", required=True, help="directory for every stage's output (e.g. the screen's)")
     p.add_argument("--trials", type=int, default=50, help="trials per single-robot test (default 50)")

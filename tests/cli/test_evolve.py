@@ -141,11 +141,11 @@ def test_another_controller_evolves_resumes_bit_exactly_and_is_evaluated(tmp_pat
     assert f"{genes} genes" in capsys.readouterr().out
     assert main(["evolve", *TINY, *controller, "--generations", "2", "--out", "cut"]) == 0
     assert main(["evolve", "--resume", "cut", "--generations", "3", "--no-progress"]) == 0
-    for name in ("best_genotypes.npy", "stats.csv"):
+    for name in ("best_genotypes-run00.npy", "stats.csv"):
         assert open(os.path.join("cut", name), "rb").read() == open(os.path.join("full", name), "rb").read(), name
     config = json.load(open(os.path.join("full", "config.json")))["config"]
     assert (config["controller"], config["hidden"]) == (controller[1], int(controller[3]))
-    assert np.load(os.path.join("full", "best_genotypes.npy")).shape == (1, 3, genes)
+    assert np.load(os.path.join("full", "best_genotypes-run00.npy")).shape == (3, genes)
     capsys.readouterr()
     assert main(["evaluate", "full", "--groups", "2", "--trials", "1", "--steps", "5", "--no-progress",
                  "--json"]) == 0
@@ -164,7 +164,7 @@ def test_another_controller_evolves_resumes_bit_exactly_and_is_evaluated(tmp_pat
         assert script("behaviour_screen")["main"](["full", "--generations", "2-2", "--trials", "1",
                                                    "--out", "screen", "--no-progress"]) == 0
         row = json.load(open(os.path.join("screen", "screen.json")))["rows"][0]
-        best = np.load(os.path.join("full", "best_genotypes.npy"))[0, 2]
+        best = np.load(os.path.join("full", "best_genotypes-run00.npy"))[2]
         want = behaviour.summarize(behaviour.single_robot_tests(best, trials=1, policy=policies.controller("mlp", 8)))
         assert [row[f"{w['test']}_contact_s"] for w in want] == [w["contact_s_mean"] for w in want]
         # a genotype of another controller's length is refused by its gene count

@@ -12,7 +12,7 @@ from jaxtransport.cli import main
 from jaxtransport.evolution import es
 from jaxtransport.evolution.engine import EvoConfig
 from jaxtransport.io.driver import evolve
-from jaxtransport.io.rundir import load_checkpoint, load_stats
+from jaxtransport.io.rundir import load_checkpoint, load_stats, read_best
 
 from tests._scripts import script_main
 
@@ -63,7 +63,7 @@ def test_es_run_directory_resumes_bit_exactly(tmp_path):
     assert st.state.mean.shape == (1, 165) and st.done == 4
     assert load_stats(str(tmp_path / "a")).shape == (1, 4, 3)
     # the mean moved, and each generation's best genotype is one of the sampled ones (in the box)
-    assert not np.array_equal(st.state.mean, np.load(tmp_path / "a" / "best_genotypes.npy")[:, 0])
+    assert not np.array_equal(st.state.mean, read_best(str(tmp_path / "a"))[:, 0])
 
 
 @pytest.mark.slow

@@ -13,7 +13,7 @@ from jaxtransport.analysis import champion
 from jaxtransport.config import ConfigError
 from jaxtransport.evolution.engine import EvoConfig
 from jaxtransport.io import champion as io_champion, sources
-from jaxtransport.io.rundir import RunState, prepare_run_dir, write_outputs
+from jaxtransport.io.rundir import RunState, prepare_run_dir, write_best, write_outputs
 
 from tests._scripts import script
 
@@ -70,7 +70,7 @@ def test_champion_pooled_over_run_directories(tmp_path, capsys):
     best_a = _fake_run(a, runs=2, gens=3)
     best_b = _fake_run(b, runs=1, gens=2)
     best_b[0, 1] = best_a[0, 0]  # a duplicate genotype: the tie goes to the first directory
-    np.save(os.path.join(b, "best_genotypes.npy"), best_b)
+    write_best(b, best_b)
     cc = champion.ChampionConfig(first=0, last=3, groups=(3,), trials=2, steps=20)
     out = str(tmp_path / "pooled")
     champ = io_champion.select_champion([a, b], cc, out_dir=out)

@@ -42,7 +42,7 @@ def test_same_seed_same_bits_and_resume_equals_uninterrupted(tmp_path):
     assert again["generations"] == 4 and again["env_steps"] == 0
     assert again["best_fitness_per_run"] == resumed["best_fitness_per_run"]
     assert json.load(open(os.path.join(c, "summary.json")))["generations"] == 4
-    np.testing.assert_array_equal(np.load(os.path.join(c, "best_genotypes.npy")), np.load(os.path.join(a, "best_genotypes.npy")))
+    np.testing.assert_array_equal(R.read_best(c), R.read_best(a))
     summary = json.load(open(os.path.join(a, "summary.json")))
     assert summary["generations"] == 4 and len(summary["best_fitness_per_run"]) == 2
     assert summary["cpu"] == parallel.cpu_model()  # the machine this invocation ran on

@@ -75,9 +75,11 @@ def test_config_diff_names_flat_fields_and_an_objective_part_without_them():
 
 
 def test_the_checkpoint_does_not_repeat_the_best_genotypes(tmp_path):
-    """best_genotypes.npy holds the history once; the checkpoint reads it
-    back (a best-genotype file written ahead of a checkpoint is cut to it),
-    and a checkpoint of before 0.12 with its own copy still loads."""
+    """The per-run best-genotype files hold the history once; the checkpoint
+    reads it back (files written ahead of a checkpoint are cut to it; after a
+    crash between two files, all are cut to the shortest), a directory of
+    before 0.13 (one best_genotypes.npy) loads and is rewritten per run, and
+    a checkpoint of before 0.12 with its own copy still loads."""
     cfg = E.EvoConfig(runs=2, generations=4, population=3, trials=1, steps=5, n_elite=1, n_parents=2).validate()
     d = str(tmp_path / "run")
     R.prepare_run_dir(d, cfg)
@@ -88,15 +90,34 @@ def test_the_checkpoint_does_not_repeat_the_best_genotypes(tmp_path):
     R.write_outputs(d, cfg, R.RunState(pops, 3, stats, best), plot=False)
     with np.load(os.path.join(d, "checkpoint.npz")) as z:
         assert "best" not in z.files and int(z["done"]) == 3
+    assert sorted(f for f in os.listdir(d) if f.startswith("best")) == ["best_genotypes-run00.npy",
+                                                                          "best_genotypes-run01.npy"]
+    np.testing.assert_array_equal(np.load(R.best_path(d, 1)), best[1])
     st = R.load_checkpoint(d, cfg)
     np.testing.assert_array_equal(st.best, best)
     np.testing.assert_array_equal(st.stats, stats)
-    # a crash after best_genotypes.npy and before the checkpoint: one generation ahead
-    np.save(os.path.join(d, "best_genotypes.npy"), np.concatenate([best, best[:, :1]], 1))
+    # a crash after the best genotypes and before the checkpoint: one generation ahead
+    ahead = np.concatenate([best, best[:, :1]], 1)
+    R.write_best(d, ahead)
     np.testing.assert_array_equal(R.load_checkpoint(d, cfg).best, best)
-    np.save(os.path.join(d, "best_genotypes.npy"), best[:, :2])
-    with pytest.raises(ConfigError, match="holds 2 generations, the checkpoint 3"):
+    # a crash between run 0's file and run 1's: run 1 is a generation shorter, and both are cut to it
+    np.save(R.best_path(d, 0), np.concatenate([ahead[0], ahead[0, :1]]))
+    np.testing.assert_array_equal(R.read_best(d), ahead)
+    R.write_best(d, best[:, :2])
+    with pytest.raises(ConfigError, match="hold 2 generations, the checkpoint 3"):
         R.load_checkpoint(d, cfg)
+    os.remove(R.best_path(d, 0))
+    with pytest.raises(ConfigError, match=r"runs \[1\], not 0..0"):
+        R.load_checkpoint(d, cfg)
+    # a directory of before 0.13: one file for all runs; writing replaces it with the per-run files
+    os.remove(R.best_path(d, 1))
+    with pytest.raises(ConfigError, match="has a checkpoint but no best genotypes"):
+        R.load_checkpoint(d, cfg)
+    np.save(os.path.join(d, "best_genotypes.npy"), best)
+    np.testing.assert_array_equal(R.load_checkpoint(d, cfg).best, best)
+    R.write_outputs(d, cfg, R.RunState(pops, 3, stats, best), plot=False)
+    assert not os.path.exists(os.path.join(d, "best_genotypes.npy"))
+    np.testing.assert_array_equal(R.read_best(d), best)
     # the format of before 0.12: the checkpoint carries its own copy
     z = dict(np.load(os.path.join(d, "checkpoint.npz")))
     np.savez(os.path.join(d, "checkpoint.npz"), **z, best=best)

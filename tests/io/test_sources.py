@@ -61,7 +61,7 @@ def test_init_from_starts_from_the_saved_populations(tmp_path, capsys):
     saved = R.load_config(dst)
     assert saved.hooks.init_from == src and saved.hooks.init_generations == 2
     # the elite of the first generation comes from the source population
-    best0 = np.load(os.path.join(dst, "best_genotypes.npy"))[0, 0]
+    best0 = np.load(R.best_path(dst, 0))[0]
     assert np.any(np.all(pops[0] == best0, -1))
     # the same command, the same bits; and it resumes like any run
     driver.evolve(again, cfg, progress=False)
@@ -161,7 +161,7 @@ def test_init_from_a_genotype_file_continues_one_genotype(tmp_path, capsys):
     export = script_main("export_genotype")
     gfile = str(tmp_path / "g.json")
     assert export([src, "--run", "1", "--generation", "1", "--out", gfile]) == 0
-    best = np.load(os.path.join(src, "best_genotypes.npy"))
+    best = R.read_best(src)
     d = json.load(open(gfile))
     np.testing.assert_array_equal(np.float32(d["genotype"]), best[1, 1])  # exactly, through JSON
     assert (d["run"], d["generation"], d["provenance"]["run_dir"]) == (1, 1, src)
