@@ -47,6 +47,9 @@ def main(argv=None) -> int:
     ap.add_argument("--trials", type=int, default=10, help="trials per condition (default 10)")
     ap.add_argument("--steps", type=int, default=None, help="control steps per trial (default: Fig. 2a's 1384)")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--events", action="store_true",
+                    help="count detachments, stalemates (opposed contact normals) and circling per condition "
+                         "(records traces; slower)")
     ap.add_argument("--out", default="shapes", help="output directory (default shapes)")
     ap.add_argument("--overwrite", action="store_true", help="replace a result already in --out")
     a = ap.parse_args(argv)
@@ -84,7 +87,7 @@ def main(argv=None) -> int:
             spec = OBJECTS[name]
             shape = shapes.parse(spec)
             lengths = (shapes.box_size(spec)[0],) if shape is None else (0.30,)
-            res = evaluate_grid(genotype, a.groups, a.trials, a.seed, steps, record_events=False, lengths=lengths,
+            res = evaluate_grid(genotype, a.groups, a.trials, a.seed, steps, record_events=a.events, lengths=lengths,
                                 mask=sensor_mask(disabled) if disabled else None, world=world, policy=policy,
                                 shape=shape)
             t = total(res)
@@ -93,11 +96,9 @@ def main(argv=None) -> int:
                   f"({t.at_target} of {t.conditions} conditions at >= 80 %)", flush=True)
             for r in res:
                 rows.append({**r.as_dict(), "source": src, "genotype": desc, "object": name, "spec": spec})
-    write_csv(os.path.join(a.out, "shapes.csv"),
-              ["source", "object", "spec", "n_robots", "mass", "trials", "successes", "success_rate", "ci_low",
-               "ci_high", "mean_displacement"],
-              [[r["source"], r["object"], r["spec"], r["n_robots"], r["mass"], r["trials"], r["successes"],
-                r["success_rate"], r["ci_low"], r["ci_high"], r["mean_displacement"]] for r in rows])
+    columns = ["source", "object", "spec", "n_robots", "mass", "trials", "successes", "success_rate", "ci_low",
+               "ci_high", "mean_displacement"] + (["detachments_per_trial", "stalemates", "circling"] if a.events else [])
+    write_csv(os.path.join(a.out, "shapes.csv"), columns, [[r[c] for c in columns] for r in rows])
     summary = [{"source": src, "object": name, "spec": OBJECTS[name], "successes": t.successes, "trials": t.trials,
                 "success_rate": t.rate, "ci_low": t.ci[0], "ci_high": t.ci[1], "conditions_at_80": t.at_target,
                 "conditions": t.conditions} for (src, name), t in cells.items()]

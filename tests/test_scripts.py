@@ -42,6 +42,12 @@ def test_evaluate_shapes_writes_a_row_per_object_and_condition(tmp_path, capsys)
     assert "evaluate_shapes.py" in d["command"] and os.path.getsize(os.path.join(out, "shapes.png")) > 0
     assert len(open(os.path.join(out, "shapes.csv")).read().splitlines()) == 1 + 4
     assert shapes(args) == 2  # a finished result is kept
+    # --events: detachments, stalemates (opposed contact normals) and circling per condition
+    assert shapes(args[:-1] + [out + "-events", "--events"]) == 0
+    header, *lines = open(os.path.join(out + "-events", "shapes.csv")).read().splitlines()
+    assert header.endswith(",detachments_per_trial,stalemates,circling") and len(lines) == 4
+    for c in json.load(open(os.path.join(out + "-events", "shapes.json")))["conditions"]:
+        assert 0 <= c["stalemates"] <= c["trials"] - c["successes"]
     assert shapes(["--objects", "blob", "--out", str(tmp_path / "bad")]) == 2
     assert "unknown blob" in capsys.readouterr().err
 

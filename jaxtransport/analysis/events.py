@@ -24,7 +24,12 @@ MODEL.md section 5 defines them in words; here they are made precise (C):
   its side touches it, but not head-on.
 * **Stalemate** (groups): a trial that ends without success with robots
   touching two opposite faces of the object at its last step: the two sides
-  push against each other and neither alone can move the object.
+  push against each other and neither alone can move the object. For an
+  object of another shape (no faces to name), two touching robots are
+  *opposed* when their contact normals (from the outline to the robot
+  centre) are more than ``OPPOSED_DEG`` apart (:func:`opposed_normals`); on
+  the cuboid this agrees with opposite faces but at the corners, where a
+  face is a matter of which side of the diagonal the centre lies.
 * **Detachment event** (groups): a robot is *engaged* when it touches the
   object or touches an engaged robot (chains of pushers, transitively). A
   detachment is a step at which an engaged robot stops being engaged while
@@ -45,6 +50,9 @@ LONG_FACES = (0, 2)
 #: deg: heading within this of the face's inward normal; the same cone as the
 #: non-static hand's "pushing" rule (``config.PUSH_CONE_DEG``), one number
 HEAD_ON_DEG = PUSH_CONE_DEG
+#: deg: two contact normals further apart than this push against each other
+#: (opposite faces of a box are 180 deg apart, adjacent ones 90)
+OPPOSED_DEG = 135.0
 
 
 def to_local(points, origin, theta):
@@ -197,3 +205,28 @@ def opposite_faces(touch_object, robot_pos, obj_pos, obj_theta, length, width: f
     touch = np.asarray(touch_object, bool)
     on = [np.any(touch & (face == f), axis=-1) for f in range(4)]
     return (on[0] & on[2]) | (on[1] & on[3])
+
+
+def contact_normals(robot_pos, obj_pos, obj_theta, shape) -> np.ndarray:
+    """Unit normals (..., N, 2), in the object frame, from the footprint of
+    ``shape`` (:class:`jaxtransport.world.shapes.Shape`) to each robot centre:
+    the nearest part's (``shapes.disc_contact``), from ``robot_pos`` (..., N, 2),
+    ``obj_pos`` (..., 2) (the mass centre) and ``obj_theta`` (...,)."""
+    from jaxtransport.world import shapes
+
+    local = to_local(np.asarray(robot_pos, np.float64), np.asarray(obj_pos, np.float64)[..., None, :],
+                     np.asarray(obj_theta, np.float64)[..., None])
+    nx, ny, pen = shapes.disc_contact(shape, local[..., 0], local[..., 1], 0.0, np)
+    nx, ny, _ = shapes.nearest_part(nx, ny, pen, np)
+    return np.stack([nx, ny], -1)
+
+
+def opposed_normals(touch_object, robot_pos, obj_pos, obj_theta, shape, degrees: float = OPPOSED_DEG) -> np.ndarray:
+    """Whether two robots touching the object have contact normals more than
+    ``degrees`` apart: (...,) bool, from ``touch_object`` (..., N) and the
+    arguments of :func:`contact_normals`. The stalemate test for any shape."""
+    n = contact_normals(robot_pos, obj_pos, obj_theta, shape)
+    touch = np.asarray(touch_object, bool)
+    dot = np.einsum("...ik,...jk->...ij", n, n)
+    both = touch[..., :, None] & touch[..., None, :]
+    return np.any(both & (dot < np.cos(np.radians(degrees))), axis=(-2, -1))

@@ -86,7 +86,8 @@ class ConditionResult:
     mean_displacement: float  # m, over all trials (capped at the success distance by termination)
     detachments: float | None  # mean detachment events per trial (None: not recorded)
     #: failed trials that end with robots touching opposite faces
-    #: (:func:`jaxtransport.analysis.events.opposite_faces`; None: not recorded)
+    #: (:func:`jaxtransport.analysis.events.opposite_faces`; another shape:
+    #: opposed contact normals, ``events.opposed_normals``; None: not recorded)
     stalemates: int | None = None
     #: failed trials in which the object's centre travelled at least the
     #: success distance in all (:func:`jaxtransport.analysis.events.path_length`)
@@ -286,8 +287,8 @@ def evaluate_grid(
     ``world`` overrides SimParams fields other than the object's and the
     success distance (e.g. ``{"mu_contact": 0.3}``; :func:`check_world`).
     ``shape``: another object (:mod:`jaxtransport.world.shapes`) in place of
-    the cuboids of ``lengths``; its stalemates are not counted (they need a
-    cuboid's faces)."""
+    the cuboids of ``lengths``; its stalemates are robots with opposed
+    contact normals (``events.opposed_normals``) in place of opposite faces."""
     if trials < 1:
         raise ConfigError(f"trials must be >= 1, got {trials}")
     if steps < 1:
@@ -321,6 +322,10 @@ def evaluate_grid(
                     opposed[start:start + m] = events.opposite_faces(
                         trace.touch_object[:, -1], trace.robot_pos[:, -1], trace.obj_pos[:, -1],
                         trace.obj_theta[:, -1], lengths_n[start:start + m], width)
+                else:
+                    opposed[start:start + m] = events.opposed_normals(
+                        trace.touch_object[:, -1], trace.robot_pos[:, -1], trace.obj_pos[:, -1],
+                        trace.obj_theta[:, -1], shape)
             if progress is not None:
                 progress(final.steps.shape[0])
 
@@ -344,7 +349,7 @@ def evaluate_grid(
                 mean_time_s=float(t[sl][d].mean()) if d.any() else None,
                 mean_displacement=float(disp[sl].mean()),
                 detachments=float(det[sl].mean()) if record_events else None,
-                stalemates=int((opposed[sl] & ~d).sum()) if record_events and shape is None else None,
+                stalemates=int((opposed[sl] & ~d).sum()) if record_events else None,
                 circling=int(((path[sl] >= SUCCESS_DISTANCE) & ~d).sum()) if record_events else None,
             ))
     return results

@@ -168,6 +168,58 @@ def test_opposite_faces_by_hand():
     assert two.tolist() == [True, False]
 
 
+def test_opposed_normals_by_hand():
+    """Any shape: two touching robots whose contact normals are more than
+    135 deg apart. On a box as a polygon it is opposite faces (long or short);
+    on a disc, robots 150 deg apart are opposed and 120 deg apart are not; the
+    object's rotation and the robots' touching count as for the faces."""
+    from jaxtransport.world import shapes
+
+    box = shapes.parse(f"box:{L},{W}", box_as_polygon=True)
+    y, x = W / 2 + 0.037, L / 2 + 0.037
+    pos = np.array([[[0.0, -y], [0.05, y]], [[0.0, -y], [0.05, -y]], [[x, 0.0], [-x, 0.0]],
+                    [[0.0, -y], [0.05, y]], [[x, 0.0], [0.05, y]]])
+    touch = np.array([[True, True], [True, True], [True, True], [True, False], [True, True]])
+    got = events.opposed_normals(touch, pos, np.zeros((5, 2)), np.zeros(5), box)
+    assert got.tolist() == [True, False, True, False, False]  # the last: adjacent faces, 90 deg
+    assert got.tolist() == events.opposite_faces(touch, pos, np.zeros((5, 2)), np.zeros(5), L, W).tolist()
+    rot = events.opposed_normals(np.array([True, True]), np.array([[y, 0.0], [-y, 0.0]]), np.zeros(2),
+                                 np.array(np.pi / 2), box)
+    assert bool(rot)
+    disc = shapes.parse("disc:0.1")
+    r = 0.1 + 0.037
+    at = lambda deg: [r * np.cos(np.radians(deg)), r * np.sin(np.radians(deg))]  # noqa: E731
+    pos = np.array([[at(10), at(160)], [at(10), at(130)], [at(-80), at(80)]]) + 0.5  # the object at (0.5, 0.5)
+    got = events.opposed_normals(np.ones((3, 2), bool), pos, np.full((3, 2), 0.5), np.array([0.0, 0.0, 1.0]), disc)
+    assert got.tolist() == [True, False, True]
+    # a disc's normal is radial (here straight below the centre)
+    n = events.contact_normals(np.array([[0.0, -0.3]]), np.zeros(2), np.array(0.0), disc)
+    np.testing.assert_allclose(n, [[0.0, -1.0]], atol=1e-12)
+
+
+def test_opposed_normals_is_opposite_faces_on_random_box_contacts():
+    """On a box, away from the corners (where a face is a matter of the
+    diagonal), the normals' test and the faces' test agree on random
+    contacts of random groups."""
+    from jaxtransport.world import shapes
+
+    box = shapes.parse(f"box:{L},{W}", box_as_polygon=True)
+    rng = np.random.default_rng(3)
+    face = rng.integers(0, 4, (500, 5))
+    along = rng.uniform(-0.9, 0.9, (500, 5))
+    off = 0.037 + rng.uniform(0, 0.005, (500, 5))
+    lx = np.where(face % 2 == 1, np.where(face == 1, 1, -1) * (L / 2 + off), along * L / 2)
+    ly = np.where(face % 2 == 0, np.where(face == 2, 1, -1) * (W / 2 + off), along * W / 2)
+    theta = rng.uniform(-np.pi, np.pi, 500)
+    c, s = np.cos(theta)[:, None], np.sin(theta)[:, None]
+    centre = rng.uniform(-1, 1, (500, 2))
+    pos = np.stack([c * lx - s * ly, s * lx + c * ly], -1) + centre[:, None]
+    touch = rng.uniform(size=(500, 5)) < 0.5
+    want = events.opposite_faces(touch, pos, centre, theta, L, W)
+    assert 50 < want.sum() < 450
+    np.testing.assert_array_equal(events.opposed_normals(touch, pos, centre, theta, box), want)
+
+
 def test_path_length_by_hand():
     """Half a circle of radius 0.5 m in 200 steps: pi / 2 m travelled, 0 m
     net along it for a full circle; steps after ``valid`` ends do not count;

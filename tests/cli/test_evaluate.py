@@ -282,6 +282,13 @@ def test_evaluate_and_render_another_shape(genotype_files, capsys):
     c = ConditionResult.from_dict(d["conditions"][0])
     assert c.condition.label == "3 robots / l-shape / 450 g"
     assert c.condition.shape == shapes.parse("l-shape:0.3,0.2,0.06")
+    assert c.stalemates is None  # --no-events
+    assert main(["evaluate", "ok.npy", "--object", "disc:0.1", "--groups", "3", "--trials", "2", "--steps", "20",
+                 "--no-progress", "--out", "ev-disc", "--json"]) == 0
+    for c in map(ConditionResult.from_dict, json.loads(_out(capsys))["conditions"]):
+        # events on another shape: stalemates by opposed contact normals, within the failed trials
+        assert c.stalemates is not None and 0 <= c.stalemates <= c.trials - c.successes
+        assert c.detachments is not None and c.circling is not None
     assert main(["render", "ok.npy", "--object", "disc:0.1", "--groups", "2", "--steps", "20", "--no-gif",
                  "--out", "r", "--json"]) == 0
     info = json.loads(_out(capsys))
