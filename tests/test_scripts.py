@@ -510,3 +510,59 @@ def test_trade_front_flags_the_bar_by_hand(tmp_path, capsys):
     rows = json.load(open(tmp_path / "o5" / "trade.json"))["rows"]
     assert [(r["run"], r["generations"]) for r in rows] == [(0, [10, 20]), (1, [20])]
     assert "| 0 | 10 = 20 |" in (tmp_path / "o5" / "trade.md").read_text()
+
+
+def test_paper_campaign_reports_resumes_in_order_and_refuses_another_protocol(tmp_path, capsys):
+    """The campaign's plan: 20 paper runs and 6 without optic flow; where
+    each directory stands (from its checkpoint); --run resumes the first
+    unfinished one, stops the campaign when that one stopped at a checkpoint
+    (SIGTERM), and otherwise starts the rest in order with the paper preset
+    (the ablation with optic flow disabled); a directory of another protocol
+    is refused."""
+    from jaxtransport.evolution.engine import stats_columns
+    from jaxtransport.io.rundir import RunState, prepare_run_dir, write_outputs
+
+    ns = script("paper_campaign")
+    assert sum(r for r, _ in ns["PLAN"]["paper"]) == 20 and sum(r for r, _ in ns["PLAN"]["no-optic-flow"]) == 6
+    root = str(tmp_path)
+
+    def fake_run(name, runs, seed, done, arm="paper"):
+        cfg = ns["expected_config"](arm, runs, seed, 4)
+        d = os.path.join(root, name)
+        prepare_run_dir(d, cfg)
+        z = np.zeros
+        write_outputs(d, cfg, RunState(z((runs, cfg.population, cfg.n_genes), np.float32), done,
+                                       z((runs, done, len(stats_columns(cfg))), np.float32),
+                                       z((runs, done, cfg.n_genes), np.float32)), plot=False)
+
+    fake_run("paper-r2-s0", 2, 0, 4)
+    fake_run("paper-r4-s1", 4, 1, 2)
+    main = ns["main"]
+    assert main(["--root", root, "--generations", "4", "--json"]) == 0
+    table = json.loads(capsys.readouterr().out)
+    assert [(st["done"], st["finished"], st["started"]) for st in table["paper"][:3]] == \
+        [(4, True, True), (2, False, True), (0, False, False)]
+    calls = []
+
+    def runner(stopped):
+        def run(argv):
+            calls.append(argv)
+            d = argv[argv.index("--resume") + 1] if "--resume" in argv else argv[argv.index("--out") + 1]
+            os.makedirs(d, exist_ok=True)
+            with open(os.path.join(d, "summary.json"), "w") as f:
+                json.dump({"stopped": stopped}, f)
+            return 0
+        return run
+
+    assert main(["--root", root, "--generations", "4", "--run"], runner=runner(True)) == 0
+    assert calls == [["evolve", "--resume", os.path.join(root, "paper-r4-s1"), "--generations", "4"]]
+    assert "campaign stopped" in capsys.readouterr().out
+    calls.clear()
+    assert main(["--root", root, "--generations", "4", "--run"], runner=runner(False)) == 0
+    assert len(calls) == 1 + 4 + 2 and calls[1][:7] == ["evolve", "--preset", "paper", "--runs", "4", "--seed", "2"]
+    assert calls[-1][-2:] == ["--disable-sensor", "optic_flow"] and calls[-1][calls[-1].index("--out") + 1] == \
+        os.path.join(root, "paper-r4-s1-no-optic-flow")
+    capsys.readouterr()
+    fake_run("paper-r4-s3", 4, 9, 1)  # seed 9 where the plan has seed 3
+    assert main(["--root", root, "--generations", "4"]) == 2
+    assert "paper-r4-s3 is not this campaign's protocol: seed differ" in capsys.readouterr().err
