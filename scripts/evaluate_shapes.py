@@ -48,7 +48,8 @@ def main(argv=None) -> int:
     ap.add_argument("--steps", type=int, default=None, help="control steps per trial (default: Fig. 2a's 1384)")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--events", action="store_true",
-                    help="count detachments, stalemates (opposed contact normals) and circling per condition "
+                    help="count detachments, stalemates (opposed contact normals), circling and failures with a robot in "
+                         "a concave corner per condition "
                          "(records traces; slower)")
     ap.add_argument("--out", default="shapes", help="output directory (default shapes)")
     ap.add_argument("--overwrite", action="store_true", help="replace a result already in --out")
@@ -97,8 +98,9 @@ def main(argv=None) -> int:
             for r in res:
                 rows.append({**r.as_dict(), "source": src, "genotype": desc, "object": name, "spec": spec})
     columns = ["source", "object", "spec", "n_robots", "mass", "trials", "successes", "success_rate", "ci_low",
-               "ci_high", "mean_displacement"] + (["detachments_per_trial", "stalemates", "circling"] if a.events else [])
-    write_csv(os.path.join(a.out, "shapes.csv"), columns, [[r[c] for c in columns] for r in rows])
+               "ci_high", "mean_displacement"] + (["detachments_per_trial", "stalemates", "circling", "cornered"] if a.events else [])
+    # the cuboid has no concave corner: its condition rows carry no "cornered" count
+    write_csv(os.path.join(a.out, "shapes.csv"), columns, [[r.get(c, 0) for c in columns] for r in rows])
     summary = [{"source": src, "object": name, "spec": OBJECTS[name], "successes": t.successes, "trials": t.trials,
                 "success_rate": t.rate, "ci_low": t.ci[0], "ci_high": t.ci[1], "conditions_at_80": t.at_target,
                 "conditions": t.conditions} for (src, name), t in cells.items()]

@@ -45,9 +45,10 @@ def test_evaluate_shapes_writes_a_row_per_object_and_condition(tmp_path, capsys)
     # --events: detachments, stalemates (opposed contact normals) and circling per condition
     assert shapes(args[:-1] + [out + "-events", "--events"]) == 0
     header, *lines = open(os.path.join(out + "-events", "shapes.csv")).read().splitlines()
-    assert header.endswith(",detachments_per_trial,stalemates,circling") and len(lines) == 4
+    assert header.endswith(",detachments_per_trial,stalemates,circling,cornered") and len(lines) == 4
     for c in json.load(open(os.path.join(out + "-events", "shapes.json")))["conditions"]:
         assert 0 <= c["stalemates"] <= c["trials"] - c["successes"]
+        assert 0 <= c["cornered"] <= c["trials"] - c["successes"] and (c["object"] == "L" or c["cornered"] == 0)
     assert shapes(["--objects", "blob", "--out", str(tmp_path / "bad")]) == 2
     assert "unknown blob" in capsys.readouterr().err
 

@@ -30,6 +30,10 @@ MODEL.md section 5 defines them in words; here they are made precise (C):
   centre) are more than ``OPPOSED_DEG`` apart (:func:`opposed_normals`); on
   the cuboid this agrees with opposite faces but at the corners, where a
   face is a matter of which side of the diagonal the centre lies.
+* **Cornered** (groups, concave objects): a trial that ends without success
+  with a robot touching the object from a concave pocket of its footprint
+  (inside its convex hull: an L's or a T's inner corner) at its last step,
+  against two faces at once (:func:`in_concave_corner`).
 * **Detachment event** (groups): a robot is *engaged* when it touches the
   object or touches an engaged robot (chains of pushers, transitively). A
   detachment is a step at which an engaged robot stops being engaged while
@@ -230,3 +234,15 @@ def opposed_normals(touch_object, robot_pos, obj_pos, obj_theta, shape, degrees:
     dot = np.einsum("...ik,...jk->...ij", n, n)
     both = touch[..., :, None] & touch[..., None, :]
     return np.any(both & (dot < np.cos(np.radians(degrees))), axis=(-2, -1))
+
+
+def in_concave_corner(touch_object, robot_pos, obj_pos, obj_theta, shape) -> np.ndarray:
+    """Whether a robot touching the object sits in a concave pocket of its
+    footprint (``shapes.in_pocket``): (...,) bool, arguments as
+    :func:`contact_normals`'. Never, for a convex object."""
+    from jaxtransport.world import shapes
+
+    local = to_local(np.asarray(robot_pos, np.float64), np.asarray(obj_pos, np.float64)[..., None, :],
+                     np.asarray(obj_theta, np.float64)[..., None])
+    pocket = shapes.in_pocket(shape, local[..., 0], local[..., 1])
+    return np.any(pocket & np.asarray(touch_object, bool), axis=-1)

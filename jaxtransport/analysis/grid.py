@@ -94,6 +94,10 @@ class ConditionResult:
     #: and still ended closer than that to its start: the group pushed it
     #: round instead of away (None: not recorded)
     circling: int | None = None
+    #: another shape: failed trials that end with a robot touching it from a
+    #: concave corner (:func:`jaxtransport.analysis.events.in_concave_corner`;
+    #: 0 for a convex shape; None: the cuboid, or not recorded)
+    cornered: int | None = None
 
     @property
     def rate(self) -> float:
@@ -121,6 +125,7 @@ class ConditionResult:
             "detachments_per_trial": self.detachments,
             "stalemates": self.stalemates,
             "circling": self.circling,
+            **({} if self.cornered is None else {"cornered": self.cornered}),
         }
 
     @classmethod
@@ -128,7 +133,7 @@ class ConditionResult:
         c = Condition(int(d["n_robots"]), float(d["length"]), float(d["mass"]), d.get("object", ""))
         return cls(c, int(d["trials"]), int(d["successes"]), int(d["successes_long"]), int(d["trials_long"]),
                    d["mean_time_s"], float(d["mean_displacement"]), d["detachments_per_trial"],
-                   d.get("stalemates"), d.get("circling"))  # absent before 0.7 and 0.8.2
+                   d.get("stalemates"), d.get("circling"), d.get("cornered"))  # absent before 0.7, 0.8.2, 0.13
 
 
 @dataclasses.dataclass(frozen=True)
@@ -288,7 +293,9 @@ def evaluate_grid(
     success distance (e.g. ``{"mu_contact": 0.3}``; :func:`check_world`).
     ``shape``: another object (:mod:`jaxtransport.world.shapes`) in place of
     the cuboids of ``lengths``; its stalemates are robots with opposed
-    contact normals (``events.opposed_normals``) in place of opposite faces."""
+    contact normals (``events.opposed_normals``) in place of opposite faces,
+    and its failures with a robot in a concave corner are counted
+    (``cornered``)."""
     if trials < 1:
         raise ConfigError(f"trials must be >= 1, got {trials}")
     if steps < 1:
@@ -307,11 +314,13 @@ def evaluate_grid(
         cfg, keys, bodies, params, is_long = grid_batch(cs, trials, seed, sim, world)
         det = np.zeros(keys.shape[0])
         opposed = np.zeros(keys.shape[0], bool)
+        cornered = np.zeros(keys.shape[0], bool)
         path = np.zeros(keys.shape[0])
         lengths_n = np.asarray(params.obj_length)
         width = float(np.asarray(params.obj_width)[0])
 
-        def on_chunk(start, final, trace, det=det, opposed=opposed, path=path, lengths_n=lengths_n, width=width):
+        def on_chunk(start, final, trace, det=det, opposed=opposed, cornered=cornered, path=path, lengths_n=lengths_n,
+                     width=width):
             if trace is not None:
                 m = final.steps.shape[0]
                 valid = np.concatenate([np.ones_like(trace.done[:, :1]), ~trace.done[:, :-1]], 1)
@@ -323,16 +332,17 @@ def evaluate_grid(
                         trace.touch_object[:, -1], trace.robot_pos[:, -1], trace.obj_pos[:, -1],
                         trace.obj_theta[:, -1], lengths_n[start:start + m], width)
                 else:
-                    opposed[start:start + m] = events.opposed_normals(
-                        trace.touch_object[:, -1], trace.robot_pos[:, -1], trace.obj_pos[:, -1],
-                        trace.obj_theta[:, -1], shape)
+                    end = (trace.touch_object[:, -1], trace.robot_pos[:, -1], trace.obj_pos[:, -1],
+                           trace.obj_theta[:, -1], shape)
+                    opposed[start:start + m] = events.opposed_normals(*end)
+                    cornered[start:start + m] = events.in_concave_corner(*end)
             if progress is not None:
                 progress(final.steps.shape[0])
 
         finish = run_chunked(keys, bodies, genotype, params, cfg, steps, "events" if record_events else False,
                              mask, on_chunk, policy, device=jax.local_devices()[placed[n]])
-        pending.append((cs, is_long, det, opposed, path, finish, float(np.asarray(params.dt)[0])))
-    for cs, is_long, det, opposed, path, finish, dt in pending:
+        pending.append((cs, is_long, det, opposed, cornered, path, finish, float(np.asarray(params.dt)[0])))
+    for cs, is_long, det, opposed, cornered, path, finish, dt in pending:
         final = finish()
         done = np.asarray(final.done)
         disp = np.linalg.norm(np.asarray(final.bodies.obj_pos - final.obj_start), axis=-1)
@@ -351,6 +361,7 @@ def evaluate_grid(
                 detachments=float(det[sl].mean()) if record_events else None,
                 stalemates=int((opposed[sl] & ~d).sum()) if record_events else None,
                 circling=int(((path[sl] >= SUCCESS_DISTANCE) & ~d).sum()) if record_events else None,
+                cornered=int((cornered[sl] & ~d).sum()) if record_events and shape is not None else None,
             ))
     return results
 

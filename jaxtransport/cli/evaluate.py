@@ -90,8 +90,9 @@ def run(a) -> int:
 
 
 def _print_grid(results) -> None:
+    corner = any(r.cornered is not None for r in results)  # another shape, with events: its concave corners
     print(f"{'condition':<28} {'success':>9} {'95% CI':>13} {'long':>6} {'short':>6} {'time s':>7} "
-          f"{'disp m':>7} {'detach':>7} {'stalem':>6} {'circl':>5}")
+          f"{'disp m':>7} {'detach':>7} {'stalem':>6} {'circl':>5}" + (f" {'corner':>6}" if corner else ""))
     for r in results:
         lo, hi = r.ci
         t = f"{r.mean_time_s:.0f}" if r.mean_time_s is not None else "-"
@@ -100,4 +101,5 @@ def _print_grid(results) -> None:
         print(f"{r.condition.label:<28} {r.successes:>3}/{r.trials:<3} {100 * r.rate:>3.0f}% "
               f"[{100 * lo:3.0f}, {100 * hi:3.0f}] {r.successes_long:>3}/{nl:<2} {r.successes - r.successes_long:>3}/"
               f"{ns:<2} {t:>7} {r.mean_displacement:>7.3f} {det:>7} "
-              f"{'-' if r.stalemates is None else r.stalemates:>6} {'-' if r.circling is None else r.circling:>5}")
+              f"{'-' if r.stalemates is None else r.stalemates:>6} {'-' if r.circling is None else r.circling:>5}"
+              + (f" {r.cornered:>6}" if corner else ""))

@@ -526,6 +526,26 @@ def inside(shape: Shape, lx, ly, xp):
     return out
 
 
+def in_pocket(shape: Shape, lx, ly) -> np.ndarray:
+    """Whether points (shape frame, NumPy) lie in a concave pocket of the
+    footprint: inside its convex hull but outside the footprint itself (never,
+    for a disc or a convex polygon). A robot centre there sits in a concave
+    corner, against two faces at once."""
+    lx, ly = np.asarray(lx, np.float64), np.asarray(ly, np.float64)
+    if shape.is_disc or len(shape.parts) == 1:
+        return np.zeros(np.broadcast(lx, ly).shape, bool)
+    pts = sorted({v for p in shape.parts for v in p})
+    cross = lambda o, a, b: (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])  # noqa: E731
+    lower, upper = [], []
+    for chain, seq in ((lower, pts), (upper, pts[::-1])):  # Andrew's monotone chain, counter-clockwise
+        for q in seq:
+            while len(chain) >= 2 and cross(chain[-2], chain[-1], q) <= 1e-15:
+                chain.pop()
+            chain.append(q)
+    hull = Shape(spec="hull", parts=(tuple(lower[:-1] + upper[:-1]),))
+    return inside(hull, lx, ly, np) & ~inside(shape, lx, ly, np)
+
+
 def size(shape: Shape) -> tuple[float, float]:
     """(length, width) of a shape's footprint along and across its principal
     axis (m): what ``SimParams.obj_length`` and ``obj_width`` hold for it

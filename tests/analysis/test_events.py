@@ -220,6 +220,28 @@ def test_opposed_normals_is_opposite_faces_on_random_box_contacts():
     np.testing.assert_array_equal(events.opposed_normals(touch, pos, centre, theta, box), want)
 
 
+def test_in_concave_corner_by_hand():
+    """A robot touching the L from its inner corner (inside the convex hull,
+    outside the footprint) is cornered; one on an outer face, one in the
+    corner but not touching, and any robot at a convex object, are not."""
+    from jaxtransport.world import shapes
+
+    ell = shapes.parse("l-shape:0.3,0.2,0.06")
+    # the bar spans x -0.112..0.188 at y -0.062..-0.002, the leg x -0.112..-0.052 up to y 0.138: the inner
+    # corner is at (-0.052, -0.002), and a robot (radius 0.037) against both inner faces has its centre at
+    wedged = [-0.052 + 0.037, -0.002 + 0.037]
+    outside = [0.188 + 0.037, -0.03]  # against the bar's end
+    above_hull = [0.1, 0.1]  # beyond the hull's edge from the bar's end to the leg's top: no pocket
+    assert shapes.in_pocket(ell, *np.array([wedged, outside, above_hull]).T).tolist() == [True, False, False]
+    pos = np.array([[wedged, outside], [outside, outside], [wedged, outside]])
+    touch = np.array([[True, True], [True, True], [False, True]])
+    got = events.in_concave_corner(touch, pos, np.zeros((3, 2)), np.zeros(3), ell)
+    assert got.tolist() == [True, False, False]
+    for convex in ("disc:0.1", "polygon:0.2,0;-0.1,0.15;-0.1,-0.12", f"box:{L},{W}"):
+        s = shapes.parse(convex, box_as_polygon=True)
+        assert not events.in_concave_corner(np.ones((1, 2), bool), pos[:1], np.zeros((1, 2)), np.zeros(1), s).any()
+
+
 def test_path_length_by_hand():
     """Half a circle of radius 0.5 m in 200 steps: pi / 2 m travelled, 0 m
     net along it for a full circle; steps after ``valid`` ends do not count;

@@ -1,6 +1,8 @@
 """analysis/grid.py: the Fig. 2a grid, its totals, scripted pushers on it, reproducibility, the world
 of every trial."""
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -26,6 +28,20 @@ def test_fig2a_conditions_are_the_papers_grid():
     assert len(grid.fig2a_conditions((64,))) == 4  # groups up to 64 (config.MAX_ROBOTS)
     with pytest.raises(ConfigError, match=r"1\.\.64, got \[65\]"):
         grid.fig2a_conditions((65,))
+
+def test_condition_results_round_trip_their_failure_counts():
+    """Every failure count survives as_dict / from_dict; ``cornered`` (another
+    shape's) is left out of the cuboid's rows and reads back as None, as do
+    counts absent from older files."""
+    c = grid.fig2a_conditions((3,))[0]
+    r = grid.ConditionResult(c, 10, 4, 2, 5, 30.0, 0.6, 0.5, stalemates=3, circling=1, cornered=2)
+    d = r.as_dict()
+    assert (d["stalemates"], d["circling"], d["cornered"]) == (3, 1, 2)
+    back = grid.ConditionResult.from_dict(d)
+    assert back.as_dict() == d and (back.stalemates, back.circling, back.cornered) == (3, 1, 2)
+    cuboid = dataclasses.replace(r, cornered=None).as_dict()
+    assert "cornered" not in cuboid and grid.ConditionResult.from_dict(cuboid).cornered is None
+
 
 def test_grid_total_sums_trials_and_counts_conditions_at_the_target():
     conds = grid.fig2a_conditions((3,))[:3]

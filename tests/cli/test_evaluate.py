@@ -288,7 +288,7 @@ def test_evaluate_and_render_another_shape(genotype_files, capsys):
     for c in map(ConditionResult.from_dict, json.loads(_out(capsys))["conditions"]):
         # events on another shape: stalemates by opposed contact normals, within the failed trials
         assert c.stalemates is not None and 0 <= c.stalemates <= c.trials - c.successes
-        assert c.detachments is not None and c.circling is not None
+        assert c.detachments is not None and c.circling is not None and c.cornered == 0  # a disc has no corner
     assert main(["render", "ok.npy", "--object", "disc:0.1", "--groups", "2", "--steps", "20", "--no-gif",
                  "--out", "r", "--json"]) == 0
     info = json.loads(_out(capsys))
