@@ -101,8 +101,8 @@ def world_line(world: dict) -> str:
 
 OBJECT_HELP = ("the object's shape instead of the paper's cuboid: box:L,W, disc:R, polygon:x1,y1;x2,y2;... (m, "
                "counter-clockwise, convex), l-shape:A,B,T, t-shape:A,B,T, u-shape:A,B,T, cross:A,T, stub-bar:L,W,S,T, "
-               "or a JSON file {\"parts\": [[[x, y], ...], ...], \"mass_centre\": [x, y]} of convex parts "
-               "(docs/MODEL.md section 10)")
+               "a JSON file {\"parts\": [[[x, y], ...], ...], \"mass_centre\": [x, y]} of convex parts, or hull:SPEC "
+               "(its convex hull: the concave corners filled) (docs/MODEL.md section 10)")
 
 WORLD_HELP = ("change a world parameter (a SimParams field, e.g. mu_contact=0.3, push_force=0.9) for a sensitivity "
                "study; repeatable; recorded in the output (default: the world the genotype was evolved in, the "

@@ -24,8 +24,10 @@ the cuboid's formula).
 
 Specs (the command line's ``--object``): ``box:L,W``, ``disc:R``,
 ``polygon:x1,y1;x2,y2;...`` (m, counter-clockwise, convex), ``l-shape:A,B,T``,
-``t-shape:A,B,T``, ``u-shape:A,B,T``, ``cross:A,T``, ``stub-bar:L,W,S,T`` or a
-JSON file ``{"parts": [[[x, y], ...], ...], "mass_centre": [x, y]}``.
+``t-shape:A,B,T``, ``u-shape:A,B,T``, ``cross:A,T``, ``stub-bar:L,W,S,T``, a
+JSON file ``{"parts": [[[x, y], ...], ...], "mass_centre": [x, y]}``, or
+``hull:SPEC``: the convex hull of SPEC's footprint, of uniform density (a
+concave shape with its corners filled).
 """
 
 from __future__ import annotations
@@ -49,7 +51,7 @@ SUBSAMPLE = 8
 #: the arena check) (C)
 DISC_VERTICES = 48
 
-KINDS = ("box", "disc", "polygon", "l-shape", "t-shape", "u-shape", "cross", "stub-bar", "json")
+KINDS = ("box", "disc", "polygon", "l-shape", "t-shape", "u-shape", "cross", "stub-bar", "hull", "json")
 
 
 def _area_centroid_inertia(poly: np.ndarray):
@@ -351,6 +353,12 @@ def parse(spec: str | None, box_as_polygon: bool = False) -> Shape | None:
     if spec is None:
         return None
     spec = spec.strip()
+    if spec.lower().startswith("hull:"):
+        text = spec[5:].strip()
+        if not text:
+            raise ConfigError(f"--object {spec}: expected hull:SPEC with SPEC an object spec")
+        inner = from_spec(text) if text.startswith("json:") else parse(text, box_as_polygon=True)
+        return inner if inner.is_disc else make_shape([convex_hull(inner)], spec=f"hull:{inner.spec}")
     if spec.endswith(".json") or os.path.isfile(spec):
         return _from_json(spec)
     kind, sep, text = spec.partition(":")
@@ -534,16 +542,24 @@ def in_pocket(shape: Shape, lx, ly) -> np.ndarray:
     lx, ly = np.asarray(lx, np.float64), np.asarray(ly, np.float64)
     if shape.is_disc or len(shape.parts) == 1:
         return np.zeros(np.broadcast(lx, ly).shape, bool)
+    hull = Shape(spec="hull", parts=(convex_hull(shape),))
+    return inside(hull, lx, ly, np) & ~inside(shape, lx, ly, np)
+
+
+def convex_hull(shape: Shape) -> tuple:
+    """The convex hull of a polygon shape's parts: counter-clockwise vertex
+    tuples in the shape's frame (Andrew's monotone chain)."""
+    if shape.is_disc:
+        raise ConfigError(f"{shape.spec}: a disc has no vertices")
     pts = sorted({v for p in shape.parts for v in p})
     cross = lambda o, a, b: (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])  # noqa: E731
     lower, upper = [], []
-    for chain, seq in ((lower, pts), (upper, pts[::-1])):  # Andrew's monotone chain, counter-clockwise
+    for chain, seq in ((lower, pts), (upper, pts[::-1])):
         for q in seq:
             while len(chain) >= 2 and cross(chain[-2], chain[-1], q) <= 1e-15:
                 chain.pop()
             chain.append(q)
-    hull = Shape(spec="hull", parts=(tuple(lower[:-1] + upper[:-1]),))
-    return inside(hull, lx, ly, np) & ~inside(shape, lx, ly, np)
+    return tuple(lower[:-1] + upper[:-1])
 
 
 def size(shape: Shape) -> tuple[float, float]:

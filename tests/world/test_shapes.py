@@ -59,6 +59,8 @@ def test_disc_and_rectangle_inertia_and_size():
     ("blob:1", "KIND"),
     ("l-shape:0.1,0.2,0.3", "thickness"),
     ("box:0.06,0.3", "longer side"),
+    ("hull:", "hull:SPEC"),
+    ("hull:blob:1", "KIND"),
 ])
 def test_bad_shapes_are_one_line_errors(spec, words):
     with pytest.raises(ConfigError, match=words) as e:
@@ -87,6 +89,27 @@ def test_json_parts_overlap_and_mass_centre(tmp_path):
         shapes.parse(str(f))
     with pytest.raises(ConfigError, match="no such file"):
         shapes.parse(str(tmp_path / "missing.json"))
+
+
+def test_the_convex_hull_fills_the_concave_corners():
+    """hull:SPEC: the L's hull is the pentagon over its outer vertices (its
+    area the L's plus the corner's triangle), of uniform density; a convex
+    polygon's hull is itself; a disc stays a disc; the recorded spec rebuilds
+    the shape; a point in the L's inner corner is in its pocket, not the hull's."""
+    ell = shapes.parse("l-shape:0.3,0.2,0.06")
+    hull = shapes.parse("hull:l-shape:0.3,0.2,0.06")
+    assert hull.spec == "hull:l-shape:0.3,0.2,0.06" and len(hull.parts) == 1 and len(hull.parts[0]) == 5
+    area = lambda s: sum(shapes._area_centroid_inertia(np.asarray(p))[0] for p in s.parts)  # noqa: E731
+    assert area(ell) == pytest.approx(0.3 * 0.06 + 0.14 * 0.06)
+    assert area(hull) == pytest.approx(area(ell) + 0.5 * 0.24 * 0.14)  # the corner's triangle, legs 0.24 and 0.14
+    assert not hull.loaded and shapes.from_spec(hull.spec) == hull
+    tri = "polygon:0.2,0;-0.1,0.15;-0.1,-0.12"
+    assert sorted(shapes.parse(f"hull:{tri}").parts[0]) == sorted(shapes.parse(tri).parts[0])  # its vertices, from another one
+    assert shapes.parse("hull:disc:0.1") == shapes.parse("disc:0.1")
+    corner = np.array([-0.052 + 0.037]), np.array([-0.002 + 0.037])  # in the L's frame
+    assert shapes.in_pocket(ell, *corner)[0] and not shapes.in_pocket(hull, *corner)[0]
+    with pytest.raises(ConfigError, match="no vertices"):
+        shapes.convex_hull(shapes.parse("disc:0.1"))
 
 
 def test_footprint_points_carry_the_load_at_the_mass_centre():
