@@ -26,6 +26,17 @@ def test_readme_is_a_short_map():
     assert "TODO" not in "\n".join(lines)
 
 
+def test_results_readme_names_every_run_directory():
+    """results/README.md is the index of results/: every directory there is
+    in its table, and every directory the table names exists."""
+    text = open(os.path.join(ROOT, "results", "README.md")).read()
+    named = set(re.findall(r"^\| (`[^|]+`) \|", text, re.M))
+    named = {n.strip("`") for cell in named for n in re.findall(r"`([^`]+)`", cell)}
+    present = {d for d in os.listdir(os.path.join(ROOT, "results")) if os.path.isdir(os.path.join(ROOT, "results", d))}
+    assert present - named == set(), "results/ directories not in results/README.md"
+    assert named - present == set(), "results/README.md names directories that are not there"
+
+
 def test_readme_snippets_run(tmp_path, monkeypatch, capsys):
     """The batch, the custom grid and the world snippets, in one namespace;
     the brax one needs the extra; the evolution one is the slow test below."""
