@@ -211,6 +211,13 @@ def opposite_faces(touch_object, robot_pos, obj_pos, obj_theta, length, width: f
     return (on[0] & on[2]) | (on[1] & on[3])
 
 
+def _robots_local(robot_pos, obj_pos, obj_theta) -> np.ndarray:
+    """Robot centres (..., N, 2) in the object frame, from ``obj_pos`` (..., 2)
+    and ``obj_theta`` (...,) broadcast over the robots."""
+    return to_local(np.asarray(robot_pos, np.float64), np.asarray(obj_pos, np.float64)[..., None, :],
+                    np.asarray(obj_theta, np.float64)[..., None])
+
+
 def contact_normals(robot_pos, obj_pos, obj_theta, shape) -> np.ndarray:
     """Unit normals (..., N, 2), in the object frame, from the footprint of
     ``shape`` (:class:`jaxtransport.world.shapes.Shape`) to each robot centre:
@@ -218,8 +225,7 @@ def contact_normals(robot_pos, obj_pos, obj_theta, shape) -> np.ndarray:
     ``obj_pos`` (..., 2) (the mass centre) and ``obj_theta`` (...,)."""
     from jaxtransport.world import shapes
 
-    local = to_local(np.asarray(robot_pos, np.float64), np.asarray(obj_pos, np.float64)[..., None, :],
-                     np.asarray(obj_theta, np.float64)[..., None])
+    local = _robots_local(robot_pos, obj_pos, obj_theta)
     nx, ny, pen = shapes.disc_contact(shape, local[..., 0], local[..., 1], 0.0, np)
     nx, ny, _ = shapes.nearest_part(nx, ny, pen, np)
     return np.stack([nx, ny], -1)
@@ -242,7 +248,6 @@ def in_concave_corner(touch_object, robot_pos, obj_pos, obj_theta, shape) -> np.
     :func:`contact_normals`'. Never, for a convex object."""
     from jaxtransport.world import shapes
 
-    local = to_local(np.asarray(robot_pos, np.float64), np.asarray(obj_pos, np.float64)[..., None, :],
-                     np.asarray(obj_theta, np.float64)[..., None])
+    local = _robots_local(robot_pos, obj_pos, obj_theta)
     pocket = shapes.in_pocket(shape, local[..., 0], local[..., 1])
     return np.any(pocket & np.asarray(touch_object, bool), axis=-1)

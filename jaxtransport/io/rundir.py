@@ -193,7 +193,7 @@ def read_best(run_dir: str) -> np.ndarray:
     if not files:
         path = os.path.join(run_dir, BEST_SINGLE)
         if not os.path.exists(path):
-            raise ConfigError(f"{run_dir} holds no best genotypes (best_genotypes-run00.npy ...): not a run directory")
+            raise ConfigError(f"{run_dir} is not a run directory (no best_genotypes-run00.npy ...)")
         best = load_npy(path)
         if best.ndim != 3:
             raise ConfigError(f"{path} has shape {best.shape}, not (runs, generations, genes)")

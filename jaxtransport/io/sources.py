@@ -19,7 +19,7 @@ from jaxtransport.evolution import engine, ga, strategy
 from jaxtransport.evolution.engine import EvoConfig, STATS_COLUMNS
 from jaxtransport.files import read_genotype_file, read_json, write_json
 from jaxtransport.io.controllers import _controller_of, _evolved_in, _world_dict, describe_champion, is_selected, packaged_champion, packaged_name
-from jaxtransport.io.rundir import has_best, load_checkpoint, load_config, load_kept, load_stats, read_best
+from jaxtransport.io.rundir import load_checkpoint, load_config, load_kept, load_stats, read_best
 from jaxtransport.sensors import SENSOR_SLICES
 
 
@@ -311,9 +311,7 @@ def load_controller(source: str | None = None, disable: tuple[str, ...] = (),
 def load_run_history(run_dir: str) -> tuple[np.ndarray, np.ndarray]:
     """``(best genotypes (R, G, genes), stats (R, G, 3))`` of a run directory, checked against each other
     and against its controller's gene count."""
-    if not has_best(run_dir):
-        raise ConfigError(f"{run_dir} is not a run directory (no best_genotypes-run00.npy ...)")
-    best = read_best(run_dir)
+    best = read_best(run_dir)  # a ConfigError naming the directory when it holds none
     try:
         stats = load_stats(run_dir)
     except (OSError, ValueError) as e:
