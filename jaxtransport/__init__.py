@@ -97,4 +97,4 @@ def release_compiled() -> None:
     gc.collect()
 
 
-__version__ = "0.13.0"
+__version__ = "0.14.0"

@@ -88,7 +88,8 @@ class SimConfig:
     #: 16 x 1 gives the pivot threshold 0.415 mu m g (thin bar: 0.414).
     friction_nx: int = 16
     friction_ny: int = 1
-    #: the "points" model's Gauss-Seidel sweeps over the points per pass (C).
+    #: the "points" model's Gauss-Seidel sweeps over the points per pass (C);
+    #: a ``shape``'s ~45-point grid needs >= 4 (refused below).
     friction_passes: int = 1
     #: Newton steps of the "ellipse" model's prox per pass (C): converged to
     #: float32 rounding in 2-3 (tests/world/test_ground.py).
@@ -136,6 +137,9 @@ class SimConfig:
         ]
         checks.append((self.shape is None or hasattr(self.shape, "parts"),
                        f"shape must be None or a Shape, got {type(self.shape).__name__}"))
+        checks.append((self.ground != "points" or self.shape is None or self.friction_passes >= 4,
+                       f"the points ground model needs friction_passes >= 4 on a shape, got {self.friction_passes} "
+                       "(fewer leave the least moving forces up to 17 % low; docs/MODEL.md section 10)"))
         for ok, msg in checks:
             if not ok:
                 raise ConfigError(msg)

@@ -40,6 +40,14 @@ def test_sim_config_validates_its_fields():
         with pytest.raises(ConfigError, match=message):
             SimConfig().replace(**changes)
     assert hash(SimConfig()) == hash(SimConfig())  # static: a dict key of compiled programs
+    # the points model on a shape's grid converges only with 4 sweeps or more (docs/MODEL.md section 10)
+    from jaxtransport.world import shapes
+
+    disc = shapes.parse("disc:0.15")
+    with pytest.raises(ConfigError, match="friction_passes >= 4 on a shape, got 1"):
+        SimConfig(shape=disc, ground="points").validate()
+    assert SimConfig(shape=disc, ground="points", friction_passes=4).validate().friction_passes == 4
+    assert SimConfig(shape=disc).validate().ground == "ellipse"  # the default model takes any shape
 
 
 def test_world_overrides_are_checked_and_sorted():

@@ -422,6 +422,30 @@ def test_retest_genotypes_reruns_the_tests_with_and_without_the_backward_flow(tm
     before = open(shipped).read()
     assert ship(["--genotype", other, "--out", shipped]) == 2
     assert "already ships other genes" in capsys.readouterr().err and open(shipped).read() == before
+    # ... but `paper`, which a larger campaign of the paper's protocol replaces: its genes are kept first
+    paper = str(tmp_path / "paper.json")
+    shutil.copy(shipped, paper)
+    with pytest.raises(SystemExit):  # a usage error (exit 2): table1 is not paper
+        ship(["--genotype", other, "--out", shipped, "--retire-as", "old"])
+    assert "replaces only `paper`" in capsys.readouterr().err and open(shipped).read() == before
+    assert ship(["--genotype", other, "--name", "paper", "--out", paper, "--retire-as", "old"]) == 0
+    assert "kept as" in capsys.readouterr().out
+    kept = json.load(open(tmp_path / "old.json"))
+    assert kept["genotype"] == json.loads(before)["genotype"] and kept["name"] == "old"
+    assert kept["was"]["name"] == "paper" and kept["was"]["replaced_by"].startswith("run 0, generation 116 of ")
+    assert json.load(open(paper))["genotype"] == [0.5] * 165
+    with monkeypatch.context() as m:  # the retired genes load under their new name, and its card says what it was
+        from jaxtransport.io import controllers
+
+        m.setitem(controllers.PACKAGED_CHAMPIONS, "old", str(tmp_path / "old.json"))
+        assert np.array_equal(load_controller("packaged:old")[0], best[0, 116])
+        assert "was:        packaged:paper until " in controllers.controller_card("old")
+    kept_text = open(tmp_path / "old.json").read()
+    assert ship(["--genotype", other, "--name", "paper", "--out", paper, "--retire-as", "old"]) == 2
+    assert "nothing to retire" in capsys.readouterr().err  # paper holds these genes already
+    assert ship(["--genotype", g, "--name", "paper", "--out", paper, "--retire-as", "old"]) == 2
+    assert "old.json already ships other genes" in capsys.readouterr().err  # the kept genes are never overwritten
+    assert open(tmp_path / "old.json").read() == kept_text and json.load(open(paper))["genotype"] == [0.5] * 165
     # refused, nothing written: an ablation's result, another file's result, a run's champion with --behaviour
     bad = str(tmp_path / "bad.json")
     assert ship(["--genotype", g, "--behaviour", base + "-seed1-no-backward-flow", "--out", bad]) == 2

@@ -14,17 +14,29 @@ from jaxtransport.files import check_stated_digest, read_json
 _DATA = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "data")
 
 
-#: the controllers shipped with the package (``jaxtransport/data/NAME.json``),
+def _shipped_files(data_dir: str = _DATA) -> dict:
+    """``{NAME: path}`` of the controller files in ``data_dir``, ``paper``
+    first, then by name."""
+    names = sorted(os.path.splitext(f)[0] for f in os.listdir(data_dir) if f.endswith(".json")) \
+        if os.path.isdir(data_dir) else []
+    names.sort(key=lambda n: n != "paper")
+    return {n: os.path.join(data_dir, f"{n}.json") for n in names}
+
+
+#: the controllers shipped with the package (every ``jaxtransport/data/NAME.json``),
 #: by the name a SOURCE gives as ``packaged:NAME``: genotype, provenance (run
 #: directory, run, generation, evolution config, package version), its
 #: scores and a card (``jaxtransport champion --info NAME``). A name never
-#: changes genes: a new controller gets a new name (CHANGELOG.md).
+#: changes genes, with one exception: ``paper`` is the champion of the
+#: paper's protocol, and when a larger campaign of that protocol replaces
+#: it, the genes it held stay shipped under another name (``was`` in that
+#: file; ``ship_controller.py --retire-as``, a CHANGELOG line).
 #: "paper" (the default SOURCE) is the champion of the paper's own protocol
 #: in the model's world; "best" the genotype that meets Fig. 2a, Fig. 2b and
 #: Table 1 together, evolved with named deviations (commands run it in the
 #: world it was evolved in).
-PACKAGED_CHAMPIONS = {"paper": os.path.join(_DATA, "paper.json"),
-                      "best": os.path.join(_DATA, "best.json")}
+PACKAGED_CHAMPIONS = _shipped_files()
+PACKAGED_CHAMPIONS.setdefault("paper", os.path.join(_DATA, "paper.json"))
 
 
 PACKAGED_CHAMPION = PACKAGED_CHAMPIONS["paper"]
@@ -113,6 +125,10 @@ def controller_card(name: str) -> str:
              f"(of {prov.get('generations_run')} run; SOURCE {prov.get('run_dir')}#{d['run']}@{d['generation']})",
              f"  world:      {world_text(world) if world else 'the calibrated model (docs/MODEL.md)'}"
              + (f", without {'+'.join(disabled)}" if disabled else "")]
+    was = d.get("was")
+    if was:
+        lines.append(f"  was:        packaged:{was.get('name')} until {was.get('until')}, replaced by "
+                     f"{was.get('replaced_by')}")
     devs = evolution_deviations(evo)
     lines.append("  deviations: " + ("; ".join(devs) if devs else "none (the paper's protocol)"))
     if is_selected(d):

@@ -10,7 +10,14 @@ and ``jaxtransport champion --info NAME`` prints its card.
 
 A name never changes genes: writing other genes over an existing controller
 file is refused (exit 2); a new controller gets a new name, and the old one
-is kept or retired in CHANGELOG.md.
+is kept or retired in CHANGELOG.md. The one exception is ``paper``, the
+champion of the paper's protocol: a larger campaign of that protocol
+replaces it with ``--retire-as OLD``, which first keeps the genes it held as
+``jaxtransport/data/OLD.json`` (its card says what it was and until which
+version), then writes the new champion:
+
+    python scripts/research/ship_controller.py results/paper-20-runs --name paper --retire-as paper-2-runs \\
+        --evaluation results/paper-20-runs/evaluation --purpose "what it is for"
 
     jaxtransport champion results/paper-r2-s0 --generations 1000-3000
     jaxtransport evaluate results/paper-r2-s0 --trials 100
@@ -63,12 +70,44 @@ def _check_same_genes(path: str, genes) -> None:
                           f"(retire the old one in CHANGELOG.md)")
 
 
+def retire(path: str, as_name: str, genes, replaced_by: str) -> str:
+    """Keep the controller file ``path`` (which holds genes other than
+    ``genes``) under the name ``as_name`` beside it, with ``was`` (its old
+    name, the version until which it shipped under it, what replaced it), so
+    that ``path`` can take ``genes``. Returns the new file's path. Refused
+    when ``path`` holds no other genes (nothing to retire) or ``as_name``
+    already ships other genes; after a crash between the two writes the
+    same command completes it."""
+    from jaxtransport import __version__
+
+    new_path = os.path.join(os.path.dirname(path), f"{as_name}.json")
+    if os.path.abspath(new_path) == os.path.abspath(path):
+        raise ConfigError(f"--retire-as names the controller being replaced ({as_name})")
+    if not os.path.exists(path):
+        raise ConfigError(f"{path} does not exist: there is nothing to retire")
+    d = read_json(path)
+    old = np.asarray(d.get("genotype"), np.float32)
+    if old.shape == np.shape(genes) and np.array_equal(old, np.asarray(genes, np.float32)):
+        raise ConfigError(f"{path} already ships these genes: there is nothing to retire")
+    _check_same_genes(new_path, old)
+    name = os.path.splitext(os.path.basename(path))[0]
+    write_json(new_path, {**d, "name": as_name,
+                          "was": {"name": name, "until": __version__, "replaced_by": replaced_by}})
+    return new_path
+
+
+def _describe_source(d: dict) -> str:
+    prov = d.get("provenance") or {}
+    return f"run {d.get('run')}, generation {d.get('generation')} of {prov.get('run_dir')}"
+
+
 def ship_champion(run_dir: str, evaluation_dir: str | None = None, path: str = PACKAGED_CHAMPION,
-                  purpose: str = "") -> dict:
+                  purpose: str = "", retire_as: str | None = None) -> dict:
     """Write ``run_dir``'s champion.json, with the Fig. 2a result of
     ``evaluation_dir`` (rate per condition) when given, to ``path`` (by
     default the package's own ``data/paper.json``), which must not hold
-    other genes already."""
+    other genes already, unless ``retire_as`` names where to keep them
+    (:func:`retire`)."""
     src = os.path.join(run_dir, "champion.json")
     if not os.path.exists(src):
         raise ConfigError(f"{run_dir} has no champion.json; run `jaxtransport champion {run_dir}` first")
@@ -78,11 +117,14 @@ def ship_champion(run_dir: str, evaluation_dir: str | None = None, path: str = P
         d["provenance"] = _provenance(run_dir, load_run_history(run_dir)[0].shape[1])
     if evaluation_dir is not None:
         d["fig2a"] = _fig2a_entry(evaluation_dir)[0]
-    _check_same_genes(path, d["genotype"])
+    if retire_as:
+        retired = retire(path, retire_as, np.asarray(d["genotype"], np.float32), _describe_source(d))
+    else:
+        retired = _check_same_genes(path, d["genotype"])
     d = {"name": os.path.splitext(os.path.basename(path))[0], "purpose": purpose, **d}
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     write_json(path, d)
-    return d
+    return {**d, "retired": retired} if retired else d
 
 
 def _fig2a_entry(evaluation_dir: str) -> tuple[dict, dict]:
@@ -122,7 +164,7 @@ def pooled_behaviour(samples: list[dict]) -> dict:
 
 
 def ship_genotype(genotype_file: str, evaluation_dirs=(), behaviour_dirs=(), path: str | None = None,
-                  note: str = "", purpose: str = "") -> dict:
+                  note: str = "", purpose: str = "", retire_as: str | None = None) -> dict:
     """Ship a genotype file of one generation's best (``retest_genotypes.py``,
     ``behaviour_screen.py``, ``export_genotype.py``: genotype, run,
     generation, provenance) to ``path`` (a controller file that holds no
@@ -171,7 +213,8 @@ def ship_genotype(genotype_file: str, evaluation_dirs=(), behaviour_dirs=(), pat
 
     if path is None:
         raise ConfigError("ship_genotype needs the path of the controller file to write")
-    _check_same_genes(path, np.asarray(genes, np.float32))
+    if not retire_as:
+        _check_same_genes(path, np.asarray(genes, np.float32))
     out = {"name": os.path.splitext(os.path.basename(path))[0], "purpose": purpose}
     out.update({k: v for k, v in d.items() if k != "genotype"})
     out["genotype"] = [float(x) for x in np.asarray(genes, np.float32)]
@@ -184,6 +227,10 @@ def ship_genotype(genotype_file: str, evaluation_dirs=(), behaviour_dirs=(), pat
         tests = samples(behaviour_dirs, _behaviour_entry)
         out["table1"] = {"samples": tests, "pooled": pooled_behaviour(tests)}
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
+    if retire_as:  # after every sample's check: a refused ship retires nothing
+        retired = retire(path, retire_as, np.asarray(genes, np.float32), _describe_source(d))
+        write_json(path, out)
+        return {**out, "retired": retired}
     write_json(path, out)
     return out
 
@@ -203,6 +250,9 @@ def main(argv=None) -> int:
                    help="the controller's name: jaxtransport/data/NAME.json, SOURCE packaged:NAME (shipped now: "
                         f"{', '.join(PACKAGED_CHAMPIONS)}; an existing name must keep its genes)")
     p.add_argument("--purpose", default="", help="what the controller is for (the first line of its card)")
+    p.add_argument("--retire-as", default=None, metavar="OLD",
+                   help="with --name paper: first keep the genes paper holds as OLD (a new name; its card says "
+                        "what it was), then replace paper: a larger campaign of the paper's protocol")
     p.add_argument("--out", default=None, help="where to write (default: the package's file for --name)")
     a = p.parse_args(argv)
     if (a.run_dir is None) == (a.genotype is None):
@@ -212,11 +262,16 @@ def main(argv=None) -> int:
     if not a.name.replace("-", "").replace("_", "").isalnum():
         p.error(f"--name must be a plain name (letters, digits, - and _), got {a.name!r}")
     a.out = a.out or PACKAGED_CHAMPIONS.get(a.name, os.path.join(os.path.dirname(PACKAGED_CHAMPION), f"{a.name}.json"))
+    name = os.path.splitext(os.path.basename(a.out))[0]  # the name the file ships under
+    if a.retire_as is not None and name != "paper":
+        p.error(f"--retire-as replaces only `paper` (the champion of the paper's protocol); {name} keeps its genes")
+    if a.retire_as is not None and not a.retire_as.replace("-", "").replace("_", "").isalnum():
+        p.error(f"--retire-as must be a plain name (letters, digits, - and _), got {a.retire_as!r}")
     try:
         if a.genotype:
-            d = ship_genotype(a.genotype, a.evaluation, a.behaviour, a.out, a.note, a.purpose)
+            d = ship_genotype(a.genotype, a.evaluation, a.behaviour, a.out, a.note, a.purpose, a.retire_as)
         else:
-            d = ship_champion(a.run_dir, a.evaluation[0] if a.evaluation else None, a.out, a.purpose)
+            d = ship_champion(a.run_dir, a.evaluation[0] if a.evaluation else None, a.out, a.purpose, a.retire_as)
     except ConfigError as e:
         print(f"ship_controller: error: {e}", file=sys.stderr)
         return 2
@@ -231,6 +286,8 @@ def main(argv=None) -> int:
                       f"{pooled['non-static']['first_long_side_mean']:.2f} over {pooled['static']['trials']} trials")
     print(f"shipped run {d['run']}, generation {d['generation']} of {d['provenance']['run_dir']} "
           f"({what}{extra}) -> {os.path.relpath(a.out)}")
+    if d.get("retired"):
+        print(f"the genes {name} held before are kept as {os.path.relpath(d['retired'])} (say so in CHANGELOG.md)")
     return 0
 
 

@@ -89,6 +89,18 @@ def test_champion_pooled_over_run_directories(tmp_path, capsys):
     # a champion directory that is not itself a run directory ships too
     shipped = script("ship_controller")["ship_champion"](out, path=str(tmp_path / "shipped.json"))
     assert shipped["provenance"]["run_dir"] == champ["run_dir"] and shipped["genotype"] == champ["genotype"]
+    # the pooled champion replaces a paper.json of other genes, which it keeps as paper-before first
+    ship_champion = script("ship_controller")["ship_champion"]
+    paper = tmp_path / "paper.json"
+    paper.write_text(json.dumps({**shipped, "genotype": [0.25] * len(champ["genotype"])}))
+    with pytest.raises(ConfigError, match="already ships other genes"):
+        ship_champion(out, path=str(paper))
+    new = ship_champion(out, path=str(paper), retire_as="paper-before")
+    assert new["retired"] == str(tmp_path / "paper-before.json") and "retired" not in json.loads(paper.read_text())
+    assert json.loads(paper.read_text())["genotype"] == champ["genotype"]
+    kept = json.loads((tmp_path / "paper-before.json").read_text())
+    assert kept["genotype"] == [0.25] * len(champ["genotype"]) and kept["name"] == "paper-before"
+    assert kept["was"]["replaced_by"] == f"run {champ['run']}, generation {champ['generation']} of {champ['run_dir']}"
     with pytest.raises(ConfigError, match="needs an output directory"):
         io_champion.select_champion([a, b], cc)
     with pytest.raises(ConfigError, match="given twice"):
