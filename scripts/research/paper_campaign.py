@@ -167,12 +167,14 @@ def main(argv=None, runner=None) -> int:
         return 0
     if runner is None:
         from jaxtransport.cli import main as runner
+    from jaxtransport import release_compiled
     for arm in arms:
         for st in table[arm]:
             if st["finished"]:
                 continue
             print(f"\n== {arm}: {st['path']} from generation {st['done']} ==", flush=True)
             rc = runner(evolve_argv(st, arm))
+            release_compiled()  # one process runs every directory: keep its compiled programs few
             if rc:
                 return rc
             summary = os.path.join(st["path"], "summary.json")
