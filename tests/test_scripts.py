@@ -551,7 +551,7 @@ def test_paper_campaign_reports_resumes_in_order_and_refuses_another_protocol(tm
     assert sum(r for r, _ in ns["PLAN"]["paper"]) == 20 and sum(r for r, _ in ns["PLAN"]["no-optic-flow"]) == 6
     root = str(tmp_path)
 
-    def fake_run(name, runs, seed, done, arm="paper"):
+    def fake_run(name, runs, seed, done, arm="paper", root=root):
         cfg = ns["expected_config"](arm, runs, seed, 4)
         d = os.path.join(root, name)
         prepare_run_dir(d, cfg)
@@ -588,6 +588,20 @@ def test_paper_campaign_reports_resumes_in_order_and_refuses_another_protocol(tm
     assert calls[-1][-2:] == ["--disable-sensor", "optic_flow"] and calls[-1][calls[-1].index("--out") + 1] == \
         os.path.join(root, "paper-r4-s1-no-optic-flow")
     capsys.readouterr()
+    # a finished arm goes on to its post-evaluation: one champion over 1000-3000 of all its runs
+    ended = str(tmp_path / "ended")
+    for arm in ns["PLAN"]:
+        for d, r, s in ns["directories"](ended, arm):
+            fake_run(os.path.basename(d), r, s, 4, arm, root=ended)
+    calls.clear()
+    assert main(["--root", ended, "--generations", "4", "--run"], runner=runner(False)) == 0
+    want = [["reproduce", *(d for d, _, _ in ns["directories"](ended, arm)), "--generations", "1000-3000", "--out",
+             os.path.join(ended, f"{arm}-champion-{n}-runs")] for arm, n in (("paper", 20), ("no-optic-flow", 6))]
+    assert calls == want
+    calls.clear()
+    assert main(["--root", ended, "--generations", "4", "--run", "--no-reproduce"], runner=runner(False)) == 0
+    assert calls == [] and "no-optic-flow finished; its champion and figures: jaxtransport reproduce" in \
+        capsys.readouterr().out
     fake_run("paper-r4-s3", 4, 9, 1)  # seed 9 where the plan has seed 3
     assert main(["--root", root, "--generations", "4"]) == 2
     assert "paper-r4-s3 is not this campaign's protocol: seed differ" in capsys.readouterr().err

@@ -7,9 +7,13 @@ left at the best rate its directories reached) and, with ``--run``, evolves
 them one after another, resuming each from its last checkpoint: SIGTERM stops
 the one running at its next checkpoint (every 50 generations) and the
 campaign with it, and ``--run`` again goes on from there. A directory that
-exists with another protocol is refused (one line, exit 2); when an arm is
-finished it prints the command that selects its champion over generations
-1000-3000 of all its runs.
+exists with another protocol is refused (one line, exit 2). When an arm is
+finished, ``--run`` goes on to its post-evaluation (``jaxtransport
+reproduce`` over generations 1000-3000 of all its runs: the champion, Fig.
+2a, scalability 3-16, Fig. 2b and Table 1, in ``ROOT/ARM-champion-N-runs``;
+a stage already written is reused, so an interrupted one continues);
+``--no-reproduce`` leaves it out, and without ``--run`` the command is
+printed.
 
     python scripts/research/paper_campaign.py                         # where each directory stands
     nohup nice -n 19 python scripts/research/paper_campaign.py --run > campaign.log 2>&1 &
@@ -122,10 +126,15 @@ def report(table: dict[str, list[dict]]) -> list[str]:
     return lines
 
 
-def champion_command(arm: str, sts: list[dict]) -> str:
+def reproduce_argv(arm: str, sts: list[dict]) -> list[str]:
+    """The ``jaxtransport`` arguments of an arm's post-evaluation: one
+    champion over generations 1000-3000 of all its runs, and its figures."""
     out = os.path.join(os.path.dirname(sts[0]["path"]) or ".", f"{arm}-champion-{sum(s['runs'] for s in sts)}-runs")
-    return (f"jaxtransport reproduce {' '.join(st['path'] for st in sts)} --generations {CHAMPION_RANGE} "
-            f"--out {out}")
+    return ["reproduce", *(st["path"] for st in sts), "--generations", CHAMPION_RANGE, "--out", out]
+
+
+def champion_command(arm: str, sts: list[dict]) -> str:
+    return "jaxtransport " + " ".join(reproduce_argv(arm, sts))
 
 
 def main(argv=None, runner=None) -> int:
@@ -137,6 +146,8 @@ def main(argv=None, runner=None) -> int:
     ap.add_argument("--generations", type=int, default=3000, help="generations per run (default the paper's 3000)")
     ap.add_argument("--run", action="store_true", help="evolve the unfinished directories in order, to the end or "
                                                        "to a SIGTERM (stops at the next checkpoint)")
+    ap.add_argument("--no-reproduce", action="store_true",
+                    help="with --run: do not go on to a finished arm's post-evaluation (champion and figures)")
     ap.add_argument("--commands", action="store_true", help="print the evolve command of each unfinished directory")
     ap.add_argument("--json", action="store_true", help="print the status as JSON")
     a = ap.parse_args(argv)
@@ -160,10 +171,10 @@ def main(argv=None, runner=None) -> int:
             for st in table[arm]:
                 if not st["finished"]:
                     print("jaxtransport " + " ".join(evolve_argv(st, arm)))
-    for arm in arms:
-        if all(st["finished"] for st in table[arm]):
-            print(f"{arm} finished; its champion and figures: {champion_command(arm, table[arm])}")
     if not a.run:
+        for arm in arms:
+            if all(st["finished"] for st in table[arm]):
+                print(f"{arm} finished; its champion and figures: {champion_command(arm, table[arm])}")
         return 0
     if runner is None:
         from jaxtransport.cli import main as runner
@@ -183,8 +194,16 @@ def main(argv=None, runner=None) -> int:
                     print(f"campaign stopped with {st['path']} at a checkpoint; --run again to go on")
                     return 0
         done = [status(p, arm, r, s, a.generations) for p, r, s in directories(a.root, arm)]
-        if all(st["finished"] for st in done):
+        if not all(st["finished"] for st in done):
+            continue
+        if a.no_reproduce:
             print(f"{arm} finished; its champion and figures: {champion_command(arm, done)}")
+            continue
+        print(f"\n== {arm} finished: its post-evaluation ==\n$ {champion_command(arm, done)}", flush=True)
+        rc = runner(reproduce_argv(arm, done))
+        release_compiled()
+        if rc:
+            return rc
     return 0
 
 
