@@ -82,3 +82,17 @@ def test_deviations_name_every_choice_the_paper_did_not_make():
     assert got == ["trials = 48", "init_from = x", "fitness_worst = 0.75", "table1_trials = 8", "controller = mlp",
                    "hidden = 8"]
     assert evolution_deviations(mine.flat()) == got  # a provenance of 0.9 and before reads the same
+
+
+def test_every_data_file_is_a_shipped_controller(tmp_path):
+    """Each jaxtransport/data/NAME.json ships as packaged:NAME (a retired
+    `paper` kept under its new name too), `paper` first, then by name."""
+    from jaxtransport.io import controllers
+
+    for f in ("best.json", "paper.json", "paper-2-runs.json", "notes.txt"):
+        (tmp_path / f).write_text("{}")
+    found = controllers._shipped_files(str(tmp_path))
+    assert list(found) == ["paper", "best", "paper-2-runs"]
+    assert found["paper-2-runs"] == str(tmp_path / "paper-2-runs.json")
+    data = os.path.dirname(controllers.PACKAGED_CHAMPION)
+    assert sorted(controllers.PACKAGED_CHAMPIONS) == sorted(f[:-5] for f in os.listdir(data) if f.endswith(".json"))
