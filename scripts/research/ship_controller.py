@@ -56,6 +56,10 @@ from jaxtransport.io.evaluation import load_evaluation
 from jaxtransport.io.sources import _provenance, load_run_history
 
 
+def _same_genes(old, genes) -> bool:
+    return old.shape == np.shape(genes) and np.array_equal(old, np.asarray(genes, np.float32))
+
+
 def _check_same_genes(path: str, genes) -> None:
     """A controller's name never changes genes: refuse to write other genes
     over an existing controller file (a new controller gets a new name)."""
@@ -65,7 +69,7 @@ def _check_same_genes(path: str, genes) -> None:
         old = np.asarray(read_json(path).get("genotype"), np.float32)
     except (OSError, ValueError, ConfigError):
         return
-    if old.shape != np.shape(genes) or not np.array_equal(old, np.asarray(genes, np.float32)):
+    if not _same_genes(old, genes):
         raise ConfigError(f"{path} already ships other genes: a new controller gets a new name "
                           f"(retire the old one in CHANGELOG.md)")
 
@@ -87,7 +91,7 @@ def retire(path: str, as_name: str, genes, replaced_by: str) -> str:
         raise ConfigError(f"{path} does not exist: there is nothing to retire")
     d = read_json(path)
     old = np.asarray(d.get("genotype"), np.float32)
-    if old.shape == np.shape(genes) and np.array_equal(old, np.asarray(genes, np.float32)):
+    if _same_genes(old, genes):
         raise ConfigError(f"{path} already ships these genes: there is nothing to retire")
     _check_same_genes(new_path, old)
     name = os.path.splitext(os.path.basename(path))[0]
@@ -96,9 +100,19 @@ def retire(path: str, as_name: str, genes, replaced_by: str) -> str:
     return new_path
 
 
-def _describe_source(d: dict) -> str:
-    prov = d.get("provenance") or {}
-    return f"run {d.get('run')}, generation {d.get('generation')} of {prov.get('run_dir')}"
+def _make_room(path: str, genes, retire_as: str | None, new: dict) -> str | None:
+    """Before ``new`` (a controller dict with ``genes``) is written to
+    ``path``: with ``retire_as``, keep the genes ``path`` holds under that
+    name (:func:`retire`; returns the kept file's path), else refuse other
+    genes over it (returns None). Called after every other check, so a
+    refused ship retires nothing."""
+    genes = np.asarray(genes, np.float32)
+    if not retire_as:
+        _check_same_genes(path, genes)
+        return None
+    prov = new.get("provenance") or {}
+    return retire(path, retire_as, genes,
+                  f"run {new.get('run')}, generation {new.get('generation')} of {prov.get('run_dir')}")
 
 
 def ship_champion(run_dir: str, evaluation_dir: str | None = None, path: str = PACKAGED_CHAMPION,
@@ -117,10 +131,7 @@ def ship_champion(run_dir: str, evaluation_dir: str | None = None, path: str = P
         d["provenance"] = _provenance(run_dir, load_run_history(run_dir)[0].shape[1])
     if evaluation_dir is not None:
         d["fig2a"] = _fig2a_entry(evaluation_dir)[0]
-    if retire_as:
-        retired = retire(path, retire_as, np.asarray(d["genotype"], np.float32), _describe_source(d))
-    else:
-        retired = _check_same_genes(path, d["genotype"])
+    retired = _make_room(path, d["genotype"], retire_as, d)
     d = {"name": os.path.splitext(os.path.basename(path))[0], "purpose": purpose, **d}
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
     write_json(path, d)
@@ -213,8 +224,6 @@ def ship_genotype(genotype_file: str, evaluation_dirs=(), behaviour_dirs=(), pat
 
     if path is None:
         raise ConfigError("ship_genotype needs the path of the controller file to write")
-    if not retire_as:
-        _check_same_genes(path, np.asarray(genes, np.float32))
     out = {"name": os.path.splitext(os.path.basename(path))[0], "purpose": purpose}
     out.update({k: v for k, v in d.items() if k != "genotype"})
     out["genotype"] = [float(x) for x in np.asarray(genes, np.float32)]
@@ -226,13 +235,10 @@ def ship_genotype(genotype_file: str, evaluation_dirs=(), behaviour_dirs=(), pat
     if behaviour_dirs:
         tests = samples(behaviour_dirs, _behaviour_entry)
         out["table1"] = {"samples": tests, "pooled": pooled_behaviour(tests)}
+    retired = _make_room(path, genes, retire_as, d)
     os.makedirs(os.path.dirname(os.path.abspath(path)), exist_ok=True)
-    if retire_as:  # after every sample's check: a refused ship retires nothing
-        retired = retire(path, retire_as, np.asarray(genes, np.float32), _describe_source(d))
-        write_json(path, out)
-        return {**out, "retired": retired}
     write_json(path, out)
-    return out
+    return {**out, "retired": retired} if retired else out
 
 
 def main(argv=None) -> int:
