@@ -602,6 +602,13 @@ def test_paper_campaign_reports_resumes_in_order_and_refuses_another_protocol(tm
     assert main(["--root", ended, "--generations", "4", "--run", "--no-reproduce"], runner=runner(False)) == 0
     assert calls == [] and "no-optic-flow finished; its champion and figures: jaxtransport reproduce" in \
         capsys.readouterr().out
+    # the time left, at the best and the slowest rate the directories reached
+    st = {"path": "d", "runs": 2, "seed": 0, "done": 0, "target": 10, "finished": False, "started": True}
+    lines = ns["report"]({"paper": [{**st, "rate": 1.2e6}, {**st, "rate": 6e5}]})
+    left = 2 * ns["env_steps"](2, 10)
+    assert lines[-1] == (f"paper: 0 of 4 runs finished; {left:.3g} env-steps left, about {left / 1.2e6 / 3600:.1f} h "
+                         f"at 1,200,000 env-steps/s (the best rate so far), {left / 6e5 / 3600:.1f} h at 600,000 "
+                         "(the slowest)")
     fake_run("paper-r4-s3", 4, 9, 1)  # seed 9 where the plan has seed 3
     assert main(["--root", root, "--generations", "4"]) == 2
     assert "paper-r4-s3 is not this campaign's protocol: seed differ" in capsys.readouterr().err

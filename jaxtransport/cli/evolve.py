@@ -49,7 +49,8 @@ _EVO_FLAGS = {
                     "around each of --objects"),
     "--objects": ("objects", lambda t: tuple(t.split()), "--trial-set shapes: the objects, shape specs "
                   "separated by spaces (as evaluate --object takes them; box:0.3,0.06 is the paper's cuboid), e.g. "
-                  "\"box:0.3,0.06 disc:0.1 l-shape:0.3,0.2,0.06\"; the trials are split evenly over them"),
+                  "\"box:0.3,0.06 disc:0.1 l-shape:0.3,0.2,0.06\"; the trials are split evenly over them, and every "
+                  "object has --mass (the same load, other outlines)"),
     "--group-sizes": ("group_sizes", int_list, "--trial-set fig2a/mixed: group sizes of the grid trials, split "
                       "evenly (default 3-6)"),
     "--paper-trials": ("paper_trials", int, "--trial-set mixed: how many of --trials are the paper's (--robots "

@@ -3,7 +3,7 @@ paper`` and the optic-flow ablation (6 runs without optic flow), as run
 directories of a few runs each, resumed across working days.
 
 Prints where every directory of the plan stands (generations done, CPU time
-left at the best rate its directories reached) and, with ``--run``, evolves
+left at the best and the slowest rate its directories reached) and, with ``--run``, evolves
 them one after another, resuming each from its last checkpoint: SIGTERM stops
 the one running at its next checkpoint (every 50 generations) and the
 campaign with it, and ``--run`` again goes on from there. A directory that
@@ -108,7 +108,6 @@ def env_steps(runs: int, generations: int) -> float:
 def report(table: dict[str, list[dict]]) -> list[str]:
     """A markdown table of every directory, and the CPU time left per arm."""
     rates = [st["rate"] for sts in table.values() for st in sts if st["rate"]]
-    rate = max(rates) if rates else None
     lines = ["| arm | directory | runs | seed | generations | state |", "|---|---|---|---|---|---|"]
     for arm, sts in table.items():
         for st in sts:
@@ -120,7 +119,12 @@ def report(table: dict[str, list[dict]]) -> list[str]:
     for arm, sts in table.items():
         runs_done = sum(st["runs"] for st in sts if st["finished"])
         left = sum(env_steps(st["runs"], st["target"] - st["done"]) for st in sts)
-        cost = f", about {left / rate / 3600:.1f} h at {rate:,.0f} env-steps/s" if rate and left else ""
+        cost = ""
+        if rates and left:
+            fast, slow = max(rates), min(rates)
+            cost = f", about {left / fast / 3600:.1f} h at {fast:,.0f} env-steps/s (the best rate so far)"
+            if slow < fast:
+                cost += f", {left / slow / 3600:.1f} h at {slow:,.0f} (the slowest)"
         lines.append(f"{arm}: {runs_done} of {sum(st['runs'] for st in sts)} runs finished; "
                      f"{left:.3g} env-steps left{cost}")
     return lines
