@@ -3,10 +3,10 @@ paper`` and the optic-flow ablation (6 runs without optic flow), as run
 directories of a few runs each, resumed across working days.
 
 Prints where every directory of the plan stands (generations done, CPU time
-left at the best and the slowest rate its directories reached) and, with ``--run``, evolves
-them one after another, resuming each from its last checkpoint: SIGTERM stops
-the one running at its next checkpoint (every 50 generations) and the
-campaign with it, and ``--run`` again goes on from there. A directory that
+left at the best and the slowest rate its directories reached) and, with
+``--run``, evolves them one after another, resuming each from its last
+checkpoint: SIGTERM stops the one running at its next checkpoint (every 50
+generations) and the campaign with it, and ``--run`` again goes on from there. A directory that
 exists with another protocol is refused (one line, exit 2). When an arm is
 finished, ``--run`` goes on to its post-evaluation (``jaxtransport
 reproduce`` over generations 1000-3000 of all its runs: the champion, Fig.
