@@ -6,14 +6,14 @@ Prints where every directory of the plan stands (generations done, CPU time
 left at the best and the slowest rate its directories reached) and, with
 ``--run``, evolves them one after another, resuming each from its last
 checkpoint: SIGTERM stops the one running at its next checkpoint (every 50
-generations) and the campaign with it, and ``--run`` again goes on from there. A directory that
-exists with another protocol is refused (one line, exit 2). When an arm is
-finished, ``--run`` goes on to its post-evaluation (``jaxtransport
-reproduce`` over generations 1000-3000 of all its runs: the champion, Fig.
-2a, scalability 3-16, Fig. 2b and Table 1, in ``ROOT/ARM-champion-N-runs``;
-a stage already written is reused, so an interrupted one continues);
-``--no-reproduce`` leaves it out, and without ``--run`` the command is
-printed.
+generations) and the campaign with it, and ``--run`` again goes on from there.
+A directory that exists with another protocol is refused (one line, exit 2).
+When an arm is finished, ``--run`` goes on to its post-evaluation
+(``jaxtransport reproduce`` over generations 1000-3000 of all its runs: the
+champion, Fig. 2a, scalability 3-16, Fig. 2b and Table 1, in
+``ROOT/ARM-champion-N-runs``; a stage already written is reused, so an
+interrupted one continues); ``--no-reproduce`` leaves it out, and without
+``--run`` the command is printed.
 
     python scripts/research/paper_campaign.py                         # where each directory stands
     nohup nice -n 19 python scripts/research/paper_campaign.py --run > campaign.log 2>&1 &
