@@ -12,8 +12,9 @@ When an arm is finished, ``--run`` goes on to its post-evaluation
 (``jaxtransport reproduce`` over generations 1000-3000 of all its runs: the
 champion, Fig. 2a, scalability 3-16, Fig. 2b and Table 1, in
 ``ROOT/ARM-champion-N-runs``; a stage already written is reused, so an
-interrupted one continues); ``--no-reproduce`` leaves it out, and without
-``--run`` the command is printed.
+interrupted post-evaluation continues from its last finished stage; the
+champion stage itself starts again); ``--no-reproduce`` leaves it out, and
+without ``--run`` the command is printed.
 
     python scripts/research/paper_campaign.py                         # where each directory stands
     nohup nice -n 19 python scripts/research/paper_campaign.py --run > campaign.log 2>&1 &
@@ -116,12 +117,12 @@ def report(table: dict[str, list[dict]]) -> list[str]:
             lines.append(f"| {arm} | {st['path']} | {st['runs']} | {st['seed']} | {st['done']} of {st['target']} "
                          f"| {state} |")
     lines.append("")
+    fast, slow = (max(rates), min(rates)) if rates else (None, None)
     for arm, sts in table.items():
         runs_done = sum(st["runs"] for st in sts if st["finished"])
         left = sum(env_steps(st["runs"], st["target"] - st["done"]) for st in sts)
         cost = ""
-        if rates and left:
-            fast, slow = max(rates), min(rates)
+        if fast and left:
             cost = f", about {left / fast / 3600:.1f} h at {fast:,.0f} env-steps/s (the best rate so far)"
             if slow < fast:
                 cost += f", {left / slow / 3600:.1f} h at {slow:,.0f} (the slowest)"
